@@ -20,10 +20,9 @@ pub fn mocap_data(test: &str) -> Option<PathBuf> {
     // `.ci/run` sets it) is meant from the workspace root, which is that folder's parent.
     let workspace = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let folder = std::env::var_os("MOCAP_DATA").map(|v| workspace.join(PathBuf::from(v)));
-    let ci = std::env::var("CI").is_ok_and(|v| v == "true");
     match folder {
         Some(folder) if folder.is_dir() => Some(folder),
-        _ if ci => panic!(
+        _ if under_ci() => panic!(
             "{test}: MOCAP_DATA must name the motion-capture folder under CI=true \
              (got {:?})",
             std::env::var_os("MOCAP_DATA")
@@ -35,6 +34,34 @@ pub fn mocap_data(test: &str) -> Option<PathBuf> {
             None
         }
     }
+}
+
+/// True when running under CI (`CI=true`), where no data test may skip.
+pub fn under_ci() -> bool {
+    std::env::var("CI").is_ok_and(|v| v == "true")
+}
+
+/// The unpacked Bandai set (2,902 clips), which `.ci/run` unpacks to
+/// `target/mocap-data/bandai-namco-2` with `../shared/data/unpack-bandai.sh target/mocap-data`.
+/// `None` (with a "skipped" line) when it is not there outside CI.
+///
+/// # Panics
+/// Under `CI=true` when the set is not unpacked.
+pub fn bandai_folder(test: &str) -> Option<PathBuf> {
+    mocap_data(test)?;
+    let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/mocap-data/bandai-namco-2");
+    if folder.join(".complete").exists() {
+        return Some(folder);
+    }
+    assert!(
+        !under_ci(),
+        "{test}: CI must unpack the Bandai set to {} first",
+        folder.display()
+    );
+    eprintln!(
+        "skipped {test}: unpack the Bandai set with ../shared/data/unpack-bandai.sh target/mocap-data"
+    );
+    None
 }
 
 /// Every `.bvh` file below `folder`, sorted, so tests visit them in a stable order.

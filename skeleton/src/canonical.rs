@@ -1,0 +1,326 @@
+//! The canonical 21-joint body, its bone groups and ratios, and T-poses.
+
+use mocap_io::Channel;
+use nalgebra::Vector3;
+
+use crate::Skeleton;
+
+/// Number of canonical joints.
+pub const JOINT_COUNT: usize = 21;
+
+/// Canonical joint names, in index order (Holden's 21-joint subset of the CMU skeleton).
+pub const JOINT_NAMES: [&str; JOINT_COUNT] = [
+    "Hips",
+    "LeftUpLeg",
+    "LeftLeg",
+    "LeftFoot",
+    "LeftToe",
+    "RightUpLeg",
+    "RightLeg",
+    "RightFoot",
+    "RightToe",
+    "Spine",
+    "Spine1",
+    "Neck",
+    "Head",
+    "LeftArm",
+    "LeftForeArm",
+    "LeftHand",
+    "LeftHandEnd",
+    "RightArm",
+    "RightForeArm",
+    "RightHand",
+    "RightHandEnd",
+];
+
+/// Parent of each canonical joint (`None` for Hips).
+pub const PARENTS: [Option<usize>; JOINT_COUNT] = [
+    None,
+    Some(0),
+    Some(1),
+    Some(2),
+    Some(3),
+    Some(0),
+    Some(5),
+    Some(6),
+    Some(7),
+    Some(0),
+    Some(9),
+    Some(10),
+    Some(11),
+    Some(10),
+    Some(13),
+    Some(14),
+    Some(15),
+    Some(10),
+    Some(17),
+    Some(18),
+    Some(19),
+];
+
+/// Named indices of the canonical joints.
+#[allow(missing_docs)]
+pub mod joint {
+    pub const HIPS: usize = 0;
+    pub const LEFT_UP_LEG: usize = 1;
+    pub const LEFT_LEG: usize = 2;
+    pub const LEFT_FOOT: usize = 3;
+    pub const LEFT_TOE: usize = 4;
+    pub const RIGHT_UP_LEG: usize = 5;
+    pub const RIGHT_LEG: usize = 6;
+    pub const RIGHT_FOOT: usize = 7;
+    pub const RIGHT_TOE: usize = 8;
+    pub const SPINE: usize = 9;
+    pub const SPINE1: usize = 10;
+    pub const NECK: usize = 11;
+    pub const HEAD: usize = 12;
+    pub const LEFT_ARM: usize = 13;
+    pub const LEFT_FORE_ARM: usize = 14;
+    pub const LEFT_HAND: usize = 15;
+    pub const LEFT_HAND_END: usize = 16;
+    pub const RIGHT_ARM: usize = 17;
+    pub const RIGHT_FORE_ARM: usize = 18;
+    pub const RIGHT_HAND: usize = 19;
+    pub const RIGHT_HAND_END: usize = 20;
+}
+
+/// The index of a canonical joint name.
+pub fn canonical_index(name: &str) -> Option<usize> {
+    JOINT_NAMES.iter().position(|&n| n == name)
+}
+
+/// The five bone groups whose lengths the ratios scale, in the order of the ratio vector Z.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum BoneGroup {
+    /// Right arm, forearm and hand bones.
+    RightArm = 0,
+    /// Left arm, forearm and hand bones.
+    LeftArm = 1,
+    /// Right thigh, shin and foot bones.
+    RightLeg = 2,
+    /// Left thigh, shin and foot bones.
+    LeftLeg = 3,
+    /// Hips-Spine, Spine-Spine1, Spine1-Neck, Neck-Head, and the Spine1-Arm and Hips-UpLeg
+    /// links.
+    Spine = 4,
+}
+
+impl BoneGroup {
+    /// The groups in ratio order.
+    pub const ALL: [BoneGroup; 5] = [
+        BoneGroup::RightArm,
+        BoneGroup::LeftArm,
+        BoneGroup::RightLeg,
+        BoneGroup::LeftLeg,
+        BoneGroup::Spine,
+    ];
+
+    /// The group of the bone that ends at canonical joint `child` (1..21).
+    pub fn of_bone(child: usize) -> BoneGroup {
+        use joint::*;
+        match child {
+            LEFT_LEG | LEFT_FOOT | LEFT_TOE => BoneGroup::LeftLeg,
+            RIGHT_LEG | RIGHT_FOOT | RIGHT_TOE => BoneGroup::RightLeg,
+            LEFT_FORE_ARM | LEFT_HAND | LEFT_HAND_END => BoneGroup::LeftArm,
+            RIGHT_FORE_ARM | RIGHT_HAND | RIGHT_HAND_END => BoneGroup::RightArm,
+            _ => BoneGroup::Spine,
+        }
+    }
+
+    /// A short lower-case name (`right-arm`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            BoneGroup::RightArm => "right-arm",
+            BoneGroup::LeftArm => "left-arm",
+            BoneGroup::RightLeg => "right-leg",
+            BoneGroup::LeftLeg => "left-leg",
+            BoneGroup::Spine => "spine",
+        }
+    }
+}
+
+/// Bone-length ratios in group order: right arm, left arm, right leg, left leg, spine.
+pub type Ratios = [f64; 5];
+
+/// Symmetric ratios (arms, legs, spine) as the five of [`Ratios`].
+pub fn symmetric_ratios(arms: f64, legs: f64, spine: f64) -> Ratios {
+    [arms, arms, legs, legs, spine]
+}
+
+/// Direction of each canonical bone in a T-pose: the character faces +Z with Y up, so its
+/// left is +X. Legs point down, feet forward, the spine up, arms out. The two kinds of link
+/// (Hips to UpLeg, Spine1 to Arm) keep the slant of the CMU rest pose, so that hips stand
+/// above the knees and shoulders above the armpits as on a person.
+fn tpose_direction(child: usize) -> Vector3<f64> {
+    use joint::*;
+    let side = if matches!(child, 1..=4 | 13..=16) {
+        1.0
+    } else {
+        -1.0
+    };
+    let v = match child {
+        LEFT_UP_LEG | RIGHT_UP_LEG => Vector3::new(0.6 * side, -0.8, 0.0),
+        LEFT_LEG | LEFT_FOOT | RIGHT_LEG | RIGHT_FOOT => Vector3::new(0.0, -1.0, 0.0),
+        LEFT_TOE | RIGHT_TOE => Vector3::new(0.0, 0.0, 1.0),
+        SPINE | SPINE1 | NECK | HEAD => Vector3::new(0.0, 1.0, 0.0),
+        LEFT_ARM | RIGHT_ARM => Vector3::new(0.94 * side, 0.34, 0.0),
+        _ => Vector3::new(side, 0.0, 0.0),
+    };
+    v.normalize()
+}
+
+/// A body of the canonical shape: the length of each of the 20 bones, indexed by the bone's
+/// child joint (entry 0, the root, is unused and zero). Lengths in centimetres.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Body {
+    lengths: [f64; JOINT_COUNT],
+}
+
+/// Bone lengths of the reference body (cm): the CMU rest pose of
+/// `cmu31/pfnn_holden/rest.bvh` through the `cmu` map, times 5.6444 cm per unit. Its hips
+/// stand 95.06 cm above the floor in the T-pose. A test recomputes these from the file.
+const REFERENCE_LENGTHS: [f64; JOINT_COUNT] = [
+    0.0,                // Hips
+    13.573622682970747, // LeftUpLeg
+    40.40147311506055,  // LeftLeg
+    42.28431585105826,  // LeftFoot
+    13.365044294518043, // LeftToe
+    13.392208246739886, // RightUpLeg
+    41.95971473002934,  // RightLeg
+    42.38427324906992,  // RightFoot
+    13.612780526372324, // RightToe
+    11.542517384897995, // Spine
+    11.57147573282214,  // Spine1
+    9.908903606637562,  // Neck
+    9.983710586850577,  // Head
+    20.22931971692112,  // LeftArm
+    28.1260452,         // LeftForeArm
+    19.662606064000002, // LeftHand
+    4.0372135439999965, // LeftHandEnd
+    19.462963888821793, // RightArm
+    29.587380359999997, // RightForeArm
+    19.440273148000003, // RightHand
+    3.5138083319999964, // RightHandEnd
+];
+
+impl Body {
+    /// A body from bone lengths (cm) indexed by child joint; entry 0 is ignored.
+    pub fn from_lengths(mut lengths: [f64; JOINT_COUNT]) -> Body {
+        lengths[0] = 0.0;
+        Body { lengths }
+    }
+
+    /// The built-in reference body every clip is normalized to (see ARCHITECTURE.md).
+    pub fn reference() -> Body {
+        Body::from_lengths(REFERENCE_LENGTHS)
+    }
+
+    /// Bone lengths (cm), indexed by child joint.
+    pub fn lengths(&self) -> &[f64; JOINT_COUNT] {
+        &self.lengths
+    }
+
+    /// The length of the bone ending at canonical joint `child`.
+    pub fn length(&self, child: usize) -> f64 {
+        self.lengths[child]
+    }
+
+    /// Lengths measured from canonical joint positions (one pose).
+    pub fn measure(positions: &[Vector3<f64>; JOINT_COUNT]) -> Body {
+        let mut lengths = [0.0; JOINT_COUNT];
+        for (child, parent) in PARENTS.iter().enumerate() {
+            if let Some(p) = parent {
+                lengths[child] = (positions[child] - positions[*p]).norm();
+            }
+        }
+        Body { lengths }
+    }
+
+    /// Lengths measured over many poses: the median of each bone (robust to the frames where a
+    /// rig's helper joints stretch a mapped bone).
+    pub fn measure_median(frames: &[[Vector3<f64>; JOINT_COUNT]]) -> Body {
+        let mut lengths = [0.0; JOINT_COUNT];
+        if frames.is_empty() {
+            return Body { lengths };
+        }
+        let mut values = Vec::with_capacity(frames.len());
+        for (child, parent) in PARENTS.iter().enumerate() {
+            let Some(p) = parent else { continue };
+            values.clear();
+            values.extend(frames.iter().map(|f| (f[child] - f[*p]).norm()));
+            values.sort_by(f64::total_cmp);
+            lengths[child] = values[values.len() / 2];
+        }
+        Body { lengths }
+    }
+
+    /// This body with each bone multiplied by its group's ratio.
+    pub fn scaled(&self, ratios: &Ratios) -> Body {
+        let mut lengths = self.lengths;
+        for (child, length) in lengths.iter_mut().enumerate().skip(1) {
+            *length *= ratios[BoneGroup::of_bone(child) as usize];
+        }
+        Body { lengths }
+    }
+
+    /// Per group, the total length of this body's bones over the reference's: the ratios that
+    /// scale `reference` to (the group lengths of) this body.
+    pub fn ratios_to(&self, reference: &Body) -> Ratios {
+        let mut mine = [0.0; 5];
+        let mut theirs = [0.0; 5];
+        for child in 1..JOINT_COUNT {
+            let g = BoneGroup::of_bone(child) as usize;
+            mine[g] += self.lengths[child];
+            theirs[g] += reference.lengths[child];
+        }
+        std::array::from_fn(|g| mine[g] / theirs[g])
+    }
+
+    /// Height of the hips above the floor in the T-pose (toes and heels on the floor).
+    pub fn hip_height(&self) -> f64 {
+        use joint::*;
+        let left =
+            self.lengths[LEFT_UP_LEG] * 0.8 + self.lengths[LEFT_LEG] + self.lengths[LEFT_FOOT];
+        let right =
+            self.lengths[RIGHT_UP_LEG] * 0.8 + self.lengths[RIGHT_LEG] + self.lengths[RIGHT_FOOT];
+        left.max(right)
+    }
+
+    /// Bone vectors of the T-pose, indexed by child joint (zero for the root).
+    pub fn tpose_offsets(&self) -> [Vector3<f64>; JOINT_COUNT] {
+        std::array::from_fn(|j| {
+            if j == 0 {
+                Vector3::zeros()
+            } else {
+                tpose_direction(j) * self.lengths[j]
+            }
+        })
+    }
+
+    /// World positions of the T-pose: facing +Z, hips above the origin at [`Body::hip_height`].
+    pub fn tpose(&self) -> [Vector3<f64>; JOINT_COUNT] {
+        let offsets = self.tpose_offsets();
+        let mut positions = [Vector3::zeros(); JOINT_COUNT];
+        positions[0] = Vector3::new(0.0, self.hip_height(), 0.0);
+        for j in 1..JOINT_COUNT {
+            let p = PARENTS[j].expect("only Hips is a root");
+            positions[j] = positions[p] + offsets[j];
+        }
+        positions
+    }
+
+    /// The body as a 21-joint skeleton in the T-pose (zero rotations give the T-pose), with
+    /// the standard channel layout, so that IK can pose it and the result can be written.
+    pub fn skeleton(&self) -> Skeleton {
+        let mut offsets = self.tpose_offsets().to_vec();
+        offsets[0] = Vector3::new(0.0, self.hip_height(), 0.0);
+        Skeleton::new(
+            JOINT_NAMES.iter().map(|n| n.to_string()).collect(),
+            PARENTS.to_vec(),
+            offsets,
+            vec![None; JOINT_COUNT],
+            vec![Vec::<Channel>::new(); JOINT_COUNT],
+        )
+        .with_standard_layout()
+    }
+}

@@ -1,0 +1,238 @@
+//! A skeleton animated: local translation and rotation of every joint at every frame.
+
+use mocap_io::Bvh;
+use nalgebra::{UnitQuaternion, Vector3};
+
+use crate::euler;
+use crate::skeleton::rotation_axes_checked;
+use crate::{Skeleton, SkeletonError};
+
+/// A motion: for each frame and joint, the local translation (the joint's offset, or the values
+/// of its position channels) and local rotation, at `fps` frames per second.
+///
+/// Frames are stored one after the other, `joint + frame * joint_count`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Motion {
+    skeleton: Skeleton,
+    fps: f64,
+    translations: Vec<Vector3<f64>>,
+    rotations: Vec<UnitQuaternion<f64>>,
+}
+
+/// Frame rates within 0.1% of a whole number are that number: `Frame Time: 0.0333333` is
+/// 30 fps, not 30.00003 (which would drop a frame when resampled).
+fn snap_fps(fps: f64) -> f64 {
+    let whole = fps.round();
+    if whole > 0.0 && (fps - whole).abs() < 1e-3 * fps {
+        whole
+    } else {
+        fps
+    }
+}
+
+impl Motion {
+    /// A motion from its parts (frame-major, one entry per joint per frame).
+    ///
+    /// # Panics
+    /// When the arrays do not hold a whole number of frames, or `fps` is not positive.
+    #[track_caller]
+    pub fn new(
+        skeleton: Skeleton,
+        fps: f64,
+        translations: Vec<Vector3<f64>>,
+        rotations: Vec<UnitQuaternion<f64>>,
+    ) -> Motion {
+        assert!(fps > 0.0 && fps.is_finite(), "fps must be positive");
+        assert!(
+            translations.len() == rotations.len() && translations.len() % skeleton.len() == 0,
+            "a motion needs one translation and one rotation per joint per frame"
+        );
+        Motion {
+            skeleton,
+            fps,
+            translations,
+            rotations,
+        }
+    }
+
+    /// Reads a BVH's frames, multiplying lengths by `unit` (centimetres per file unit).
+    ///
+    /// Position channels replace the joint's offset as its local translation (the reading of
+    /// MotionBuilder and Blender; SPEC.md). Frame rates within 0.1% of a whole number are
+    /// rounded to it.
+    pub fn from_bvh(bvh: &Bvh, unit: f64) -> Result<Motion, SkeletonError> {
+        let skeleton = Skeleton::from_bvh(bvh, unit)?;
+        let axes: Vec<Vec<usize>> = bvh
+            .joints()
+            .iter()
+            .map(rotation_axes_checked)
+            .collect::<Result<_, _>>()?;
+        let n = skeleton.len();
+        let frames = bvh.frame_count();
+        let mut translations = Vec::with_capacity(n * frames);
+        let mut rotations = Vec::with_capacity(n * frames);
+        let mut angles = Vec::with_capacity(3);
+        for frame in 0..frames {
+            for (j, joint) in bvh.joints().iter().enumerate() {
+                let values = bvh.joint_values(frame, j);
+                let mut translation = skeleton.offsets()[j];
+                angles.clear();
+                for (channel, &value) in joint.channels.iter().zip(values) {
+                    if channel.is_rotation() {
+                        angles.push(value);
+                    } else {
+                        translation[channel.axis()] = value * unit;
+                    }
+                }
+                translations.push(translation);
+                rotations.push(euler::compose(&axes[j], &angles));
+            }
+        }
+        Ok(Motion {
+            skeleton,
+            fps: snap_fps(bvh.fps()),
+            translations,
+            rotations,
+        })
+    }
+
+    /// The motion as a BVH in the skeleton's channel layout, lengths divided by `unit`.
+    ///
+    /// Position channels get the local translations; rotation channels the Euler angles of the
+    /// local rotations in the layout's order. A joint with fewer than three rotation channels
+    /// keeps only what its axes can express, so write edited motions from a skeleton
+    /// [`Skeleton::with_standard_layout`].
+    pub fn to_bvh(&self, unit: f64) -> Bvh {
+        let skeleton = &self.skeleton;
+        let joints = skeleton.bvh_joints(unit);
+        let axes: Vec<Vec<usize>> = joints
+            .iter()
+            .map(|j| rotation_axes_checked(j).expect("the skeleton was checked when built"))
+            .collect();
+        let channel_count: usize = joints.iter().map(|j| j.channels.len()).sum();
+        let mut values = Vec::with_capacity(channel_count * self.frame_count());
+        for frame in 0..self.frame_count() {
+            for (j, joint) in joints.iter().enumerate() {
+                let index = j + frame * skeleton.len();
+                let angles = euler::decompose(&axes[j], &self.rotations[index]);
+                let mut next_angle = angles.iter();
+                for channel in &joint.channels {
+                    values.push(if channel.is_rotation() {
+                        *next_angle.next().expect("one angle per rotation channel")
+                    } else {
+                        self.translations[index][channel.axis()] / unit
+                    });
+                }
+            }
+        }
+        Bvh::new(joints, 1.0 / self.fps, values).expect("a motion holds finite values")
+    }
+
+    /// The skeleton.
+    pub fn skeleton(&self) -> &Skeleton {
+        &self.skeleton
+    }
+
+    /// Frames per second.
+    pub fn fps(&self) -> f64 {
+        self.fps
+    }
+
+    /// Number of frames.
+    pub fn frame_count(&self) -> usize {
+        self.translations.len() / self.skeleton.len()
+    }
+
+    /// Seconds from the first frame to the last.
+    pub fn duration(&self) -> f64 {
+        self.frame_count().saturating_sub(1) as f64 / self.fps
+    }
+
+    /// Local translations of every joint at `frame`.
+    pub fn translations(&self, frame: usize) -> &[Vector3<f64>] {
+        let n = self.skeleton.len();
+        &self.translations[frame * n..(frame + 1) * n]
+    }
+
+    /// Local rotations of every joint at `frame`.
+    pub fn rotations(&self, frame: usize) -> &[UnitQuaternion<f64>] {
+        let n = self.skeleton.len();
+        &self.rotations[frame * n..(frame + 1) * n]
+    }
+
+    /// Local translations of `frame`, for editing (the root's is its global position).
+    pub fn translations_mut(&mut self, frame: usize) -> &mut [Vector3<f64>] {
+        let n = self.skeleton.len();
+        &mut self.translations[frame * n..(frame + 1) * n]
+    }
+
+    /// Local rotations of `frame`, for editing.
+    pub fn rotations_mut(&mut self, frame: usize) -> &mut [UnitQuaternion<f64>] {
+        let n = self.skeleton.len();
+        &mut self.rotations[frame * n..(frame + 1) * n]
+    }
+
+    /// World positions of every joint at every frame: `result[frame][joint]`.
+    pub fn world_positions(&self) -> Vec<Vec<Vector3<f64>>> {
+        let n = self.skeleton.len();
+        let mut world = vec![UnitQuaternion::identity(); n];
+        (0..self.frame_count())
+            .map(|f| {
+                let mut positions = vec![Vector3::zeros(); n];
+                self.skeleton.forward_kinematics_into(
+                    self.translations(f),
+                    self.rotations(f),
+                    &mut positions,
+                    &mut world,
+                );
+                positions
+            })
+            .collect()
+    }
+
+    /// World positions and rotations of every joint at one frame.
+    pub fn pose(&self, frame: usize) -> (Vec<Vector3<f64>>, Vec<UnitQuaternion<f64>>) {
+        self.skeleton
+            .forward_kinematics(self.translations(frame), self.rotations(frame))
+    }
+
+    /// The motion at another frame rate: translations interpolated linearly, rotations by
+    /// slerp, over the same duration (the last frame at or before the source's last).
+    pub fn resample(&self, fps: f64) -> Motion {
+        assert!(fps > 0.0 && fps.is_finite(), "fps must be positive");
+        let n = self.skeleton.len();
+        let frames = self.frame_count();
+        if frames == 0 {
+            return Motion {
+                fps,
+                ..self.clone()
+            };
+        }
+        // A tiny tolerance keeps the last frame when the durations agree to rounding.
+        let count = ((frames - 1) as f64 * fps / self.fps + 1e-6).floor() as usize + 1;
+        let mut translations = Vec::with_capacity(count * n);
+        let mut rotations = Vec::with_capacity(count * n);
+        for k in 0..count {
+            let source = (k as f64 * self.fps / fps).min((frames - 1) as f64);
+            let before = (source.floor() as usize).min(frames - 1);
+            let after = (before + 1).min(frames - 1);
+            let t = source - before as f64;
+            for j in 0..n {
+                let (a, b) = (j + before * n, j + after * n);
+                translations.push(self.translations[a].lerp(&self.translations[b], t));
+                rotations.push(
+                    self.rotations[a]
+                        .try_slerp(&self.rotations[b], t, 1e-12)
+                        // Opposite rotations have no unique path; keep the earlier one.
+                        .unwrap_or(self.rotations[a]),
+                );
+            }
+        }
+        Motion {
+            skeleton: self.skeleton.clone(),
+            fps,
+            translations,
+            rotations,
+        }
+    }
+}
