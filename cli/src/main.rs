@@ -1,1 +1,55 @@
-fn main() {}
+//! `cli`: the motion-retargeting pipeline from the command line.
+//!
+//! `cargo run --release -p cli -- <command>`; `--help` on any command says what it takes.
+//! Results go to stdout (`--json` where a program reads them), messages and progress to
+//! stderr. Exit codes: 0 success, 1 failure, 2 usage error.
+
+mod clip;
+mod inspect;
+mod output;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Deep-learning motion retargeting (Jang et al. 2018): fit captured motion to other bodies.
+#[derive(Debug, Parser)]
+#[command(name = "cli", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Show a clip: skeleton, frame rate, duration, joint map, foot contacts.
+    Inspect(inspect::InspectArgs),
+}
+
+fn run() -> anyhow::Result<ExitCode> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Inspect(args) => inspect::run(&args),
+    }
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(code) => code,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn command_line_is_consistent() {
+        Cli::command().debug_assert();
+    }
+}

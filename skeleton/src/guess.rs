@@ -141,8 +141,9 @@ impl Rig<'_> {
 }
 
 impl JointMap {
-    /// A map for a rig: the first built-in map that fits it, else one read from its joint
-    /// names and structure (named `guess`, unit guessed from the leg length). Show the result
+    /// A map for a rig read in file units: the first built-in map that fits it, else one read
+    /// from its joint names and structure (named `guess`, unit guessed from the leg length,
+    /// virtual points in cm). Show the result
     /// to the user ([`JointMap::to_toml`]) so a wrong guess can be corrected in a file.
     pub fn guess(skeleton: &Skeleton) -> Result<JointMap, SkeletonError> {
         for name in ["cmu", "cmu21", "bandai", "cmu-3dsmax"] {
@@ -299,11 +300,19 @@ fn guess_from_names(skeleton: &Skeleton) -> Result<JointMap, SkeletonError> {
             ),
         });
     }
-    Ok(JointMap {
+    let mut map = JointMap {
         name: "guess".to_string(),
         unit: Unit::Auto,
         points,
-    })
+    };
+    // Virtual points were measured in the file's units; maps hold them in centimetres.
+    let unit = map.unit_for(skeleton);
+    for point in map.points.iter_mut().flatten() {
+        if let SourcePoint::Virtual { offset, .. } = point {
+            *offset = offset.map(|v| v * unit);
+        }
+    }
+    Ok(map)
 }
 
 #[cfg(test)]

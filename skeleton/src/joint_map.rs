@@ -13,12 +13,13 @@ pub enum SourcePoint {
     Joint(String),
     /// The End Site of a joint.
     EndSite(String),
-    /// A point at a fixed offset (file units) in a joint's frame: for rigs whose End Sites have
-    /// no length (Bandai's hands) or that have no toe joint.
+    /// A point at a fixed offset in a joint's frame: for rigs whose End Sites have no length
+    /// (Bandai's and the CMU 21-joint files' hands) or that have no toe joint.
     Virtual {
         /// The joint whose frame carries the point.
         joint: String,
-        /// The offset in that joint's frame, in file units.
+        /// The offset in that joint's frame, in centimetres (so one map serves files of one
+        /// rig saved in different units).
         offset: [f64; 3],
     },
 }
@@ -180,8 +181,9 @@ impl JointMap {
         out
     }
 
-    /// Places every canonical joint on `skeleton`, whose lengths are in `skeleton_unit`
-    /// centimetres per file unit (1 for a skeleton read in file units). Fails with every joint
+    /// Places every canonical joint on `skeleton`, whose lengths are `skeleton_unit`
+    /// centimetres each (the map's unit for a motion read in cm; 1 for a skeleton read in
+    /// file units, where virtual points then count file units as cm). Fails with every joint
     /// that found no source, what was tried and the closest names in the skeleton.
     pub fn resolve(
         &self,
@@ -298,7 +300,7 @@ fn locate(point: &SourcePoint, skeleton: &Skeleton, unit: f64) -> Option<MappedP
             (joint, skeleton.end_sites()[joint]?)
         }
         SourcePoint::Virtual { joint, offset } => {
-            (skeleton.index_of(joint)?, Vector3::from(*offset) * unit)
+            (skeleton.index_of(joint)?, Vector3::from(*offset) / unit)
         }
     };
     Some(MappedPoint {

@@ -1,0 +1,15 @@
+//! Writing output files safely: never half a file, never over an existing one unasked.
+
+use std::path::Path;
+
+use anyhow::{Context, bail};
+
+/// Writes `bytes` to `path` through a temporary name and a rename. An existing file is only
+/// replaced when `force` is set.
+pub(crate) fn write_output(path: &Path, bytes: &[u8], force: bool) -> anyhow::Result<()> {
+    if path.exists() && !force {
+        bail!("{} exists; pass --force to replace it", path.display());
+    }
+    mocap_io::write_atomically(path, bytes)
+        .with_context(|| format!("cannot write {}", path.display()))
+}
