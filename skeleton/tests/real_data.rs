@@ -54,6 +54,7 @@ fn every_clip_maps_keeps_bones_and_round_trips_features() {
     let files = mocap_data::bvh_files(&data);
     assert!(files.len() >= 40, "found only {} clips", files.len());
     let mut worst_round_trip: f64 = 0.0;
+    let mut worst_features: f64 = 0.0;
     for path in &files {
         let Loaded {
             motion,
@@ -108,15 +109,27 @@ fn every_clip_maps_keeps_bones_and_round_trips_features() {
                     worst_round_trip = worst_round_trip.max(error);
                 }
             }
+            // And back: features of the rebuilt positions on their trajectory are the same.
+            let (rebuilt, rebuilt_trajectory) = positions_from_features(&values);
+            let again = features_with_trajectory(&rebuilt, &rebuilt_trajectory);
+            for (a, b) in values.iter().zip(&again) {
+                for k in 0..FEATURE_COUNT {
+                    worst_features = worst_features.max((a[k] - b[k]).abs());
+                }
+            }
         }
     }
     eprintln!(
-        "{} clips; worst feature round trip {worst_round_trip:.2e} cm",
+        "{} clips; worst round trips: positions {worst_round_trip:.2e} cm, features {worst_features:.2e}",
         files.len()
     );
     assert!(
         worst_round_trip < 1e-4,
-        "round trip off by {worst_round_trip} cm"
+        "positions round trip off by {worst_round_trip} cm"
+    );
+    assert!(
+        worst_features < 1e-4,
+        "features round trip off by {worst_features}"
     );
 }
 
