@@ -86,7 +86,8 @@ pub struct Joint {
 ///
 /// Invariants, checked by [`Bvh::new`] and by the reader: exactly one root (joint 0), every
 /// parent listed before its children in depth-first pre-order (the order the file is written
-/// in), unique non-empty names, finite offsets and values, a positive finite frame time, and
+/// in), unique names that read back as written (not empty, no line break, no surrounding
+/// white space, no final `{`), finite offsets and values, a positive finite frame time, and
 /// `frame_count * channel_count` values.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Bvh {
@@ -223,6 +224,22 @@ fn channel_starts(joints: &[Joint]) -> Vec<usize> {
         .collect()
 }
 
+/// Why a name could not be written so that it reads back the same, if it could not: the reader
+/// takes a name as the rest of its line, without surrounding blanks or a final `{`.
+fn name_problem(name: &str) -> Option<&'static str> {
+    if name.trim().is_empty() {
+        Some("is empty")
+    } else if name.contains(['\n', '\r']) {
+        Some("holds a line break")
+    } else if name.starts_with([' ', '\t', '\x0b', '\x0c']) || name != name.trim_end() {
+        Some("starts or ends with white space")
+    } else if name.ends_with('{') {
+        Some("ends with `{`")
+    } else {
+        None
+    }
+}
+
 fn validate_hierarchy(joints: &[Joint]) -> Result<(), BvhError> {
     if joints.is_empty() {
         return Err(BvhError::invalid("a BVH needs a root joint".to_string()));
@@ -232,9 +249,10 @@ fn validate_hierarchy(joints: &[Joint]) -> Result<(), BvhError> {
     let mut stack: Vec<usize> = Vec::new();
     let mut names = std::collections::HashSet::new();
     for (index, joint) in joints.iter().enumerate() {
-        if joint.name.trim().is_empty() {
+        if let Some(problem) = name_problem(&joint.name) {
             return Err(BvhError::invalid(format!(
-                "joint {index} has an empty name"
+                "joint {index} name {:?} {problem}",
+                joint.name
             )));
         }
         if !names.insert(joint.name.as_str()) {

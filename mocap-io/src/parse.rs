@@ -301,6 +301,11 @@ fn open_joint<'a>(
     if name.is_empty() {
         return Err(syntax(line.line, line.column, Problem::EmptyName));
     }
+    if name.ends_with('{') {
+        // `JOINT a{{`: one brace opens the joint, the other would end the name, which no
+        // writer could put back.
+        return Err(unexpected(line, "a joint name and one `{`"));
+    }
     if !names.insert(name) {
         return Err(syntax(
             line.line,

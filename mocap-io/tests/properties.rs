@@ -29,7 +29,7 @@ fn hierarchy() -> impl Strategy<Value = Vec<Joint>> {
         prop::array::uniform3(value()),
         channels(),
         prop::option::of(prop::array::uniform3(value())),
-        "[A-Za-z][A-Za-z0-9_: ]{0,12}[A-Za-z0-9]",
+        "[A-Za-z][A-Za-z0-9_:{} ]{0,12}[A-Za-z0-9}]",
     );
     prop::collection::vec(joint, 1..12).prop_map(|specs| {
         let mut joints: Vec<Joint> = Vec::new();
@@ -94,7 +94,7 @@ proptest! {
 
     #[test]
     fn arbitrary_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..400)) {
-        let _ = Bvh::from_bytes(&bytes);
+        accepted_input_round_trips(&bytes);
     }
 
     #[test]
@@ -104,7 +104,16 @@ proptest! {
     ) {
         let mut bytes = original.to_text().into_bytes();
         mutate(&mut bytes, &edits);
-        let _ = Bvh::from_bytes(&bytes);
+        accepted_input_round_trips(&bytes);
+    }
+}
+
+/// The fuzz target's property: no panic, and whatever is accepted writes back to text that
+/// reads to the same value.
+fn accepted_input_round_trips(bytes: &[u8]) {
+    if let Ok(bvh) = Bvh::from_bytes(bytes) {
+        let again = Bvh::parse(&bvh.to_text()).expect("written text reads back");
+        assert_eq!(again, bvh);
     }
 }
 
@@ -145,7 +154,7 @@ fn mutated_real_files_never_panic() {
             .run(&edits, |edits| {
                 let mut bytes = head.clone();
                 mutate(&mut bytes, &edits);
-                let _ = Bvh::from_bytes(&bytes);
+                accepted_input_round_trips(&bytes);
                 Ok(())
             })
             .unwrap();

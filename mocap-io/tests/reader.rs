@@ -224,6 +224,15 @@ fn errors_say_where_and_what() {
             Problem::EmptyName,
         ),
         (
+            SMALL.replace("JOINT Spine", "JOINT Spine{{"),
+            15,
+            8,
+            Problem::Expected {
+                expected: "a joint name and one `{`",
+                found: "Spine{{".into(),
+            },
+        ),
+        (
             SMALL.replace("OFFSET 0 10 0", "OFSET 0 10 0"),
             17,
             3,
@@ -357,6 +366,11 @@ fn new_checks_invariants() {
     assert!(Bvh::new(joints.clone(), 0.0, vec![]).is_err());
     assert!(Bvh::new(joints.clone(), 0.01, vec![1.0; 13]).is_err());
     assert!(Bvh::new(joints.clone(), 0.01, vec![f64::NAN; 12]).is_err());
+    for bad_name in ["", " Spine", "Spine ", "Spi\nne", "Spine{"] {
+        let mut renamed = joints.clone();
+        renamed[2].name = bad_name.to_string();
+        assert!(Bvh::new(renamed, 0.01, vec![]).is_err(), "{bad_name:?}");
+    }
     joints[2].parent = Some(1);
     // Spine under LeftUpLeg is still depth-first (LeftUpLeg is open), so this is valid...
     assert!(Bvh::new(joints.clone(), 0.01, vec![]).is_ok());
