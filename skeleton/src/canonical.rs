@@ -148,9 +148,11 @@ pub fn symmetric_ratios(arms: f64, legs: f64, spine: f64) -> Ratios {
 }
 
 /// Direction of each canonical bone in a T-pose: the character faces +Z with Y up, so its
-/// left is +X. Legs point down, feet forward, the spine up, arms out. The two kinds of link
-/// (Hips to UpLeg, Spine1 to Arm) keep the slant of the CMU rest pose, so that hips stand
-/// above the knees and shoulders above the armpits as on a person.
+/// left is +X. Chains point along fixed axes: legs down, feet forward, spine and head up, arms
+/// out. The bones that leave a joint with several children (Hips to UpLeg and to Spine, Spine1
+/// to Neck and to Arm) keep their directions in the CMU rest pose of the reference body: one
+/// rotation of Hips or Spine1 cannot change the angles between siblings, so only these
+/// directions let IK reach a CMU pose exactly.
 fn tpose_direction(child: usize) -> Vector3<f64> {
     use joint::*;
     let side = if matches!(child, 1..=4 | 13..=16) {
@@ -159,15 +161,58 @@ fn tpose_direction(child: usize) -> Vector3<f64> {
         -1.0
     };
     let v = match child {
-        LEFT_UP_LEG | RIGHT_UP_LEG => Vector3::new(0.6 * side, -0.8, 0.0),
+        // CMU rest offsets of LeftUpLeg, RightUpLeg, LowerBack + Spine, Neck + Neck1,
+        // LeftArm, RightArm (rest.bvh, any unit).
+        LEFT_UP_LEG => Vector3::new(1.363060, -1.794630, 0.839290),
+        RIGHT_UP_LEG => Vector3::new(-1.305520, -1.794630, 0.839290),
+        SPINE => Vector3::new(0.028270, 2.035590, -0.193380),
+        NECK => Vector3::new(-0.054170, 1.746240, 0.172020),
+        LEFT_ARM => Vector3::new(3.362410, 1.200890, -0.311210),
+        RIGHT_ARM => Vector3::new(-3.136600, 1.374050, -0.404650),
         LEFT_LEG | LEFT_FOOT | RIGHT_LEG | RIGHT_FOOT => Vector3::new(0.0, -1.0, 0.0),
         LEFT_TOE | RIGHT_TOE => Vector3::new(0.0, 0.0, 1.0),
-        SPINE | SPINE1 | NECK | HEAD => Vector3::new(0.0, 1.0, 0.0),
-        LEFT_ARM | RIGHT_ARM => Vector3::new(0.94 * side, 0.34, 0.0),
+        SPINE1 | HEAD => Vector3::new(0.0, 1.0, 0.0),
         _ => Vector3::new(side, 0.0, 0.0),
     };
     v.normalize()
 }
+
+/// Joints of [`Body::skeleton`]: the 21 canonical joints and four zero-length helpers.
+pub const SKELETON_JOINT_COUNT: usize = 25;
+
+/// The index in [`Body::skeleton`] of each canonical joint.
+pub const SKELETON_INDEX: [usize; JOINT_COUNT] = [
+    0, 2, 3, 4, 5, 7, 8, 9, 10, 11, 12, 13, 14, 16, 17, 18, 19, 21, 22, 23, 24,
+];
+
+/// [`Body::skeleton`] in depth-first order: name, parent, canonical joint (None: a helper).
+const SKELETON_LAYOUT: [(&str, Option<usize>, Option<usize>); SKELETON_JOINT_COUNT] = [
+    ("Hips", None, Some(0)),
+    ("LHipJoint", Some(0), None),
+    ("LeftUpLeg", Some(1), Some(1)),
+    ("LeftLeg", Some(2), Some(2)),
+    ("LeftFoot", Some(3), Some(3)),
+    ("LeftToe", Some(4), Some(4)),
+    ("RHipJoint", Some(0), None),
+    ("RightUpLeg", Some(6), Some(5)),
+    ("RightLeg", Some(7), Some(6)),
+    ("RightFoot", Some(8), Some(7)),
+    ("RightToe", Some(9), Some(8)),
+    ("Spine", Some(0), Some(9)),
+    ("Spine1", Some(11), Some(10)),
+    ("Neck", Some(12), Some(11)),
+    ("Head", Some(13), Some(12)),
+    ("LeftShoulder", Some(12), None),
+    ("LeftArm", Some(15), Some(13)),
+    ("LeftForeArm", Some(16), Some(14)),
+    ("LeftHand", Some(17), Some(15)),
+    ("LeftHandEnd", Some(18), Some(16)),
+    ("RightShoulder", Some(12), None),
+    ("RightArm", Some(20), Some(17)),
+    ("RightForeArm", Some(21), Some(18)),
+    ("RightHand", Some(22), Some(19)),
+    ("RightHandEnd", Some(23), Some(20)),
+];
 
 /// A body of the canonical shape: the length of each of the 20 bones, indexed by the bone's
 /// child joint (entry 0, the root, is unused and zero). Lengths in centimetres.
@@ -178,7 +223,7 @@ pub struct Body {
 
 /// Bone lengths of the reference body (cm): the CMU rest pose of
 /// `cmu31/pfnn_holden/rest.bvh` through the `cmu` map, times 5.6444 cm per unit. Its hips
-/// stand 95.06 cm above the floor in the T-pose. A test recomputes these from the file.
+/// stand 94.47 cm above the floor in the T-pose. A test recomputes these from the file.
 const REFERENCE_LENGTHS: [f64; JOINT_COUNT] = [
     0.0,                // Hips
     13.573622682970747, // LeftUpLeg
@@ -276,14 +321,17 @@ impl Body {
         std::array::from_fn(|g| mine[g] / theirs[g])
     }
 
-    /// Height of the hips above the floor in the T-pose (toes and heels on the floor).
+    /// Height of the hips above the floor in the T-pose (the lowest heel or toe on the floor).
     pub fn hip_height(&self) -> f64 {
-        use joint::*;
-        let left =
-            self.lengths[LEFT_UP_LEG] * 0.8 + self.lengths[LEFT_LEG] + self.lengths[LEFT_FOOT];
-        let right =
-            self.lengths[RIGHT_UP_LEG] * 0.8 + self.lengths[RIGHT_LEG] + self.lengths[RIGHT_FOOT];
-        left.max(right)
+        let offsets = self.tpose_offsets();
+        let mut relative = [Vector3::zeros(); JOINT_COUNT];
+        for j in 1..JOINT_COUNT {
+            relative[j] = relative[PARENTS[j].expect("only Hips is a root")] + offsets[j];
+        }
+        -crate::contacts::CONTACT_JOINTS
+            .iter()
+            .map(|&j| relative[j].y)
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// Bone vectors of the T-pose, indexed by child joint (zero for the root).
@@ -309,17 +357,36 @@ impl Body {
         positions
     }
 
-    /// The body as a 21-joint skeleton in the T-pose (zero rotations give the T-pose), with
-    /// the standard channel layout, so that IK can pose it and the result can be written.
+    /// The body as a skeleton in the T-pose (zero rotations give the T-pose), with the
+    /// standard channel layout, so that IK can pose it and the result can be written.
+    ///
+    /// Besides the 21 canonical joints it has four helper joints of zero length, as the CMU
+    /// rig has: `LHipJoint` and `RHipJoint` under Hips, `LeftShoulder` and `RightShoulder`
+    /// under Spine1. Their rotations turn the hip and shoulder links on their own, as a pelvis
+    /// and clavicles do; without them one rotation of Hips (or Spine1) would fix the angles
+    /// between its three bones, and IK could not reach a real pose's 21 joints (CMU clips kept
+    /// 3 cm of residual). [`SKELETON_INDEX`] gives each canonical joint's index in it.
     pub fn skeleton(&self) -> Skeleton {
-        let mut offsets = self.tpose_offsets().to_vec();
-        offsets[0] = Vector3::new(0.0, self.hip_height(), 0.0);
+        let offsets = self.tpose_offsets();
+        let mut names = Vec::with_capacity(SKELETON_JOINT_COUNT);
+        let mut parents = Vec::with_capacity(SKELETON_JOINT_COUNT);
+        let mut skeleton_offsets = Vec::with_capacity(SKELETON_JOINT_COUNT);
+        for (index, &(name, parent, canonical)) in SKELETON_LAYOUT.iter().enumerate() {
+            debug_assert!(canonical.is_none_or(|c| SKELETON_INDEX[c] == index));
+            names.push(name.to_string());
+            parents.push(parent);
+            skeleton_offsets.push(match canonical {
+                Some(0) => Vector3::new(0.0, self.hip_height(), 0.0),
+                Some(c) => offsets[c],
+                None => Vector3::zeros(),
+            });
+        }
         Skeleton::new(
-            JOINT_NAMES.iter().map(|n| n.to_string()).collect(),
-            PARENTS.to_vec(),
-            offsets,
-            vec![None; JOINT_COUNT],
-            vec![Vec::<Channel>::new(); JOINT_COUNT],
+            names,
+            parents,
+            skeleton_offsets,
+            vec![None; SKELETON_JOINT_COUNT],
+            vec![Vec::<Channel>::new(); SKELETON_JOINT_COUNT],
         )
         .with_standard_layout()
     }

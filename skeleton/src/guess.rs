@@ -146,7 +146,7 @@ impl JointMap {
     /// virtual points in cm). Show the result
     /// to the user ([`JointMap::to_toml`]) so a wrong guess can be corrected in a file.
     pub fn guess(skeleton: &Skeleton) -> Result<JointMap, SkeletonError> {
-        for name in ["cmu", "cmu21", "bandai", "cmu-3dsmax"] {
+        for name in ["canonical", "cmu", "cmu21", "bandai", "cmu-3dsmax"] {
             let map = JointMap::builtin(name).expect("built-in");
             if map.resolve(skeleton, 1.0).is_ok() {
                 return Ok(map);

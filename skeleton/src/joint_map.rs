@@ -58,7 +58,8 @@ pub struct JointMap {
 }
 
 /// The built-in maps, as TOML in the format [`JointMap::from_toml`] reads.
-const BUILTIN: [(&str, &str); 4] = [
+const BUILTIN: [(&str, &str); 5] = [
+    ("canonical", include_str!("maps/canonical.toml")),
     ("cmu", include_str!("maps/cmu.toml")),
     ("cmu-3dsmax", include_str!("maps/cmu-3dsmax.toml")),
     ("cmu21", include_str!("maps/cmu21.toml")),
@@ -71,7 +72,8 @@ impl JointMap {
         BUILTIN.iter().map(|(name, _)| *name)
     }
 
-    /// A built-in map: `cmu`, `cmu-3dsmax`, `cmu21` or `bandai`.
+    /// A built-in map: `canonical` (this project's own output), `cmu`, `cmu-3dsmax`,
+    /// `cmu21` or `bandai`.
     pub fn builtin(name: &str) -> Option<JointMap> {
         BUILTIN.iter().find(|(n, _)| *n == name).map(|(n, text)| {
             JointMap::from_toml(text, &format!("built-in {n}")).expect("built-in maps are valid")

@@ -62,8 +62,8 @@ mod skeleton;
 pub mod strategies;
 
 pub use canonical::{
-    Body, BoneGroup, JOINT_COUNT, JOINT_NAMES, PARENTS, Ratios, canonical_index, joint,
-    symmetric_ratios,
+    Body, BoneGroup, JOINT_COUNT, JOINT_NAMES, PARENTS, Ratios, SKELETON_INDEX,
+    SKELETON_JOINT_COUNT, canonical_index, joint, symmetric_ratios,
 };
 pub use contacts::{
     CONTACT_HEIGHT_CM, CONTACT_JOINTS, CONTACT_NAMES, CONTACT_STEP_CM, floor_height, foot_contacts,

@@ -95,7 +95,7 @@ proptest! {
         // The body's skeleton in its zero pose is the same T-pose.
         let rest = body.skeleton().rest_positions();
         for j in 0..JOINT_COUNT {
-            prop_assert!((rest[j] - tpose[j]).norm() < 1e-9);
+            prop_assert!((rest[SKELETON_INDEX[j]] - tpose[j]).norm() < 1e-9);
         }
     }
 
@@ -105,7 +105,7 @@ proptest! {
         speed in 0.0..3.0f64,
         turn in -0.02..0.02f64,
         start_facing in -3.1..3.1f64,
-        sway in prop::collection::vec(strategies::rotation(25.0), 21),
+        sway in prop::collection::vec(strategies::rotation(25.0), SKELETON_JOINT_COUNT),
         frames in 2usize..240,
     ) {
         let positions = synthetic_walk(&body, frames, speed, turn, start_facing, &sway);
@@ -179,7 +179,7 @@ fn synthetic_walk(
         let mut translations = skeleton.offsets().to_vec();
         translations[0] = root;
         let (positions, _) = skeleton.forward_kinematics(&translations, &rotations);
-        out.push(std::array::from_fn(|j| positions[j]));
+        out.push(std::array::from_fn(|j| positions[SKELETON_INDEX[j]]));
         root += heading * Vector3::new(0.0, 0.0, speed);
     }
     out

@@ -150,7 +150,12 @@ fn the_reference_body_is_the_cmu_rest_pose() {
             reference.length(child)
         );
     }
-    assert!((reference.hip_height() - 95.06).abs() < 0.01);
+    // SPEC.md: an adult whose hips stand about 95 cm high.
+    assert!(
+        (90.0..97.0).contains(&reference.hip_height()),
+        "{}",
+        reference.hip_height()
+    );
 }
 
 #[test]
