@@ -12,7 +12,7 @@ use mocap_skeleton::{
 use serde_json::json;
 
 use crate::clip::{Clip, MapOrigin};
-use crate::output::write_output;
+use crate::output::{print_result, write_output};
 
 /// Arguments of `inspect`.
 #[derive(Debug, clap::Args)]
@@ -50,14 +50,16 @@ pub(crate) fn run(args: &InspectArgs) -> anyhow::Result<ExitCode> {
         );
     }
     let report = Report::new(&clip);
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&report.json(&clip))?);
+    let mut out = if args.json {
+        serde_json::to_string_pretty(&report.json(&clip))? + "\n"
     } else {
-        print!("{}", report.text(&clip));
-    }
+        report.text(&clip)
+    };
     if args.print_map {
-        println!("\n{}", clip.map.to_toml());
+        out.push('\n');
+        out.push_str(&clip.map.to_toml());
     }
+    print_result(&out)?;
     Ok(ExitCode::SUCCESS)
 }
 

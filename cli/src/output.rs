@@ -13,3 +13,17 @@ pub(crate) fn write_output(path: &Path, bytes: &[u8], force: bool) -> anyhow::Re
     mocap_io::write_atomically(path, bytes)
         .with_context(|| format!("cannot write {}", path.display()))
 }
+
+/// Prints a command's result to stdout. A reader that stops early (`cli inspect ... | head`)
+/// closes the pipe; that ends the output quietly instead of failing the command.
+pub(crate) fn print_result(text: &str) -> anyhow::Result<()> {
+    use std::io::Write as _;
+    let mut stdout = std::io::stdout().lock();
+    match stdout
+        .write_all(text.as_bytes())
+        .and_then(|()| stdout.flush())
+    {
+        Err(error) if error.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => other.context("cannot write to stdout"),
+    }
+}

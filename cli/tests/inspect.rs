@@ -287,10 +287,16 @@ Frame Time: 0.0333333
 ";
 
 fn mixamo_file(dir: &Path) -> PathBuf {
+    mixamo_file_of(dir, 2)
+}
+
+/// The Mixamo-like rig standing still for `frames` frames.
+fn mixamo_file_of(dir: &Path, frames: usize) -> PathBuf {
     let channels = 6 + 3 * 21;
-    let frame = vec!["0"; channels].join(" ");
+    let frame = vec!["0"; channels].join(" ") + "\n";
     let path = dir.join("mixamo.bvh");
-    std::fs::write(&path, format!("{MIXAMO_LIKE}{frame}\n{frame}\n")).unwrap();
+    let header = MIXAMO_LIKE.replace("Frames: 2", &format!("Frames: {frames}"));
+    std::fs::write(&path, header + &frame.repeat(frames)).unwrap();
     path
 }
 
@@ -386,5 +392,31 @@ fn bad_input_gives_a_clear_error_and_exit_code() {
     // Usage errors exit with 2.
     assert_eq!(cli(&["inspect"]).status.code(), Some(2));
     assert_eq!(cli(&["no-such-command"]).status.code(), Some(2));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_reader_that_stops_early_is_no_failure() {
+    use std::io::{BufRead, BufReader};
+    let dir = scratch_dir("pipe");
+    // 10,000 frames at 30 fps give 80 kB of contact flags, more than a pipe holds, so the
+    // writer meets the closed pipe.
+    let path = mixamo_file_of(&dir, 10_000);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_cli"))
+        .args(["inspect", path.to_str().unwrap(), "--json"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    // The reader is dropped here, closing the pipe after one line, as `| head -1` does.
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(first.trim(), "{");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(out.status.success(), "{stderr}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
