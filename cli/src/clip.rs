@@ -63,7 +63,7 @@ impl Clip {
         let unit = map.unit_for(&file_skeleton);
         let motion = Motion::from_bvh(&bvh, unit).with_context(|| path.display().to_string())?;
         let resolved = map
-            .resolve(motion.skeleton(), unit)
+            .resolve(motion.skeleton())
             .with_context(|| path.display().to_string())?;
         Ok(Clip {
             path: path.to_path_buf(),

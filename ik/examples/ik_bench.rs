@@ -49,7 +49,7 @@ fn main() {
             .expect("valid motion")
             .resample(60.0);
         let positions = map
-            .resolve(motion.skeleton(), unit)
+            .resolve(motion.skeleton())
             .expect("fits")
             .motion_positions(&motion);
         let skeleton = Body::measure_median(&positions).skeleton();

@@ -22,7 +22,7 @@ fn follow(path: &std::path::Path, frames: usize) -> Outcome {
     let unit = map.unit_for(&file_skeleton);
     let motion = Motion::from_bvh(&bvh, unit).unwrap().resample(60.0);
     let positions = map
-        .resolve(motion.skeleton(), unit)
+        .resolve(motion.skeleton())
         .unwrap()
         .motion_positions(&motion);
     let positions = &positions[..frames.min(positions.len())];

@@ -19,7 +19,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let map = JointMap::guess(&file_skeleton)?;
     let unit = map.unit_for(&file_skeleton);
     let motion = Motion::from_bvh(&bvh, unit)?.resample(60.0);
-    let resolved = map.resolve(motion.skeleton(), unit)?;
+    let resolved = map.resolve(motion.skeleton())?;
     let positions = resolved.motion_positions(&motion);
     println!(
         "{path}: map {}, {unit} cm per unit, {} frames at 60 fps",

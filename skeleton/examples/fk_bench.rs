@@ -57,7 +57,7 @@ fn main() {
         seconds / (frames * n) as f64 * 1e9
     );
 
-    let resolved = map.resolve(skeleton, unit).expect("map fits");
+    let resolved = map.resolve(skeleton).expect("map fits");
     let mut canonical = Vec::new();
     let seconds =
         best_of_five(|| canonical = std::hint::black_box(resolved.motion_positions(&motion)));

@@ -148,7 +148,7 @@ impl JointMap {
     pub fn guess(skeleton: &Skeleton) -> Result<JointMap, SkeletonError> {
         for name in ["canonical", "cmu", "cmu21", "bandai", "cmu-3dsmax"] {
             let map = JointMap::builtin(name).expect("built-in");
-            if map.resolve(skeleton, 1.0).is_ok() {
+            if map.resolve(skeleton).is_ok() {
                 return Ok(map);
             }
         }

@@ -183,22 +183,15 @@ impl JointMap {
         out
     }
 
-    /// Places every canonical joint on `skeleton`, whose lengths are `skeleton_unit`
-    /// centimetres each (the map's unit for a motion read in cm; 1 for a skeleton read in
-    /// file units, where virtual points then count file units as cm). Fails with every joint
-    /// that found no source, what was tried and the closest names in the skeleton.
-    pub fn resolve(
-        &self,
-        skeleton: &Skeleton,
-        skeleton_unit: f64,
-    ) -> Result<ResolvedMap, SkeletonError> {
+    /// Places every canonical joint on `skeleton`, a rig in centimetres (as
+    /// [`Motion::from_bvh`] gives it with the map's unit; virtual points are in cm). Fails
+    /// with every joint that found no source, what was tried and the closest names in the
+    /// skeleton.
+    pub fn resolve(&self, skeleton: &Skeleton) -> Result<ResolvedMap, SkeletonError> {
         let mut points = Vec::with_capacity(JOINT_COUNT);
         let mut missing = Vec::new();
         for (index, candidates) in self.points.iter().enumerate() {
-            match candidates
-                .iter()
-                .find_map(|c| locate(c, skeleton, skeleton_unit))
-            {
+            match candidates.iter().find_map(|c| locate(c, skeleton)) {
                 Some(found) => points.push(found),
                 None => {
                     missing.push(MissingJoint {
@@ -294,7 +287,7 @@ fn point_to_toml(point: &SourcePoint) -> String {
 }
 
 /// Where a source point is on a skeleton, if it has it.
-fn locate(point: &SourcePoint, skeleton: &Skeleton, unit: f64) -> Option<MappedPoint> {
+fn locate(point: &SourcePoint, skeleton: &Skeleton) -> Option<MappedPoint> {
     let (joint, offset) = match point {
         SourcePoint::Joint(name) => (skeleton.index_of(name)?, Vector3::zeros()),
         SourcePoint::EndSite(name) => {
@@ -302,7 +295,7 @@ fn locate(point: &SourcePoint, skeleton: &Skeleton, unit: f64) -> Option<MappedP
             (joint, skeleton.end_sites()[joint]?)
         }
         SourcePoint::Virtual { joint, offset } => {
-            (skeleton.index_of(joint)?, Vector3::from(*offset) / unit)
+            (skeleton.index_of(joint)?, Vector3::from(*offset))
         }
     };
     Some(MappedPoint {
@@ -462,7 +455,8 @@ impl ResolvedMap {
 /// adult's 85 cm: the nearest of cm, m, mm, inches and CMU units (5.6444 cm).
 pub fn estimate_unit(map: &JointMap, skeleton_in_file_units: &Skeleton) -> f64 {
     const CANDIDATES: [f64; 5] = [1.0, 100.0, 0.1, 2.54, 5.6444];
-    let Ok(resolved) = map.resolve(skeleton_in_file_units, 1.0) else {
+    // Only joints' positions are used, so the file's units do not matter here.
+    let Ok(resolved) = map.resolve(skeleton_in_file_units) else {
         return 1.0;
     };
     let rest = skeleton_in_file_units.rest_positions();

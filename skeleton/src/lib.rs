@@ -33,7 +33,7 @@
 //!
 //! let clip = Motion::from_bvh(&Bvh::parse(&text)?, 1.0)?;
 //! let map = JointMap::guess(clip.skeleton())?;
-//! let positions = map.resolve(clip.skeleton(), 1.0)?.motion_positions(&clip);
+//! let positions = map.resolve(clip.skeleton())?.motion_positions(&clip);
 //! // Bone lengths are the body's.
 //! let left_shin = (positions[0][3] - positions[0][2]).norm();
 //! assert!((left_shin - body.length(3)).abs() < 1e-9);

@@ -36,7 +36,7 @@ fn load(path: &Path) -> Loaded {
     assert_eq!(map.name, expected_map(path), "{}", path.display());
     let unit = map.unit_for(&file_skeleton);
     let motion = Motion::from_bvh(&bvh, unit).unwrap().resample(60.0);
-    let resolved = map.resolve(motion.skeleton(), unit).unwrap();
+    let resolved = map.resolve(motion.skeleton()).unwrap();
     let positions = resolved.motion_positions(&motion);
     Loaded {
         motion,
@@ -72,6 +72,19 @@ fn every_clip_maps_keeps_bones_and_round_trips_features() {
             "{}: hips at {mean_hips} cm",
             path.display()
         );
+
+        // Every bone has a person's size in cm, whatever the file's unit (a unit applied twice,
+        // or not at all, to a virtual point would show here).
+        let body = Body::measure_median(&positions);
+        for child in 1..JOINT_COUNT {
+            let length = body.length(child);
+            assert!(
+                (2.0..70.0).contains(&length),
+                "{}: bone to {} is {length} cm",
+                path.display(),
+                JOINT_NAMES[child]
+            );
+        }
 
         // Bones the rig holds rigid keep their length over the clip.
         for child in 1..JOINT_COUNT {
@@ -224,7 +237,7 @@ fn every_bandai_clip_maps_and_keeps_its_bones() {
     for path in &files {
         let bvh = Bvh::read_file(path).unwrap();
         let motion = Motion::from_bvh(&bvh, 1.0).unwrap();
-        let resolved = map.resolve(motion.skeleton(), 1.0).unwrap();
+        let resolved = map.resolve(motion.skeleton()).unwrap();
         // Every 10th frame keeps the test quick in debug builds; all bones that the rig
         // holds rigid must agree with the first frame.
         let positions = resolved.motion_positions(&motion);
