@@ -1,5 +1,43 @@
-//! Training data for motion retargeting (not built yet).
+//! Training data for motion retargeting: the paper's Section 2 on real clips.
 //!
-//! This crate will normalize clips to the reference body (Procrustes scale, then IK), augment
-//! them to 27 bodies by bone ratios (the IK baseline retargeter), cut 240-frame windows of the
-//! 69-value features, and write `.npy` datasets with their statistics and a manifest.
+//! - [`normalize`]: a clip (canonical joint positions at 60 fps, cm) onto the reference body:
+//!   weighted Procrustes between the T-poses gives the scale alpha, then IK fits the reference
+//!   body to the alpha-scaled positions, all 21 joints, warm-started frame by frame.
+//! - [`augment`]: the normalized motion on the reference body scaled by five bone ratios,
+//!   rotations copied, root scaled by the leg ratio, leg IK keeping contact feet planted and
+//!   above the floor. [`retarget_baseline`] chains both for any rig: the baseline retargeter.
+//!
+//! Units: centimetres, Y up, floor at y = 0, 60 fps.
+//!
+//! ```
+//! use mocap_dataset::retarget_baseline;
+//! use mocap_skeleton::{Body, JointMap, Motion, symmetric_ratios, nalgebra::UnitQuaternion};
+//!
+//! // A second of the reference body standing in its T-pose, as a clip of any rig would come.
+//! let skeleton = Body::reference().skeleton();
+//! let frames = 60;
+//! let translations = (0..frames).flat_map(|_| skeleton.offsets().to_vec()).collect();
+//! let rotations = vec![UnitQuaternion::identity(); frames * skeleton.len()];
+//! let clip = Motion::new(skeleton.clone(), 60.0, translations, rotations);
+//!
+//! let map = JointMap::guess(clip.skeleton())?;
+//! let long_legs = symmetric_ratios(1.0, 1.3, 1.0);
+//! let result = retarget_baseline(&clip, &map, &long_legs)?;
+//! // The target body's legs are 1.3 times the reference's, and its hips stand higher.
+//! let body = &result.retargeted.body;
+//! assert!((body.length(2) / Body::reference().length(2) - 1.3).abs() < 1e-12);
+//! assert!(result.retargeted.positions[0][0].y > result.normalized.positions[0][0].y);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+#![warn(missing_docs)]
+
+mod augment;
+mod error;
+mod normalize;
+
+pub use augment::{
+    Augmented, Baseline, CONTACT_BLEND_FRAMES, REPLANT_DISTANCE_CM, augment, leg_ik,
+    retarget_baseline,
+};
+pub use error::DatasetError;
+pub use normalize::{Normalized, canonical_positions, fit_body, fitting_ik, normalize};

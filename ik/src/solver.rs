@@ -17,6 +17,9 @@ pub struct Target {
     pub position: Vector3<f64>,
     /// How much this target counts (>= 0).
     pub weight: f64,
+    /// Which world axes count, each 0 or 1: `(1, 1, 1)` for a point, `(1, 0, 1)` to hold a
+    /// point only horizontally (a planted foot may still roll), `(0, 1, 0)` to set a height.
+    pub axes: Vector3<f64>,
 }
 
 impl Target {
@@ -27,6 +30,19 @@ impl Target {
             offset: Vector3::zeros(),
             position,
             weight,
+            axes: Vector3::new(1.0, 1.0, 1.0),
+        }
+    }
+
+    /// The same target counting only the given world axes.
+    pub fn on_axes(self, x: bool, y: bool, z: bool) -> Target {
+        Target {
+            axes: Vector3::new(
+                f64::from(u8::from(x)),
+                f64::from(u8::from(y)),
+                f64::from(u8::from(z)),
+            ),
+            ..self
         }
     }
 }
@@ -313,7 +329,7 @@ impl IkSolver {
         let mut max_error: f64 = 0.0;
         for target in targets {
             let point = self.positions[target.joint] + self.world[target.joint] * target.offset;
-            let distance = (target.position - point).norm();
+            let distance = (target.position - point).component_mul(&target.axes).norm();
             cost += target.weight * distance * distance;
             max_error = max_error.max(distance);
         }
@@ -343,7 +359,8 @@ impl IkSolver {
             if let Some(column) = root_column {
                 self.blocks.push((column, Matrix3::identity()));
             }
-            let w = target.weight;
+            // W = weight x diag(axes): axes that do not count contribute nothing.
+            let w = Matrix3::from_diagonal(&(target.axes * target.weight));
             // Blocks run from the target's joint up to the root, so their columns increase:
             // block i with an earlier block j fills the lower triangle at (i, j). Only the
             // lower triangle is kept (Cholesky reads nothing else).
