@@ -66,6 +66,7 @@ fn main() {
             let seconds = start.elapsed().as_secs_f64();
             let mut slide: f64 = 0.0;
             let mut horizontal: f64 = 0.0;
+            let (mut steps, mut over) = (0usize, 0usize);
             let mut depth: f64 = 0.0;
             for t in 0..result.positions.len() {
                 for (k, &j) in CONTACT_JOINTS.iter().enumerate() {
@@ -74,6 +75,8 @@ fn main() {
                         let step = result.positions[t + 1][j] - result.positions[t][j];
                         slide = slide.max(step.norm());
                         horizontal = horizontal.max(step.x.hypot(step.z));
+                        steps += 1;
+                        over += usize::from(step.x.hypot(step.z) > 0.5);
                     }
                 }
             }
@@ -89,7 +92,7 @@ fn main() {
                 .map(|(a, b)| (a[12] - b[12]).norm())
                 .fold(0.0, f64::max);
             println!(
-                "  ratios {:?}: contact feet move up to {horizontal:.3} cm/frame horizontally ({slide:.3} in 3D), deepest foot {depth:.4} cm under the floor, leg IK on {} frames ({} converged), head moved up to {upper:.2} cm from the normalized; {:.1} us a frame",
+                "  ratios {:?}: contact feet move up to {horizontal:.3} cm/frame horizontally ({slide:.3} in 3D; {over} of {steps} contact steps over 0.5 cm), deepest foot {depth:.4} cm under the floor, leg IK on {} frames ({} converged), head moved up to {upper:.2} cm from the normalized; {:.1} us a frame",
                 [ratios[0], ratios[2], ratios[4]],
                 result.leg_reports.len(),
                 converged,

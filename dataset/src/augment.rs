@@ -88,7 +88,13 @@ fn plants(positions: &[Positions], contacts: &[[bool; 4]]) -> Vec<[(f64, Vector3
                 } else {
                     (0, held[t - start])
                 };
-                let weight = 1.0 - distance as f64 / (CONTACT_BLEND_FRAMES + 1) as f64;
+                let mut weight = 1.0 - distance as f64 / (CONTACT_BLEND_FRAMES + 1) as f64;
+                // A blend reaches out only as far as a foot moves in a few frames: a clip
+                // that cuts to another pose must not drag a foot across the cut.
+                let (free, held) = (positions[t][j], at);
+                if distance > 0 && (free.x - held.x).hypot(free.z - held.z) > BLEND_REACH_CM {
+                    weight = 0.0;
+                }
                 // The nearest run wins where two blends overlap.
                 if weight > slot[k].0 {
                     slot[k] = (weight, at);
@@ -98,6 +104,9 @@ fn plants(positions: &[Positions], contacts: &[[bool; 4]]) -> Vec<[(f64, Vector3
     }
     out
 }
+
+/// How far (cm, horizontally) a blend may pull a point towards where a contact holds it.
+const BLEND_REACH_CM: f64 = 20.0;
 
 /// A contact point that drifts further than this (cm, horizontally) within one run is planted
 /// anew: Holden's rule calls a foot in contact while it creeps up to 1.26 cm a frame, and over
@@ -156,9 +165,6 @@ fn frame_targets(
             let goal = free[k].lerp(&planted, w);
             moves |= (goal.x - free[k].x).hypot(goal.z - free[k].z) > 1e-9;
             list.push(Target::joint(joint, goal, 1.0).on_axes(true, false, true));
-            // Its height follows the copied motion, lightly, so that the leg does not swing
-            // through the freedom the horizontal hold leaves.
-            list.push(Target::joint(joint, free[k], 0.05).on_axes(false, true, false));
         }
         if free[k].y < 0.0 {
             moves = true;
@@ -174,9 +180,10 @@ fn floor_target(joint: usize, at: Vector3<f64>) -> Target {
 }
 
 /// The normalized motion on the reference body scaled by `ratios` (the paper's augmentation,
-/// and the baseline retargeter): local rotations copied, the root's height and horizontal
-/// travel scaled by the leg ratio (the mean of the two), then leg IK so that heels and toes in
-/// contact (`contacts`, of the normalized motion) stay planted and none goes under the floor.
+/// and the baseline retargeter): local rotations copied, the root's horizontal travel scaled
+/// by the leg ratio (the mean of the two) and its height by the ratio of T-pose hip heights,
+/// then leg IK so that heels and toes in contact (`contacts`, of the normalized motion) stay
+/// planted and none goes under the floor.
 pub fn augment(
     normalized: &Motion,
     contacts: &[[bool; 4]],
@@ -192,12 +199,17 @@ pub fn augment(
         "the normalized motion must be of a body's skeleton"
     );
     let legs = 0.5 * (ratios[BoneGroup::LeftLeg as usize] + ratios[BoneGroup::RightLeg as usize]);
+    // Horizontal travel scales with the legs (SPEC.md). The height scales with the hips'
+    // height in the T-pose, which also counts the hip links the spine ratio scales: by the
+    // leg ratio alone, long legs under a short spine stood their feet 10 cm over the floor.
+    let height = body.hip_height() / reference.hip_height();
     let frames = normalized.frame_count();
     let mut translations = Vec::with_capacity(frames * skeleton.len());
     let mut rotations = Vec::with_capacity(frames * skeleton.len());
     for f in 0..frames {
         let mut t = skeleton.offsets().to_vec();
-        t[0] = normalized.translations(f)[0] * legs;
+        let root = normalized.translations(f)[0];
+        t[0] = Vector3::new(root.x * legs, root.y * height, root.z * legs);
         translations.extend(t);
         rotations.extend_from_slice(normalized.rotations(f));
     }
@@ -226,16 +238,23 @@ pub fn augment(
         let mut t = motion.translations(f).to_vec();
         let mut r = motion.rotations(f).to_vec();
         let mut report = solver.solve(&mut t, &mut r, &list);
-        // Planting one point can swing another under the floor: lift those and solve again.
-        let (after, _) = skeleton.forward_kinematics(&t, &r);
-        let before = list.len();
-        for &j in &CONTACT_JOINTS {
-            let joint = SKELETON_INDEX[j];
-            if after[joint].y < -1e-6 && !list.iter().any(|t| t.joint == joint && t.axes.y > 0.0) {
-                list.push(floor_target(joint, after[joint]));
+        // Planting one point can swing another under the floor: lift those and solve again
+        // (a lifted point can lower another, so a few rounds).
+        for _ in 0..3 {
+            let (after, _) = skeleton.forward_kinematics(&t, &r);
+            let mut lifted = false;
+            for &j in &CONTACT_JOINTS {
+                let joint = SKELETON_INDEX[j];
+                if after[joint].y < -1e-6 {
+                    // The floor replaces whatever held the point's height.
+                    list.retain(|t| !(t.joint == joint && t.axes.y > 0.0));
+                    list.push(floor_target(joint, after[joint]));
+                    lifted = true;
+                }
             }
-        }
-        if list.len() > before {
+            if !lifted {
+                break;
+            }
             report = solver.solve(&mut t, &mut r, &list);
         }
         motion.rotations_mut(f).copy_from_slice(&r);
