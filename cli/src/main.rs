@@ -7,6 +7,8 @@
 mod clip;
 mod inspect;
 mod output;
+mod prepare;
+mod sheet;
 
 use std::process::ExitCode;
 
@@ -24,12 +26,15 @@ struct Cli {
 enum Command {
     /// Show a clip: skeleton, frame rate, duration, joint map, foot contacts.
     Inspect(inspect::InspectArgs),
+    /// Make a training dataset: normalize clips, retarget them to 27 bodies, cut windows.
+    Prepare(prepare::PrepareArgs),
 }
 
 fn run() -> anyhow::Result<ExitCode> {
     let cli = Cli::parse();
     match cli.command {
         Command::Inspect(args) => inspect::run(&args),
+        Command::Prepare(args) => prepare::run(&args),
     }
 }
 

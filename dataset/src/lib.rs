@@ -6,6 +6,8 @@
 //! - [`augment`]: the normalized motion on the reference body scaled by five bone ratios,
 //!   rotations copied, root scaled by the leg ratio, leg IK keeping contact feet planted and
 //!   above the floor. [`retarget_baseline`] chains both for any rig: the baseline retargeter.
+//! - [`prepare_clip`] and [`DatasetWriter`]: windows of the 69 features (X source, Y per body,
+//!   Z ratios, F contacts) written as `.npy` files with their statistics and a manifest.
 //!
 //! Units: centimetres, Y up, floor at y = 0, 60 fps.
 //!
@@ -34,6 +36,8 @@
 mod augment;
 mod error;
 mod normalize;
+pub mod npy;
+mod prepare;
 
 pub use augment::{
     Augmented, Baseline, CONTACT_BLEND_FRAMES, REPLANT_DISTANCE_CM, augment, leg_ik,
@@ -41,3 +45,7 @@ pub use augment::{
 };
 pub use error::DatasetError;
 pub use normalize::{Normalized, canonical_positions, fit_body, fitting_ik, normalize};
+pub use prepare::{
+    ClipWindows, DatasetConfig, DatasetSummary, DatasetWriter, IkSummary, is_validation,
+    prepare_clip, training_ratios,
+};

@@ -1,0 +1,242 @@
+//! `prepare`: clips to a training dataset (the paper's Section 2).
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use mocap_dataset::{ClipWindows, DatasetConfig, DatasetWriter, IkSummary, prepare_clip};
+use mocap_io::Bvh;
+use mocap_skeleton::{JointMap, Motion, Skeleton};
+use rayon::prelude::*;
+use serde_json::json;
+
+use crate::clip::choose_map;
+use crate::output::print_result;
+
+/// Arguments of `prepare`.
+#[derive(Debug, clap::Args)]
+pub(crate) struct PrepareArgs {
+    /// BVH files, or folders searched for `.bvh` files.
+    #[arg(required = true)]
+    inputs: Vec<PathBuf>,
+    /// Joint map of the clips: a built-in name (cmu, cmu-3dsmax, cmu21, bandai), a TOML
+    /// file, or `guess` (per clip).
+    #[arg(long, default_value = "guess")]
+    map: String,
+    /// The dataset folder to write (under target/ or a folder of yours).
+    #[arg(long)]
+    out: PathBuf,
+    /// Frames per window, at 60 fps.
+    #[arg(long, default_value_t = 240)]
+    window: usize,
+    /// Frames between window starts.
+    #[arg(long, default_value_t = 120)]
+    stride: usize,
+    /// Share of clips held out for validation.
+    #[arg(long, default_value_t = 0.1)]
+    validation: f64,
+    /// Seed of the training / validation split.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Also draw one window (source and three bodies) as a PNG contact sheet.
+    #[arg(long, value_name = "PNG")]
+    contact_sheet: Option<PathBuf>,
+    /// Replace the output if it exists.
+    #[arg(long)]
+    force: bool,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Every `.bvh` below the inputs, sorted and without repeats, so a rerun sees the same list.
+fn collect_clips(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for input in inputs {
+        if input.is_dir() {
+            let mut pending = vec![input.clone()];
+            while let Some(dir) = pending.pop() {
+                let entries = std::fs::read_dir(&dir)
+                    .with_context(|| format!("cannot list {}", dir.display()))?;
+                for entry in entries {
+                    let path = entry
+                        .with_context(|| format!("cannot list {}", dir.display()))?
+                        .path();
+                    if path.is_dir() {
+                        pending.push(path);
+                    } else if path
+                        .extension()
+                        .is_some_and(|e| e.eq_ignore_ascii_case("bvh"))
+                    {
+                        out.push(path);
+                    }
+                }
+            }
+        } else if input.exists() {
+            out.push(input.clone());
+        } else {
+            bail!("{}: no such file or folder", input.display());
+        }
+    }
+    out.sort();
+    out.dedup();
+    Ok(out)
+}
+
+fn load_and_prepare(
+    path: &Path,
+    map: &str,
+    config: &DatasetConfig,
+) -> anyhow::Result<(String, ClipWindows)> {
+    let bvh = Bvh::read_file(path)?;
+    let file_skeleton = Skeleton::from_bvh(&bvh, 1.0)?;
+    let (map, _) = choose_map(map, &file_skeleton)?;
+    let unit = map.unit_for(&file_skeleton);
+    let motion = Motion::from_bvh(&bvh, unit)?;
+    let windows = prepare_clip(&motion, &map, config)?;
+    Ok((map.name, windows))
+}
+
+pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
+    if args.out.exists() && !args.force {
+        bail!("{} exists; pass --force to replace it", args.out.display());
+    }
+    if !(args.window > 0 && args.stride > 0) {
+        bail!("--window and --stride must be positive");
+    }
+    if !(0.0..=1.0).contains(&args.validation) {
+        bail!("--validation must be between 0 and 1");
+    }
+    // A map named on the command line must exist before hours of work start.
+    if args.map != "guess"
+        && JointMap::builtin(&args.map).is_none()
+        && !Path::new(&args.map).exists()
+    {
+        bail!("--map {}: no such built-in map or file", args.map);
+    }
+    let clips = collect_clips(&args.inputs)?;
+    if clips.is_empty() {
+        bail!("no .bvh files in {:?}", args.inputs);
+    }
+    let config = DatasetConfig {
+        window: args.window,
+        stride: args.stride,
+        validation_fraction: args.validation,
+        seed: args.seed,
+        ..DatasetConfig::paper()
+    };
+    if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent)
+            .with_context(|| format!("cannot create {}", parent.display()))?;
+    }
+    let mut writer = DatasetWriter::create(&args.out, &config)?;
+    let bar = ProgressBar::new(clips.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] {pos}/{len} clips, {msg} ({per_sec}, eta {eta})",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    let start = Instant::now();
+    let mut skipped: Vec<(String, String)> = Vec::new();
+    let mut maps: Vec<String> = Vec::new();
+    let (mut normalization, mut legs) = (IkSummary::default(), IkSummary::default());
+    let mut first_window: Option<(String, ClipWindows)> = None;
+    let mut rows = 0usize;
+    // Clips are prepared in parallel a chunk at a time and written in order, so memory stays
+    // bounded and the output does not depend on scheduling.
+    let chunk = 4 * rayon::current_num_threads().max(1);
+    for group in clips.chunks(chunk) {
+        let results: Vec<anyhow::Result<(String, ClipWindows)>> = group
+            .par_iter()
+            .map(|path| load_and_prepare(path, &args.map, &config))
+            .collect();
+        for (path, result) in group.iter().zip(results) {
+            let name = path.display().to_string();
+            match result {
+                Ok((map, windows)) => {
+                    writer.add(&name, &windows)?;
+                    rows += windows.starts.len() * windows.ratios.len();
+                    normalization.merge(&windows.normalization);
+                    legs.merge(&windows.legs);
+                    if !maps.contains(&map) {
+                        maps.push(map);
+                    }
+                    if first_window.is_none() && args.contact_sheet.is_some() {
+                        first_window = Some((name, windows));
+                    }
+                }
+                Err(error) => skipped.push((name, format!("{error:#}"))),
+            }
+            bar.inc(1);
+        }
+        bar.set_message(format!("{rows} rows, {} skipped", skipped.len()));
+    }
+    bar.finish_and_clear();
+    let summary = writer.finish(json!({
+        "inputs": args.inputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+        "map": args.map,
+        "maps_used": maps,
+        "skipped": skipped.iter().map(|(p, e)| json!({"clip": p, "why": e})).collect::<Vec<_>>(),
+    }))?;
+    let seconds = start.elapsed().as_secs_f64();
+    if let (Some(sheet), Some((name, windows))) = (&args.contact_sheet, &first_window) {
+        crate::sheet::write_contact_sheet(sheet, name, windows, args.force)?;
+        eprintln!("wrote {}", sheet.display());
+    }
+    let rate = |s: &IkSummary| {
+        if s.solves == 0 {
+            1.0
+        } else {
+            s.converged as f64 / s.solves as f64
+        }
+    };
+    let report = json!({
+        "out": summary.folder.display().to_string(),
+        "clips_read": clips.len(),
+        "clips_written": summary.clips,
+        "clips_skipped": skipped.iter().map(|(p, e)| json!({"clip": p, "why": e})).collect::<Vec<_>>(),
+        "rows": summary.rows,
+        "validation_rows": summary.validation_rows,
+        "normalization_ik": {"solves": normalization.solves, "converged": rate(&normalization), "worst_cm": normalization.worst},
+        "leg_ik": {"solves": legs.solves, "converged": rate(&legs), "worst_cm": legs.worst},
+        "seconds": seconds,
+    });
+    let text = if args.json {
+        serde_json::to_string_pretty(&report)? + "\n"
+    } else {
+        let mut out = format!(
+            "{}: {} rows (windows x {} bodies) from {} of {} clips, {} rows for validation, in {seconds:.1} s\n",
+            summary.folder.display(),
+            summary.rows,
+            config.ratios.len(),
+            summary.clips,
+            clips.len(),
+            summary.validation_rows
+        );
+        out.push_str(&format!(
+            "  normalization IK: {} frames, {:.1}% converged to 1e-3 cm, worst joint {:.3} cm off\n",
+            normalization.solves,
+            100.0 * rate(&normalization),
+            normalization.worst
+        ));
+        out.push_str(&format!(
+            "  leg IK: {} frames, {:.1}% converged, worst point {:.3} cm off\n",
+            legs.solves,
+            100.0 * rate(&legs),
+            legs.worst
+        ));
+        if !skipped.is_empty() {
+            out.push_str(&format!("  skipped {} clips:\n", skipped.len()));
+            for (path, why) in &skipped {
+                out.push_str(&format!("    {path}: {why}\n"));
+            }
+        }
+        out
+    };
+    print_result(&text)?;
+    Ok(ExitCode::SUCCESS)
+}

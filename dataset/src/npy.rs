@@ -1,0 +1,239 @@
+//! NumPy `.npy` files (format 1.0), written as a stream: the header is rewritten with the
+//! final row count when the file is finished, so no array needs to fit in memory.
+
+use std::fs::File;
+use std::io::{BufWriter, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+
+use crate::DatasetError;
+
+/// Bytes reserved for the magic, the version, the header length and the header text; the text
+/// is padded with spaces to fill it, as the format allows.
+const HEADER_BYTES: usize = 128;
+
+/// The element types written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Dtype {
+    /// Little-endian 32-bit float (`<f4`).
+    F32,
+    /// Unsigned byte (`|u1`).
+    U8,
+}
+
+impl Dtype {
+    fn descr(self) -> &'static str {
+        match self {
+            Dtype::F32 => "<f4",
+            Dtype::U8 => "|u1",
+        }
+    }
+}
+
+fn header(dtype: Dtype, rows: usize, row_shape: &[usize]) -> Vec<u8> {
+    let mut shape = rows.to_string();
+    for d in row_shape {
+        shape.push_str(&format!(", {d}"));
+    }
+    if row_shape.is_empty() {
+        shape.push(',');
+    }
+    let mut text = format!(
+        "{{'descr': '{}', 'fortran_order': False, 'shape': ({shape}), }}",
+        dtype.descr()
+    );
+    // Magic (6) + version (2) + length (2) + text, ending in a newline, 128 bytes in all.
+    while text.len() < HEADER_BYTES - 10 - 1 {
+        text.push(' ');
+    }
+    text.push('\n');
+    let mut out = Vec::with_capacity(HEADER_BYTES);
+    out.extend_from_slice(b"\x93NUMPY\x01\x00");
+    out.extend_from_slice(&(text.len() as u16).to_le_bytes());
+    out.extend_from_slice(text.as_bytes());
+    out
+}
+
+/// A `.npy` file written row by row: an array of shape `(rows, row_shape...)`.
+#[derive(Debug)]
+pub struct NpyWriter {
+    path: PathBuf,
+    file: BufWriter<File>,
+    dtype: Dtype,
+    row_shape: Vec<usize>,
+    row_len: usize,
+    rows: usize,
+}
+
+impl NpyWriter {
+    /// Creates the file (replacing any) with room for the header.
+    pub fn create(
+        path: &Path,
+        dtype: Dtype,
+        row_shape: &[usize],
+    ) -> Result<NpyWriter, DatasetError> {
+        let io = |source| DatasetError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let mut file = BufWriter::new(File::create(path).map_err(io)?);
+        file.write_all(&header(dtype, 0, row_shape)).map_err(io)?;
+        Ok(NpyWriter {
+            path: path.to_path_buf(),
+            file,
+            dtype,
+            row_shape: row_shape.to_vec(),
+            row_len: row_shape.iter().product(),
+            rows: 0,
+        })
+    }
+
+    fn io(&self, source: std::io::Error) -> DatasetError {
+        DatasetError::Io {
+            path: self.path.clone(),
+            source,
+        }
+    }
+
+    /// Appends one row of floats.
+    ///
+    /// # Panics
+    /// When the row has the wrong length or the file holds another type.
+    #[track_caller]
+    pub fn push_f32(&mut self, row: &[f32]) -> Result<(), DatasetError> {
+        assert!(
+            self.dtype == Dtype::F32 && row.len() == self.row_len,
+            "row of the wrong shape or type"
+        );
+        let mut bytes = Vec::with_capacity(row.len() * 4);
+        for v in row {
+            bytes.extend_from_slice(&v.to_le_bytes());
+        }
+        self.file.write_all(&bytes).map_err(|e| self.io(e))?;
+        self.rows += 1;
+        Ok(())
+    }
+
+    /// Appends one row of bytes.
+    ///
+    /// # Panics
+    /// When the row has the wrong length or the file holds another type.
+    #[track_caller]
+    pub fn push_u8(&mut self, row: &[u8]) -> Result<(), DatasetError> {
+        assert!(
+            self.dtype == Dtype::U8 && row.len() == self.row_len,
+            "row of the wrong shape or type"
+        );
+        self.file.write_all(row).map_err(|e| self.io(e))?;
+        self.rows += 1;
+        Ok(())
+    }
+
+    /// Writes the final shape into the header, flushes and syncs the file; returns the rows.
+    pub fn finish(self) -> Result<usize, DatasetError> {
+        let rows = self.rows;
+        let header = header(self.dtype, rows, &self.row_shape);
+        let path = self.path.clone();
+        let io = |source| DatasetError::Io {
+            path: path.clone(),
+            source,
+        };
+        let mut file = self.file.into_inner().map_err(|e| io(e.into_error()))?;
+        file.seek(SeekFrom::Start(0)).map_err(io)?;
+        file.write_all(&header).map_err(io)?;
+        file.sync_all().map_err(io)?;
+        Ok(rows)
+    }
+}
+
+/// Writes a whole float array at once.
+pub fn write_f32(path: &Path, shape: &[usize], values: &[f32]) -> Result<(), DatasetError> {
+    let mut writer = NpyWriter::create(path, Dtype::F32, &shape[1..])?;
+    for row in values.chunks(shape[1..].iter().product::<usize>().max(1)) {
+        writer.push_f32(row)?;
+    }
+    writer.finish()?;
+    Ok(())
+}
+
+/// Reads a `.npy` file written by this module: (shape, raw little-endian bytes of the data).
+pub fn read(path: &Path) -> Result<(Dtype, Vec<usize>, Vec<u8>), DatasetError> {
+    let bad = |what: &str| DatasetError::Io {
+        path: path.to_path_buf(),
+        source: std::io::Error::new(std::io::ErrorKind::InvalidData, what.to_string()),
+    };
+    let bytes = std::fs::read(path).map_err(|source| DatasetError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    if bytes.len() < 10 || &bytes[..8] != b"\x93NUMPY\x01\x00" {
+        return Err(bad("not a version 1.0 .npy file"));
+    }
+    let length = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
+    let text = std::str::from_utf8(
+        bytes
+            .get(10..10 + length)
+            .ok_or_else(|| bad("short header"))?,
+    )
+    .map_err(|_| bad("header is not text"))?;
+    let dtype = if text.contains("'<f4'") {
+        Dtype::F32
+    } else if text.contains("'|u1'") {
+        Dtype::U8
+    } else {
+        return Err(bad("unknown dtype"));
+    };
+    let shape_text = text
+        .split("'shape': (")
+        .nth(1)
+        .and_then(|rest| rest.split(')').next())
+        .ok_or_else(|| bad("no shape"))?;
+    let shape: Vec<usize> = shape_text
+        .split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(|s| s.parse().map_err(|_| bad("shape is not numbers")))
+        .collect::<Result<_, _>>()?;
+    Ok((dtype, shape, bytes[10 + length..].to_vec()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn header_is_numpy_format_one() {
+        let h = header(Dtype::F32, 12, &[240, 69]);
+        assert_eq!(h.len(), HEADER_BYTES);
+        assert_eq!(&h[..8], b"\x93NUMPY\x01\x00");
+        let text = std::str::from_utf8(&h[10..]).unwrap();
+        assert!(
+            text.starts_with("{'descr': '<f4', 'fortran_order': False, 'shape': (12, 240, 69), }")
+        );
+        assert!(text.ends_with('\n'));
+        assert!(
+            std::str::from_utf8(&header(Dtype::U8, 3, &[])[10..])
+                .unwrap()
+                .contains("'shape': (3,)")
+        );
+    }
+
+    #[test]
+    fn streams_rows_and_reads_them_back() {
+        let dir = std::env::temp_dir().join(format!("mocap-npy-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("x.npy");
+        let mut writer = NpyWriter::create(&path, Dtype::F32, &[2, 3]).unwrap();
+        writer.push_f32(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]).unwrap();
+        writer.push_f32(&[-1.0; 6]).unwrap();
+        assert_eq!(writer.finish().unwrap(), 2);
+        let (dtype, shape, data) = read(&path).unwrap();
+        assert_eq!((dtype, shape), (Dtype::F32, vec![2, 2, 3]));
+        let values: Vec<f32> = data
+            .chunks(4)
+            .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+            .collect();
+        assert_eq!(values[..6], [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
+        assert_eq!(values[6..], [-1.0; 6]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

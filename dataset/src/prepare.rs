@@ -1,0 +1,428 @@
+//! Clips to windows of features, and windows to a dataset folder a Python user can open.
+
+use std::path::{Path, PathBuf};
+
+use mocap_skeleton::{
+    Body, FEATURE_COUNT, JOINT_COUNT, JointMap, Motion, Ratios, features, foot_contacts,
+    symmetric_ratios,
+};
+use serde_json::json;
+
+use crate::npy::{Dtype, NpyWriter, write_f32};
+use crate::{DatasetError, augment, fitting_ik, leg_ik, normalize};
+
+/// How clips become training data. Every choice is a field; [`DatasetConfig::paper`] is the
+/// paper's.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DatasetConfig {
+    /// Frames per window (at 60 fps).
+    pub window: usize,
+    /// Frames between window starts.
+    pub stride: usize,
+    /// The bodies each clip is retargeted to.
+    pub ratios: Vec<Ratios>,
+    /// Share of clips (not windows) held out for validation.
+    pub validation_fraction: f64,
+    /// Seeds the split.
+    pub seed: u64,
+    /// Procrustes and normalization IK weight of each canonical joint.
+    pub weights: [f64; JOINT_COUNT],
+}
+
+/// The 27 training bodies: arms, legs and spine each 0.8, 1.3 or 1.8 of the reference, left
+/// equal to right (arms slowest, spine fastest).
+pub fn training_ratios() -> Vec<Ratios> {
+    let values = [0.8, 1.3, 1.8];
+    let mut out = Vec::with_capacity(27);
+    for arms in values {
+        for legs in values {
+            for spine in values {
+                out.push(symmetric_ratios(arms, legs, spine));
+            }
+        }
+    }
+    out
+}
+
+impl DatasetConfig {
+    /// The paper's: 240-frame windows (4 s at 60 fps), stride 120, the 27 training bodies,
+    /// 10% of clips for validation, seed 0, every joint weighted 1.
+    pub fn paper() -> DatasetConfig {
+        DatasetConfig {
+            window: 240,
+            stride: 120,
+            ratios: training_ratios(),
+            validation_fraction: 0.1,
+            seed: 0,
+            weights: [1.0; JOINT_COUNT],
+        }
+    }
+}
+
+/// How IK did on one clip.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct IkSummary {
+    /// Frames solved (normalization and leg IK).
+    pub solves: usize,
+    /// Of which converged to the tolerance.
+    pub converged: usize,
+    /// The largest distance left between a point and its target (cm).
+    pub worst: f64,
+}
+
+impl IkSummary {
+    fn add(&mut self, report: &mocap_ik::IkReport) {
+        self.solves += 1;
+        self.converged += usize::from(report.converged);
+        self.worst = self.worst.max(report.max_error);
+    }
+
+    /// Both summaries together.
+    pub fn merge(&mut self, other: &IkSummary) {
+        self.solves += other.solves;
+        self.converged += other.converged;
+        self.worst = self.worst.max(other.worst);
+    }
+}
+
+/// One clip's windows: the source features X (normalized), the retargeted Y of each body, the
+/// source's contacts F.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClipWindows {
+    /// Frames of the clip at 60 fps.
+    pub frames: usize,
+    /// First frame of each window.
+    pub starts: Vec<usize>,
+    /// Window length.
+    pub window: usize,
+    /// Features of the whole normalized clip, `frames x 69`.
+    pub x: Vec<[f64; FEATURE_COUNT]>,
+    /// Per body (in the config's order), features of the whole retargeted clip.
+    pub y: Vec<Vec<[f64; FEATURE_COUNT]>>,
+    /// Contacts of the normalized clip per frame.
+    pub contacts: Vec<[bool; 4]>,
+    /// The bodies.
+    pub ratios: Vec<Ratios>,
+    /// The Procrustes scale of normalization.
+    pub alpha: f64,
+    /// Normalization IK.
+    pub normalization: IkSummary,
+    /// Leg IK over all bodies.
+    pub legs: IkSummary,
+}
+
+/// Normalizes one clip (a motion in cm, as read with its map's unit), retargets it to every
+/// body of `config`, and cuts its windows.
+pub fn prepare_clip(
+    source: &Motion,
+    map: &JointMap,
+    config: &DatasetConfig,
+) -> Result<ClipWindows, DatasetError> {
+    let resolved = map.resolve(source.skeleton()).map_err(DatasetError::Map)?;
+    let positions = resolved.motion_positions(&source.resample(60.0));
+    if positions.len() < config.window {
+        return Err(DatasetError::TooShort {
+            frames: positions.len(),
+            needed: config.window,
+        });
+    }
+    let reference = Body::reference();
+    let normalized = normalize(&positions, &reference, &config.weights, fitting_ik())?;
+    let mut normalization = IkSummary::default();
+    normalized.reports.iter().for_each(|r| normalization.add(r));
+    let contacts = foot_contacts(&normalized.positions);
+    let mut legs = IkSummary::default();
+    let y = config
+        .ratios
+        .iter()
+        .map(|ratios| {
+            let augmented = augment(&normalized.motion, &contacts, &reference, ratios, leg_ik());
+            augmented.leg_reports.iter().for_each(|(_, r)| legs.add(r));
+            features(&augmented.positions)
+        })
+        .collect::<Vec<_>>();
+    let x = features(&normalized.positions);
+    let all_finite = x
+        .iter()
+        .chain(y.iter().flatten())
+        .all(|f| f.iter().all(|v| v.is_finite()));
+    if !all_finite {
+        return Err(DatasetError::NotFinite("features"));
+    }
+    let frames = positions.len();
+    let starts = (0..=frames - config.window)
+        .step_by(config.stride.max(1))
+        .collect();
+    Ok(ClipWindows {
+        frames,
+        starts,
+        window: config.window,
+        x,
+        y,
+        contacts,
+        ratios: config.ratios.clone(),
+        alpha: normalized.alpha,
+        normalization,
+        legs,
+    })
+}
+
+/// Whether a clip goes to validation: a seeded hash of its name, so the split depends on
+/// neither the order nor the other clips, and never cuts a clip in two.
+pub fn is_validation(name: &str, seed: u64, fraction: f64) -> bool {
+    // FNV-1a of the name, then splitmix64 with the seed.
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    for byte in name.bytes() {
+        hash ^= u64::from(byte);
+        hash = hash.wrapping_mul(0x0100_0000_01b3);
+    }
+    let mut z = hash ^ seed.wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^= z >> 31;
+    let unit = (z >> 11) as f64 / (1u64 << 53) as f64;
+    unit < fraction
+}
+
+/// Per-channel sums for the mean and deviation of the training windows.
+#[derive(Clone, Debug)]
+struct Moments {
+    sum: Vec<f64>,
+    squares: Vec<f64>,
+    count: u64,
+}
+
+impl Moments {
+    fn new(channels: usize) -> Moments {
+        Moments {
+            sum: vec![0.0; channels],
+            squares: vec![0.0; channels],
+            count: 0,
+        }
+    }
+
+    fn add(&mut self, row: &[f64]) {
+        for (k, v) in row.iter().enumerate() {
+            self.sum[k] += v;
+            self.squares[k] += v * v;
+        }
+        self.count += 1;
+    }
+
+    /// Means and deviations, each deviation floored at 1e-3 of the largest (SPEC.md), so that
+    /// constant channels (the reference point) standardize to zero, not to infinity.
+    fn mean_and_deviation(&self) -> (Vec<f32>, Vec<f32>) {
+        let n = self.count.max(1) as f64;
+        let mean: Vec<f64> = self.sum.iter().map(|s| s / n).collect();
+        let deviation: Vec<f64> = self
+            .squares
+            .iter()
+            .zip(&mean)
+            .map(|(q, m)| (q / n - m * m).max(0.0).sqrt())
+            .collect();
+        let floor = 1e-3 * deviation.iter().copied().fold(0.0, f64::max);
+        (
+            mean.iter().map(|&m| m as f32).collect(),
+            deviation.iter().map(|&d| d.max(floor) as f32).collect(),
+        )
+    }
+}
+
+/// What a finished dataset holds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DatasetSummary {
+    /// The folder.
+    pub folder: PathBuf,
+    /// Rows (window x body pairs) in all.
+    pub rows: usize,
+    /// Of which in the validation split.
+    pub validation_rows: usize,
+    /// Clips written.
+    pub clips: usize,
+}
+
+/// Writes a dataset folder as clips come: `X.npy`, `Y.npy` (float32, rows x window x 69),
+/// `Z.npy` (rows x 5), `F.npy` (uint8, rows x window x 4), `split.npy` (uint8, 1 =
+/// validation), the training statistics `X_mean.npy`, `X_std.npy`, `Y_mean.npy`, `Y_std.npy`
+/// (69 each), and `manifest.json`. Everything goes to a temporary folder beside the target,
+/// renamed into place by [`DatasetWriter::finish`]: an interrupted run leaves no half dataset.
+#[derive(Debug)]
+pub struct DatasetWriter {
+    folder: PathBuf,
+    temporary: PathBuf,
+    config: DatasetConfig,
+    x: NpyWriter,
+    y: NpyWriter,
+    z: NpyWriter,
+    f: NpyWriter,
+    split: NpyWriter,
+    x_moments: Moments,
+    y_moments: Moments,
+    windows: Vec<serde_json::Value>,
+    clips: usize,
+    validation_rows: usize,
+}
+
+impl DatasetWriter {
+    /// Starts a dataset that will be `folder` once finished.
+    pub fn create(folder: &Path, config: &DatasetConfig) -> Result<DatasetWriter, DatasetError> {
+        let name = folder
+            .file_name()
+            .ok_or_else(|| DatasetError::Io {
+                path: folder.to_path_buf(),
+                source: std::io::Error::other("the output names no folder"),
+            })?
+            .to_string_lossy()
+            .into_owned();
+        let temporary = folder.with_file_name(format!(".{name}.partial-{}", std::process::id()));
+        let io = |source| DatasetError::Io {
+            path: temporary.clone(),
+            source,
+        };
+        if temporary.exists() {
+            std::fs::remove_dir_all(&temporary).map_err(io)?;
+        }
+        std::fs::create_dir_all(&temporary).map_err(io)?;
+        let window = config.window;
+        Ok(DatasetWriter {
+            x: NpyWriter::create(
+                &temporary.join("X.npy"),
+                Dtype::F32,
+                &[window, FEATURE_COUNT],
+            )?,
+            y: NpyWriter::create(
+                &temporary.join("Y.npy"),
+                Dtype::F32,
+                &[window, FEATURE_COUNT],
+            )?,
+            z: NpyWriter::create(&temporary.join("Z.npy"), Dtype::F32, &[5])?,
+            f: NpyWriter::create(&temporary.join("F.npy"), Dtype::U8, &[window, 4])?,
+            split: NpyWriter::create(&temporary.join("split.npy"), Dtype::U8, &[])?,
+            folder: folder.to_path_buf(),
+            temporary,
+            config: config.clone(),
+            x_moments: Moments::new(FEATURE_COUNT),
+            y_moments: Moments::new(FEATURE_COUNT),
+            windows: Vec::new(),
+            clips: 0,
+            validation_rows: 0,
+        })
+    }
+
+    /// Appends a clip's windows (one row per window and body); `name` goes into the manifest
+    /// and decides the split.
+    pub fn add(&mut self, name: &str, clip: &ClipWindows) -> Result<(), DatasetError> {
+        let validation = is_validation(name, self.config.seed, self.config.validation_fraction);
+        let window = clip.window;
+        let mut row = Vec::with_capacity(window * FEATURE_COUNT);
+        let mut flags = Vec::with_capacity(window * 4);
+        for &start in &clip.starts {
+            let frames = start..start + window;
+            for (b, ratios) in clip.ratios.iter().enumerate() {
+                row.clear();
+                row.extend(clip.x[frames.clone()].iter().flatten().map(|&v| v as f32));
+                self.x.push_f32(&row)?;
+                row.clear();
+                row.extend(
+                    clip.y[b][frames.clone()]
+                        .iter()
+                        .flatten()
+                        .map(|&v| v as f32),
+                );
+                self.y.push_f32(&row)?;
+                self.z.push_f32(&ratios.map(|r| r as f32))?;
+                flags.clear();
+                flags.extend(
+                    clip.contacts[frames.clone()]
+                        .iter()
+                        .flatten()
+                        .map(|&c| u8::from(c)),
+                );
+                self.f.push_u8(&flags)?;
+                self.split.push_u8(&[u8::from(validation)])?;
+                if validation {
+                    self.validation_rows += 1;
+                } else {
+                    clip.x[frames.clone()]
+                        .iter()
+                        .for_each(|f| self.x_moments.add(f));
+                    clip.y[b][frames.clone()]
+                        .iter()
+                        .for_each(|f| self.y_moments.add(f));
+                }
+                self.windows.push(json!({
+                    "clip": name,
+                    "start": start,
+                    "frames": window,
+                    "ratios": ratios,
+                    "split": if validation { "validation" } else { "training" },
+                }));
+            }
+        }
+        self.clips += 1;
+        Ok(())
+    }
+
+    /// Writes the statistics and the manifest (with `extra` fields such as the joint map) and
+    /// moves the dataset into place, replacing a previous one.
+    pub fn finish(self, extra: serde_json::Value) -> Result<DatasetSummary, DatasetError> {
+        let rows = self.x.finish()?;
+        self.y.finish()?;
+        self.z.finish()?;
+        self.f.finish()?;
+        self.split.finish()?;
+        let t = &self.temporary;
+        let (x_mean, x_std) = self.x_moments.mean_and_deviation();
+        let (y_mean, y_std) = self.y_moments.mean_and_deviation();
+        write_f32(&t.join("X_mean.npy"), &[FEATURE_COUNT], &x_mean)?;
+        write_f32(&t.join("X_std.npy"), &[FEATURE_COUNT], &x_std)?;
+        write_f32(&t.join("Y_mean.npy"), &[FEATURE_COUNT], &y_mean)?;
+        write_f32(&t.join("Y_std.npy"), &[FEATURE_COUNT], &y_std)?;
+        let c = &self.config;
+        let manifest = json!({
+            "format": "mocap-retarget dataset 1",
+            "code_version": env!("CARGO_PKG_VERSION"),
+            "fps": 60,
+            "window": c.window,
+            "stride": c.stride,
+            "features": "SPEC.md: 22 points x 3 (reference point, 21 canonical joints; cm), root velocity x, z (cm/frame), yaw velocity (rad/frame)",
+            "contacts": ["left heel", "left toe", "right heel", "right toe"],
+            "ratio_order": ["right-arm", "left-arm", "right-leg", "left-leg", "spine"],
+            "bodies": c.ratios,
+            "validation_fraction": c.validation_fraction,
+            "seed": c.seed,
+            "joint_weights": c.weights,
+            "reference_bone_lengths_cm": Body::reference().lengths(),
+            "rows": rows,
+            "validation_rows": self.validation_rows,
+            "clips": self.clips,
+            "run": extra,
+            "windows": self.windows,
+        });
+        let text = serde_json::to_string_pretty(&manifest).expect("JSON of plain values");
+        let io = |path: &Path| {
+            let path = path.to_path_buf();
+            move |source| DatasetError::Io { path, source }
+        };
+        std::fs::write(t.join("manifest.json"), text).map_err(io(t))?;
+        // Replace a previous dataset only once the new one is complete.
+        if self.folder.exists() {
+            let old = self.folder.with_file_name(format!(
+                ".{}.old-{}",
+                self.folder.file_name().expect("checked").to_string_lossy(),
+                std::process::id()
+            ));
+            std::fs::rename(&self.folder, &old).map_err(io(&self.folder))?;
+            std::fs::rename(t, &self.folder).map_err(io(&self.folder))?;
+            std::fs::remove_dir_all(&old).map_err(io(&old))?;
+        } else {
+            std::fs::rename(t, &self.folder).map_err(io(&self.folder))?;
+        }
+        Ok(DatasetSummary {
+            folder: self.folder,
+            rows,
+            validation_rows: self.validation_rows,
+            clips: self.clips,
+        })
+    }
+}
