@@ -99,6 +99,38 @@ fn load_and_prepare(
     Ok((map.name, windows))
 }
 
+/// The skipped clips for a person: clips too short for a window counted (there can be
+/// thousands), every other failure listed with its path and error. All are in the manifest.
+fn skipped_text(skipped: &[(String, String)], window: usize) -> String {
+    let short: Vec<&(String, String)> = skipped
+        .iter()
+        .filter(|(_, why)| why.contains("shorter than a window"))
+        .collect();
+    let mut out = String::new();
+    if !short.is_empty() {
+        out.push_str(&format!(
+            "  skipped {} clips shorter than a window of {window} frames at 60 fps ({} s), e.g. {}\n",
+            short.len(),
+            window as f64 / 60.0,
+            short[0].0
+        ));
+    }
+    let failed: Vec<&(String, String)> = skipped
+        .iter()
+        .filter(|(_, why)| !why.contains("shorter than a window"))
+        .collect();
+    if !failed.is_empty() {
+        out.push_str(&format!("  skipped {} clips that failed:\n", failed.len()));
+        for (path, why) in failed {
+            out.push_str(&format!("    {path}: {why}\n"));
+        }
+    }
+    if !skipped.is_empty() {
+        out.push_str("  (every skipped clip and why: manifest.json, run.skipped)\n");
+    }
+    out
+}
+
 pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
     if args.out.exists() && !args.force {
         bail!("{} exists; pass --force to replace it", args.out.display());
@@ -201,8 +233,8 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
         "clips_skipped": skipped.iter().map(|(p, e)| json!({"clip": p, "why": e})).collect::<Vec<_>>(),
         "rows": summary.rows,
         "validation_rows": summary.validation_rows,
-        "normalization_ik": {"solves": normalization.solves, "converged": rate(&normalization), "worst_cm": normalization.worst},
-        "leg_ik": {"solves": legs.solves, "converged": rate(&legs), "worst_cm": legs.worst},
+        "normalization_ik": {"solves": normalization.solves, "converged": rate(&normalization), "mean_residual_cm": normalization.mean_residual(), "worst_cm": normalization.worst},
+        "leg_ik": {"solves": legs.solves, "converged": rate(&legs), "mean_residual_cm": legs.mean_residual(), "worst_cm": legs.worst},
         "seconds": seconds,
     });
     let text = if args.json {
@@ -218,23 +250,20 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
             summary.validation_rows
         );
         out.push_str(&format!(
-            "  normalization IK: {} frames, {:.1}% converged to 1e-3 cm, worst joint {:.3} cm off\n",
+            "  normalization IK: {} frames, {:.1}% converged to 1e-3 cm, mean residual {:.3} cm, worst joint {:.3} cm off\n",
             normalization.solves,
             100.0 * rate(&normalization),
+            normalization.mean_residual(),
             normalization.worst
         ));
         out.push_str(&format!(
-            "  leg IK: {} frames, {:.1}% converged, worst point {:.3} cm off\n",
+            "  leg IK: {} frames, {:.1}% converged, mean residual {:.4} cm, worst point {:.3} cm off\n",
             legs.solves,
             100.0 * rate(&legs),
+            legs.mean_residual(),
             legs.worst
         ));
-        if !skipped.is_empty() {
-            out.push_str(&format!("  skipped {} clips:\n", skipped.len()));
-            for (path, why) in &skipped {
-                out.push_str(&format!("    {path}: {why}\n"));
-            }
-        }
+        out.push_str(&skipped_text(&skipped, config.window));
         out
     };
     print_result(&text)?;

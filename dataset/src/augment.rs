@@ -13,7 +13,7 @@ use crate::normalize::{Normalized, canonical_positions, fitting_ik, normalize};
 
 /// Frames over which a planted foot blends back into the copied motion before and after each
 /// contact, so that lifting a foot does not pop.
-pub const CONTACT_BLEND_FRAMES: usize = 6;
+pub const CONTACT_BLEND_FRAMES: usize = 10;
 
 /// The IK that plants feet: legs only, 1e-3 cm. Its damping never falls below 0.5 (cm per
 /// radian): planting holds points only horizontally, and an undamped step along the freedom
@@ -111,7 +111,7 @@ const BLEND_REACH_CM: f64 = 20.0;
 /// A contact point that drifts further than this (cm, horizontally) within one run is planted
 /// anew: Holden's rule calls a foot in contact while it creeps up to 1.26 cm a frame, and over
 /// a long run (a turn on the spot) one fixed point would be out of the leg's reach.
-pub const REPLANT_DISTANCE_CM: f64 = 4.0;
+pub const REPLANT_DISTANCE_CM: f64 = 8.0;
 
 /// Where one run of contact holds point `joint`, frame by frame: the mean of each stretch
 /// that stays within [`REPLANT_DISTANCE_CM`] of its start, with the steps between stretches

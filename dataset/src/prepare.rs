@@ -68,6 +68,8 @@ pub struct IkSummary {
     pub converged: usize,
     /// The largest distance left between a point and its target (cm).
     pub worst: f64,
+    /// The sum of the solves' weighted RMS residuals (cm), for their mean.
+    pub residual_sum: f64,
 }
 
 impl IkSummary {
@@ -75,6 +77,16 @@ impl IkSummary {
         self.solves += 1;
         self.converged += usize::from(report.converged);
         self.worst = self.worst.max(report.max_error);
+        self.residual_sum += report.residual;
+    }
+
+    /// The mean weighted RMS residual of a solve (cm).
+    pub fn mean_residual(&self) -> f64 {
+        if self.solves == 0 {
+            0.0
+        } else {
+            self.residual_sum / self.solves as f64
+        }
     }
 
     /// Both summaries together.
@@ -82,6 +94,7 @@ impl IkSummary {
         self.solves += other.solves;
         self.converged += other.converged;
         self.worst = self.worst.max(other.worst);
+        self.residual_sum += other.residual_sum;
     }
 }
 

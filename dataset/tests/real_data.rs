@@ -1,8 +1,8 @@
-//! Normalization and augmentation on real clips: what already holds.
+//! Normalization, augmentation and datasets on real clips.
 //!
-//! Contact feet and the floor are not yet held to the dataset issue's bounds (0.5 cm a frame,
-//! 0.1 cm); `cargo run --release -p mocap-dataset --example baseline_report` prints where
-//! they stand.
+//! Contact feet are not yet held under 0.5 cm a frame on every body: with legs 1.8 times the
+//! reference's, up to 5% of contact steps move more (see ARCHITECTURE.md);
+//! `cargo run --release -p mocap-dataset --example baseline_report` prints where they stand.
 
 #[path = "../../tests/src/mocap_data.rs"]
 mod mocap_data;
@@ -101,6 +101,34 @@ fn augmented_bodies_keep_their_bones_and_identity_keeps_the_upper_body() {
         assert_body_lengths(&result.positions, &reference.scaled(&ratios), "augmented");
         assert_eq!(result.positions, canonical_positions(&result.motion));
     }
+    // Feet never go under the floor, and on bodies without extreme legs contact points move
+    // less than 0.5 cm a frame horizontally.
+    let contact_joints = mocap_skeleton::CONTACT_JOINTS;
+    for ratios in [
+        [1.0; 5],
+        symmetric_ratios(1.8, 0.8, 1.3),
+        symmetric_ratios(1.3, 1.3, 1.3),
+        symmetric_ratios(0.8, 0.8, 1.8),
+    ] {
+        let result = augment(&normalized.motion, &contacts, &reference, &ratios, leg_ik());
+        for (t, p) in result.positions.iter().enumerate() {
+            for (k, &j) in contact_joints.iter().enumerate() {
+                assert!(
+                    p[j].y > -0.1,
+                    "{ratios:?}: frame {t} point {k} is {} cm under the floor",
+                    -p[j].y
+                );
+                if t + 1 < result.positions.len() && contacts[t][k] && contacts[t + 1][k] {
+                    let step = result.positions[t + 1][j] - p[j];
+                    let slide = step.x.hypot(step.z);
+                    assert!(
+                        slide < 0.5,
+                        "{ratios:?}: frame {t} point {k} slides {slide} cm"
+                    );
+                }
+            }
+        }
+    }
     // Ratios of one copy the motion; only the legs may move, to plant the feet.
     let same = augment(
         &normalized.motion,
@@ -122,4 +150,141 @@ fn augmented_bodies_keep_their_bones_and_identity_keeps_the_upper_body() {
             assert!((a[j] - b[j]).norm() < 1e-9, "joint {j} moved");
         }
     }
+}
+
+fn load_motion(path: &std::path::Path) -> (Motion, JointMap) {
+    let bvh = Bvh::read_file(path).unwrap();
+    let file_skeleton = Skeleton::from_bvh(&bvh, 1.0).unwrap();
+    let map = JointMap::guess(&file_skeleton).unwrap();
+    let motion = Motion::from_bvh(&bvh, map.unit_for(&file_skeleton)).unwrap();
+    (motion, map)
+}
+
+fn small_config() -> mocap_dataset::DatasetConfig {
+    mocap_dataset::DatasetConfig {
+        ratios: vec![
+            symmetric_ratios(0.8, 1.8, 0.8),
+            symmetric_ratios(1.3, 0.8, 1.8),
+        ],
+        validation_fraction: 0.5,
+        ..mocap_dataset::DatasetConfig::paper()
+    }
+}
+
+/// Writes a dataset of the given clips and returns every file's bytes by name.
+fn write_dataset(
+    clips: &[std::path::PathBuf],
+    folder: &std::path::Path,
+) -> std::collections::BTreeMap<String, Vec<u8>> {
+    let config = small_config();
+    let mut writer = mocap_dataset::DatasetWriter::create(folder, &config).unwrap();
+    for clip in clips {
+        let (motion, map) = load_motion(clip);
+        let windows = mocap_dataset::prepare_clip(&motion, &map, &config).unwrap();
+        writer
+            .add(&clip.file_name().unwrap().to_string_lossy(), &windows)
+            .unwrap();
+    }
+    writer.finish(serde_json::json!({"test": true})).unwrap();
+    std::fs::read_dir(folder)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn datasets_are_reproducible_split_by_clip_and_hold_real_features() {
+    let Some(data) = mocap_data::mocap_data("datasets_are_reproducible") else {
+        return;
+    };
+    let clips: Vec<_> = [
+        "cmu21/content/dance.bvh",
+        "cmu21/content/kick.bvh",
+        "cmu21/style/HAPPY.bvh",
+        "cmu21/style/OLD-1.bvh",
+    ]
+    .iter()
+    .map(|c| data.join(c))
+    .collect();
+    let root = std::env::temp_dir().join(format!("mocap-dataset-test-{}", std::process::id()));
+    let first = write_dataset(&clips, &root.join("a"));
+    let again = write_dataset(&clips, &root.join("b"));
+    assert_eq!(
+        first.keys().collect::<Vec<_>>(),
+        again.keys().collect::<Vec<_>>()
+    );
+    for (name, bytes) in &first {
+        assert!(
+            bytes == &again[name],
+            "{name} differs between two runs on the same input"
+        );
+    }
+    // Shapes, and windows of one clip all on one side of the split.
+    let (_, x_shape, x) = mocap_dataset::npy::read(&root.join("a/X.npy")).unwrap();
+    let (_, y_shape, y) = mocap_dataset::npy::read(&root.join("a/Y.npy")).unwrap();
+    let (_, z_shape, _) = mocap_dataset::npy::read(&root.join("a/Z.npy")).unwrap();
+    let (_, f_shape, _) = mocap_dataset::npy::read(&root.join("a/F.npy")).unwrap();
+    let rows = x_shape[0];
+    assert!(rows > 0);
+    assert_eq!(x_shape, vec![rows, 240, 69]);
+    assert_eq!(y_shape, vec![rows, 240, 69]);
+    assert_eq!(z_shape, vec![rows, 5]);
+    assert_eq!(f_shape, vec![rows, 240, 4]);
+    let manifest: serde_json::Value = serde_json::from_slice(&first["manifest.json"]).unwrap();
+    let windows = manifest["windows"].as_array().unwrap();
+    assert_eq!(windows.len(), rows);
+    let mut side = std::collections::HashMap::new();
+    for w in windows {
+        let previous = side.insert(w["clip"].as_str().unwrap().to_string(), w["split"].clone());
+        assert!(
+            previous.is_none_or(|p| p == w["split"]),
+            "clip {} on both sides",
+            w["clip"]
+        );
+    }
+    // Y's features rebuild positions whose bones are the body's (Z's ratios).
+    let floats = |bytes: &[u8], row: usize| -> Vec<[f64; 69]> {
+        let start = row * 240 * 69 * 4;
+        (0..240)
+            .map(|t| {
+                std::array::from_fn(|k| {
+                    f32::from_le_bytes(bytes[start + (t * 69 + k) * 4..][..4].try_into().unwrap())
+                        as f64
+                })
+            })
+            .collect()
+    };
+    for row in [0, rows / 2, rows - 1] {
+        let ratios: Vec<f64> = windows[row]["ratios"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        let body = Body::reference().scaled(&ratios.try_into().unwrap());
+        let (positions, _) = mocap_skeleton::positions_from_features(&floats(&y, row));
+        for p in &positions {
+            for child in 1..JOINT_COUNT {
+                let l = (p[child] - p[PARENTS[child].unwrap()]).norm();
+                // f32 storage: a few thousandths of a centimetre.
+                assert!(
+                    (l - body.length(child)).abs() < 1e-2,
+                    "row {row} bone {child}: {l} vs {}",
+                    body.length(child)
+                );
+            }
+        }
+        let (source, _) = mocap_skeleton::positions_from_features(&floats(&x, row));
+        for p in &source {
+            let l = (p[joint::LEFT_LEG] - p[joint::LEFT_UP_LEG]).norm();
+            assert!((l - Body::reference().length(joint::LEFT_LEG)).abs() < 1e-2);
+        }
+    }
+    std::fs::remove_dir_all(&root).unwrap();
 }
