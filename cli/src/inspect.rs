@@ -57,7 +57,7 @@ pub(crate) fn run(args: &InspectArgs) -> anyhow::Result<ExitCode> {
     };
     if args.print_map {
         out.push('\n');
-        out.push_str(&clip.map.to_toml());
+        out.push_str(&clip.mapped.map.to_toml());
     }
     print_result(&out)?;
     Ok(ExitCode::SUCCESS)
@@ -94,7 +94,7 @@ struct Report {
 
 impl Report {
     fn new(clip: &Clip) -> Report {
-        let positions = clip.canonical_positions_60fps();
+        let positions = clip.mapped.positions_60fps();
         Report {
             body: Body::measure_median(&positions),
             contacts: foot_contacts(&positions),
@@ -105,7 +105,7 @@ impl Report {
         match &clip.origin {
             MapOrigin::BuiltIn => "built-in".to_string(),
             MapOrigin::File(path) => format!("from {}", path.display()),
-            MapOrigin::Guessed if clip.map.name == "guess" => {
+            MapOrigin::Guessed if clip.mapped.map.name == "guess" => {
                 "guessed from the joint names".to_string()
             }
             MapOrigin::Guessed => "built-in, chosen because it fits".to_string(),
@@ -114,7 +114,7 @@ impl Report {
 
     fn text(&self, clip: &Clip) -> String {
         let bvh = &clip.bvh;
-        let motion = &clip.motion;
+        let motion = &clip.mapped.motion;
         let mut out = String::new();
         let _ = writeln!(out, "{}", clip_name(clip));
         let _ = writeln!(
@@ -126,7 +126,7 @@ impl Report {
             bvh.joints().len(),
             bvh.channel_count()
         );
-        let _ = writeln!(out, "  units      {} cm per file unit", clip.unit);
+        let _ = writeln!(out, "  units      {} cm per file unit", clip.mapped.unit);
         out.push_str("  hierarchy\n");
         let skeleton = motion.skeleton();
         for (j, joint) in bvh.joints().iter().enumerate() {
@@ -147,13 +147,13 @@ impl Report {
         let _ = writeln!(
             out,
             "  joint map  {} ({})",
-            clip.map.name,
+            clip.mapped.map.name,
             Report::origin(clip)
         );
-        for (i, point) in clip.resolved.points.iter().enumerate() {
+        for (i, point) in clip.mapped.resolved.points.iter().enumerate() {
             let _ = writeln!(out, "    {:<13} <- {}", JOINT_NAMES[i], point.source);
         }
-        let unmapped = clip.resolved.unmapped_joints(skeleton);
+        let unmapped = clip.mapped.resolved.unmapped_joints(skeleton);
         if !unmapped.is_empty() {
             let _ = writeln!(
                 out,
@@ -162,7 +162,7 @@ impl Report {
             );
         }
         let loose: Vec<&str> = (1..JOINT_COUNT)
-            .filter(|&c| !clip.resolved.rigid[c])
+            .filter(|&c| !clip.mapped.resolved.rigid[c])
             .map(|c| JOINT_NAMES[c])
             .collect();
         if !loose.is_empty() {
@@ -202,6 +202,7 @@ impl Report {
             })
             .collect();
         let map: serde_json::Map<String, serde_json::Value> = clip
+            .mapped
             .resolved
             .points
             .iter()
@@ -224,17 +225,17 @@ impl Report {
         json!({
             "file": clip_name(clip),
             "frames": bvh.frame_count(),
-            "fps": clip.motion.fps(),
-            "duration_s": clip.motion.duration(),
+            "fps": clip.mapped.motion.fps(),
+            "duration_s": clip.mapped.motion.duration(),
             "channels": bvh.channel_count(),
-            "unit_cm": clip.unit,
+            "unit_cm": clip.mapped.unit,
             "joints": joints,
             "map": {
-                "name": clip.map.name,
+                "name": clip.mapped.map.name,
                 "origin": Report::origin(clip),
                 "points": map,
-                "unmapped": clip.resolved.unmapped_joints(clip.motion.skeleton()),
-                "not_rigid": (1..JOINT_COUNT).filter(|&c| !clip.resolved.rigid[c]).map(|c| JOINT_NAMES[c]).collect::<Vec<_>>(),
+                "unmapped": clip.mapped.resolved.unmapped_joints(clip.mapped.motion.skeleton()),
+                "not_rigid": (1..JOINT_COUNT).filter(|&c| !clip.mapped.resolved.rigid[c]).map(|c| JOINT_NAMES[c]).collect::<Vec<_>>(),
             },
             "body": {
                 "bone_lengths_cm": (1..JOINT_COUNT).map(|c| (JOINT_NAMES[c].to_string(), json!(self.body.length(c)))).collect::<serde_json::Map<_, _>>(),

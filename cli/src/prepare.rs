@@ -7,8 +7,7 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use mocap_dataset::{ClipWindows, DatasetConfig, DatasetWriter, IkSummary, prepare_clip};
-use mocap_io::Bvh;
-use mocap_skeleton::{JointMap, Motion, Skeleton};
+use mocap_skeleton::{JointMap, MappedClip};
 use rayon::prelude::*;
 use serde_json::json;
 
@@ -87,16 +86,12 @@ fn collect_clips(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
 
 fn load_and_prepare(
     path: &Path,
-    map: &str,
+    map: Option<&JointMap>,
     config: &DatasetConfig,
 ) -> anyhow::Result<(String, ClipWindows)> {
-    let bvh = Bvh::read_file(path)?;
-    let file_skeleton = Skeleton::from_bvh(&bvh, 1.0)?;
-    let (map, _) = choose_map(map, &file_skeleton)?;
-    let unit = map.unit_for(&file_skeleton);
-    let motion = Motion::from_bvh(&bvh, unit)?;
-    let windows = prepare_clip(&motion, &map, config)?;
-    Ok((map.name, windows))
+    let clip = MappedClip::read(path, map.cloned())?;
+    let windows = prepare_clip(&clip.motion, &clip.map, config)?;
+    Ok((clip.map.name, windows))
 }
 
 /// The skipped clips for a person: clips too short for a window counted (there can be
@@ -141,13 +136,8 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
     if !(0.0..=1.0).contains(&args.validation) {
         bail!("--validation must be between 0 and 1");
     }
-    // A map named on the command line must exist before hours of work start.
-    if args.map != "guess"
-        && JointMap::builtin(&args.map).is_none()
-        && !Path::new(&args.map).exists()
-    {
-        bail!("--map {}: no such built-in map or file", args.map);
-    }
+    // A map named on the command line is read once, before hours of work start.
+    let (map, _) = choose_map(&args.map)?;
     let clips = collect_clips(&args.inputs)?;
     if clips.is_empty() {
         bail!("no .bvh files in {:?}", args.inputs);
@@ -184,7 +174,7 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
     for group in clips.chunks(chunk) {
         let results: Vec<anyhow::Result<(String, ClipWindows)>> = group
             .par_iter()
-            .map(|path| load_and_prepare(path, &args.map, &config))
+            .map(|path| load_and_prepare(path, map.as_ref(), &config))
             .collect();
         for (path, result) in group.iter().zip(results) {
             let name = path.display().to_string();

@@ -9,10 +9,10 @@
 
 use std::time::Instant;
 
-use mocap_dataset::{augment, fitting_ik, leg_ik, normalize};
-use mocap_io::Bvh;
+use mocap_dataset::{augment, leg_ik, normalize};
+use mocap_ik::fitting_ik;
 use mocap_skeleton::{
-    Body, CONTACT_JOINTS, JOINT_COUNT, JointMap, Motion, Skeleton, foot_contacts, symmetric_ratios,
+    Body, CONTACT_JOINTS, JOINT_COUNT, MappedClip, foot_contacts, symmetric_ratios,
 };
 
 fn main() {
@@ -27,31 +27,17 @@ fn main() {
     }
     let reference = Body::reference();
     for clip in &clips {
-        let bvh = Bvh::read_file(clip).unwrap_or_else(|e| panic!("{e}"));
-        let file_skeleton = Skeleton::from_bvh(&bvh, 1.0).expect("skeleton");
-        let map = JointMap::guess(&file_skeleton).expect("map");
-        let unit = map.unit_for(&file_skeleton);
-        let motion = Motion::from_bvh(&bvh, unit).expect("motion").resample(60.0);
-        let positions = map
-            .resolve(motion.skeleton())
-            .expect("map fits")
-            .motion_positions(&motion);
+        let mapped = MappedClip::read(clip, None).unwrap_or_else(|e| panic!("{clip}: {e}"));
+        let positions = mapped.positions_60fps();
         let start = Instant::now();
         let normalized = normalize(&positions, &reference, &[1.0; JOINT_COUNT], fitting_ik())
             .expect("normalizes");
         let normalize_time = start.elapsed().as_secs_f64();
-        let errors: Vec<f64> = normalized
-            .positions
-            .iter()
-            .zip(&normalized.targets)
-            .flat_map(|(a, b)| (0..JOINT_COUNT).map(move |j| (a[j] - b[j]).norm()))
-            .collect();
-        let mean = errors.iter().sum::<f64>() / errors.len() as f64;
-        let max = errors.iter().copied().fold(0.0, f64::max);
+        let (mean, max) = normalized.target_errors();
         println!(
             "{clip}\n  {} frames at 60 fps, map {}, alpha {:.4}; normalized vs alpha-scaled source: mean {mean:.3} cm, max {max:.3} cm ({:.1} us a frame)",
             positions.len(),
-            map.name,
+            mapped.map.name,
             normalized.alpha,
             normalize_time / positions.len() as f64 * 1e6
         );

@@ -1,15 +1,15 @@
 //! Step 2 of the paper's data processing, and the retargeting baseline of its Figure 3: a
 //! normalized motion on a body with other bone lengths.
 
-use mocap_ik::{Damping, IkConfig, IkReport, IkSolver, Target};
+use mocap_ik::{Damping, IkConfig, IkReport, IkSolver, Target, fitting_ik};
 use mocap_skeleton::nalgebra::Vector3;
 use mocap_skeleton::{
     Body, BoneGroup, CONTACT_JOINTS, JOINT_COUNT, JointMap, Motion, Positions, Ratios,
-    SKELETON_INDEX, foot_contacts, joint,
+    SKELETON_INDEX, body_positions, foot_contacts, joint,
 };
 
 use crate::DatasetError;
-use crate::normalize::{Normalized, canonical_positions, fitting_ik, normalize};
+use crate::normalize::{Normalized, normalize};
 
 /// Frames over which a planted foot blends back into the copied motion before and after each
 /// contact, so that lifting a foot does not pop.
@@ -214,7 +214,7 @@ pub fn augment(
         rotations.extend_from_slice(normalized.rotations(f));
     }
     let mut motion = Motion::new(skeleton.clone(), normalized.fps(), translations, rotations);
-    let copied = canonical_positions(&motion);
+    let copied = body_positions(&motion);
     let plants = plants(&copied, contacts);
 
     let movable: Vec<usize> = [
@@ -260,7 +260,7 @@ pub fn augment(
         motion.rotations_mut(f).copy_from_slice(&r);
         leg_reports.push((f, report));
     }
-    let positions = canonical_positions(&motion);
+    let positions = body_positions(&motion);
     Augmented {
         body,
         ratios: *ratios,

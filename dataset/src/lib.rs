@@ -44,7 +44,7 @@ pub use augment::{
     retarget_baseline,
 };
 pub use error::DatasetError;
-pub use normalize::{Normalized, canonical_positions, fit_body, fitting_ik, normalize};
+pub use normalize::{Normalized, normalize};
 pub use prepare::{
     ClipWindows, DatasetConfig, DatasetSummary, DatasetWriter, IkSummary, is_validation,
     prepare_clip, training_ratios,

@@ -1,26 +1,10 @@
 //! Step 1 of the paper's data processing: every clip onto the reference body.
 
-use mocap_ik::{Damping, IkConfig, IkReport, IkSolver, Target, solve_motion};
-use mocap_skeleton::nalgebra::{UnitQuaternion, Vector3};
-use mocap_skeleton::{
-    Body, JOINT_COUNT, Motion, Positions, SKELETON_INDEX, floor_height, trajectory,
-};
+use mocap_ik::{IkConfig, IkReport, fit_body};
+use mocap_skeleton::nalgebra::Vector3;
+use mocap_skeleton::{Body, JOINT_COUNT, Motion, Positions, body_positions, floor_height};
 
 use crate::DatasetError;
-
-/// The IK used to fit a body to positions: adaptive damping, 1e-3 cm, root free.
-pub fn fitting_ik() -> IkConfig {
-    IkConfig {
-        damping: Damping::Adaptive {
-            initial: 0.1,
-            min: 1e-6,
-            max: 1e8,
-        },
-        max_iterations: 50,
-        tolerance: 1e-3,
-        move_root: true,
-    }
-}
 
 /// A clip on the reference body.
 #[derive(Clone, Debug)]
@@ -37,6 +21,21 @@ pub struct Normalized {
     pub targets: Vec<Positions>,
     /// One IK report per frame.
     pub reports: Vec<IkReport>,
+}
+
+impl Normalized {
+    /// How far the fitted joints landed from the alpha-scaled source: mean and largest
+    /// distance over every joint of every frame (cm).
+    pub fn target_errors(&self) -> (f64, f64) {
+        let errors: Vec<f64> = self
+            .positions
+            .iter()
+            .zip(&self.targets)
+            .flat_map(|(a, b)| (0..JOINT_COUNT).map(move |j| (a[j] - b[j]).norm()))
+            .collect();
+        let mean = errors.iter().sum::<f64>() / errors.len().max(1) as f64;
+        (mean, errors.iter().copied().fold(0.0, f64::max))
+    }
 }
 
 /// Puts a clip (canonical joint positions at 60 fps, cm) on `reference`.
@@ -80,11 +79,11 @@ pub fn normalize(
     let (mut motion, reports) = fit_body(reference, &targets, weights, ik);
     // Where the reference body cannot take the source's proportions, IK leaves the feet a
     // little off the targets, so the fitted clip gets its own floor at y = 0 again.
-    let fitted_floor = floor_height(&canonical_positions(&motion));
+    let fitted_floor = floor_height(&body_positions(&motion));
     for f in 0..motion.frame_count() {
         motion.translations_mut(f)[0].y -= fitted_floor;
     }
-    let positions = canonical_positions(&motion);
+    let positions = body_positions(&motion);
     Ok(Normalized {
         alpha,
         source_body,
@@ -93,44 +92,4 @@ pub fn normalize(
         targets,
         reports,
     })
-}
-
-/// Poses `body`'s skeleton onto canonical positions by IK, frame by frame.
-pub fn fit_body(
-    body: &Body,
-    targets: &[Positions],
-    weights: &[f64; JOINT_COUNT],
-    ik: IkConfig,
-) -> (Motion, Vec<IkReport>) {
-    let skeleton = body.skeleton();
-    let n = skeleton.len();
-    let mut translations = Vec::with_capacity(targets.len() * n);
-    for frame in targets {
-        let mut t = skeleton.offsets().to_vec();
-        t[0] = frame[0];
-        translations.extend(t);
-    }
-    let mut rotations = vec![UnitQuaternion::identity(); targets.len() * n];
-    if !targets.is_empty() {
-        // Full-body DLS from a T-pose facing away from the target can settle in a twisted
-        // pose: start frame 0 facing the way the clip faces.
-        let facing = trajectory(&targets[..targets.len().min(60)]).facing[0];
-        rotations[0] = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), facing);
-    }
-    let initial = Motion::new(skeleton.clone(), 60.0, translations, rotations);
-    let mut solver = IkSolver::new(&skeleton, ik);
-    solve_motion(&mut solver, &initial, |f, list| {
-        list.extend(
-            (0..JOINT_COUNT).map(|j| Target::joint(SKELETON_INDEX[j], targets[f][j], weights[j])),
-        );
-    })
-}
-
-/// Canonical joint positions of a motion of a body's skeleton.
-pub fn canonical_positions(motion: &Motion) -> Vec<Positions> {
-    motion
-        .world_positions()
-        .iter()
-        .map(|p| std::array::from_fn(|j| p[SKELETON_INDEX[j]]))
-        .collect()
 }

@@ -9,7 +9,9 @@ use mocap_skeleton::{
 use serde_json::json;
 
 use crate::npy::{Dtype, NpyWriter, write_f32};
-use crate::{DatasetError, augment, fitting_ik, leg_ik, normalize};
+use mocap_ik::fitting_ik;
+
+use crate::{DatasetError, augment, leg_ik, normalize};
 
 /// How clips become training data. Every choice is a field; [`DatasetConfig::paper`] is the
 /// paper's.

@@ -7,24 +7,15 @@
 #[path = "../../tests/src/mocap_data.rs"]
 mod mocap_data;
 
-use mocap_dataset::{augment, canonical_positions, fitting_ik, leg_ik, normalize};
-use mocap_io::Bvh;
+use mocap_dataset::{augment, leg_ik, normalize};
+use mocap_ik::fitting_ik;
 use mocap_skeleton::{
-    Body, JOINT_COUNT, JointMap, Motion, PARENTS, Positions, Skeleton, foot_contacts, joint,
-    symmetric_ratios,
+    Body, JOINT_COUNT, JointMap, MappedClip, Motion, PARENTS, Positions, body_positions,
+    foot_contacts, joint, symmetric_ratios,
 };
 
 fn clip_positions(path: &std::path::Path, frames: usize) -> Vec<Positions> {
-    let bvh = Bvh::read_file(path).unwrap();
-    let file_skeleton = Skeleton::from_bvh(&bvh, 1.0).unwrap();
-    let map = JointMap::guess(&file_skeleton).unwrap();
-    let motion = Motion::from_bvh(&bvh, map.unit_for(&file_skeleton))
-        .unwrap()
-        .resample(60.0);
-    let positions = map
-        .resolve(motion.skeleton())
-        .unwrap()
-        .motion_positions(&motion);
+    let positions = MappedClip::read(path, None).unwrap().positions_60fps();
     positions[..frames.min(positions.len())].to_vec()
 }
 
@@ -61,14 +52,7 @@ fn normalized_clips_have_the_reference_body_near_the_scaled_source() {
         let normalized =
             normalize(&positions, &reference, &[1.0; JOINT_COUNT], fitting_ik()).unwrap();
         assert_body_lengths(&normalized.positions, &reference, clip);
-        let errors: Vec<f64> = normalized
-            .positions
-            .iter()
-            .zip(&normalized.targets)
-            .flat_map(|(a, b)| (0..JOINT_COUNT).map(move |j| (a[j] - b[j]).norm()))
-            .collect();
-        let mean = errors.iter().sum::<f64>() / errors.len() as f64;
-        let max = errors.iter().copied().fold(0.0, f64::max);
+        let (mean, max) = normalized.target_errors();
         eprintln!(
             "{clip}: alpha {:.4}, normalized vs scaled source: mean {mean:.4} cm, max {max:.4} cm",
             normalized.alpha
@@ -99,7 +83,7 @@ fn augmented_bodies_keep_their_bones_and_identity_keeps_the_upper_body() {
     ] {
         let result = augment(&normalized.motion, &contacts, &reference, &ratios, leg_ik());
         assert_body_lengths(&result.positions, &reference.scaled(&ratios), "augmented");
-        assert_eq!(result.positions, canonical_positions(&result.motion));
+        assert_eq!(result.positions, body_positions(&result.motion));
     }
     // Feet never go under the floor, and on bodies without extreme legs contact points move
     // less than 0.5 cm a frame horizontally.
@@ -153,11 +137,8 @@ fn augmented_bodies_keep_their_bones_and_identity_keeps_the_upper_body() {
 }
 
 fn load_motion(path: &std::path::Path) -> (Motion, JointMap) {
-    let bvh = Bvh::read_file(path).unwrap();
-    let file_skeleton = Skeleton::from_bvh(&bvh, 1.0).unwrap();
-    let map = JointMap::guess(&file_skeleton).unwrap();
-    let motion = Motion::from_bvh(&bvh, map.unit_for(&file_skeleton)).unwrap();
-    (motion, map)
+    let clip = MappedClip::read(path, None).unwrap();
+    (clip.motion, clip.map)
 }
 
 fn small_config() -> mocap_dataset::DatasetConfig {

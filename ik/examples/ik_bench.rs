@@ -11,10 +11,8 @@
 
 use std::time::Instant;
 
-use mocap_ik::{Damping, IkConfig, IkSolver, Target, solve_motion};
-use mocap_io::Bvh;
-use mocap_skeleton::nalgebra::UnitQuaternion;
-use mocap_skeleton::{Body, JOINT_COUNT, JointMap, Motion, SKELETON_INDEX, Skeleton};
+use mocap_ik::{fit_body, fitting_ik};
+use mocap_skeleton::{Body, JOINT_COUNT, MappedClip};
 
 fn main() {
     let mut clips: Vec<String> = std::env::args().skip(1).collect();
@@ -26,50 +24,18 @@ fn main() {
             format!("{data}/cmu21/content/dance.bvh"),
         ];
     }
-    let config = IkConfig {
-        damping: Damping::Adaptive {
-            initial: 0.1,
-            min: 1e-6,
-            max: 1e8,
-        },
-        max_iterations: 50,
-        tolerance: 1e-3,
-        move_root: true,
-    };
+    let config = fitting_ik();
     println!(
         "tolerance {} cm, at most {} iterations a frame",
         config.tolerance, config.max_iterations
     );
     for clip in &clips {
-        let bvh = Bvh::read_file(clip).unwrap_or_else(|e| panic!("{e}"));
-        let file_skeleton = Skeleton::from_bvh(&bvh, 1.0).expect("valid skeleton");
-        let map = JointMap::guess(&file_skeleton).expect("a map fits");
-        let unit = map.unit_for(&file_skeleton);
-        let motion = Motion::from_bvh(&bvh, unit)
-            .expect("valid motion")
-            .resample(60.0);
-        let positions = map
-            .resolve(motion.skeleton())
-            .expect("fits")
-            .motion_positions(&motion);
-        let skeleton = Body::measure_median(&positions).skeleton();
-
-        // The starting guess: the T-pose at each frame's hips.
-        let mut translations = Vec::new();
-        for frame in &positions {
-            let mut t = skeleton.offsets().to_vec();
-            t[0] = frame[0];
-            translations.extend(t);
-        }
-        let rotations = vec![UnitQuaternion::identity(); translations.len()];
-        let initial = Motion::new(skeleton.clone(), 60.0, translations, rotations);
-        let mut solver = IkSolver::new(&skeleton, config);
+        let positions = MappedClip::read(clip, None)
+            .unwrap_or_else(|e| panic!("{clip}: {e}"))
+            .positions_60fps();
+        let body = Body::measure_median(&positions);
         let start = Instant::now();
-        let (_, reports) = solve_motion(&mut solver, &initial, |f, targets| {
-            targets.extend(
-                (0..JOINT_COUNT).map(|j| Target::joint(SKELETON_INDEX[j], positions[f][j], 1.0)),
-            );
-        });
+        let (_, reports) = fit_body(&body, &positions, &[1.0; JOINT_COUNT], config);
         let seconds = start.elapsed().as_secs_f64();
         if std::env::var("IK_TRACE").is_ok() {
             for (f, r) in reports.iter().enumerate().step_by(50) {

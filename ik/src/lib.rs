@@ -42,10 +42,12 @@
 //! ```
 #![warn(missing_docs)]
 
+mod body;
 mod cholesky;
 mod motion;
 mod solver;
 
+pub use body::{fit_body, fitting_ik};
 pub use motion::solve_motion;
 pub use solver::{Damping, IkConfig, IkReport, IkSolver, Target};
 

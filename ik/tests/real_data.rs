@@ -1,13 +1,11 @@
 //! Full-body IK on real clips: the canonical body, sized as the clip's rig, follows every
-//! canonical joint frame by frame.
+//! canonical joint frame by frame (`fit_body`, warm-started from the previous frame).
 
 #[path = "../../tests/src/mocap_data.rs"]
 mod mocap_data;
 
-use mocap_ik::{Damping, IkConfig, IkSolver, Target, solve_motion};
-use mocap_io::Bvh;
-use mocap_skeleton::nalgebra::UnitQuaternion;
-use mocap_skeleton::{Body, JOINT_COUNT, JointMap, Motion, SKELETON_INDEX, Skeleton};
+use mocap_ik::{fit_body, fitting_ik};
+use mocap_skeleton::{Body, JOINT_COUNT, MappedClip};
 
 struct Outcome {
     converged: f64,
@@ -16,41 +14,11 @@ struct Outcome {
 }
 
 fn follow(path: &std::path::Path, frames: usize) -> Outcome {
-    let bvh = Bvh::read_file(path).unwrap();
-    let file_skeleton = Skeleton::from_bvh(&bvh, 1.0).unwrap();
-    let map = JointMap::guess(&file_skeleton).unwrap();
-    let unit = map.unit_for(&file_skeleton);
-    let motion = Motion::from_bvh(&bvh, unit).unwrap().resample(60.0);
-    let positions = map
-        .resolve(motion.skeleton())
-        .unwrap()
-        .motion_positions(&motion);
+    let positions = MappedClip::read(path, None).unwrap().positions_60fps();
     let positions = &positions[..frames.min(positions.len())];
-    let skeleton = Body::measure_median(positions).skeleton();
-    let mut translations = Vec::new();
-    for frame in positions {
-        let mut t = skeleton.offsets().to_vec();
-        t[0] = frame[0];
-        translations.extend(t);
-    }
-    let rotations = vec![UnitQuaternion::identity(); translations.len()];
-    let initial = Motion::new(skeleton.clone(), 60.0, translations, rotations);
-    let config = IkConfig {
-        damping: Damping::Adaptive {
-            initial: 0.1,
-            min: 1e-6,
-            max: 1e8,
-        },
-        max_iterations: 50,
-        tolerance: 1e-3,
-        move_root: true,
-    };
-    let mut solver = IkSolver::new(&skeleton, config);
-    let (solved, reports) = solve_motion(&mut solver, &initial, |f, targets| {
-        targets.extend(
-            (0..JOINT_COUNT).map(|j| Target::joint(SKELETON_INDEX[j], positions[f][j], 1.0)),
-        );
-    });
+    let body = Body::measure_median(positions);
+    let skeleton = body.skeleton();
+    let (solved, reports) = fit_body(&body, positions, &[1.0; JOINT_COUNT], fitting_ik());
     // Bones keep the body's lengths exactly, whatever IK did.
     for (f, world) in solved.world_positions().iter().enumerate() {
         for j in 1..skeleton.len() {

@@ -4,26 +4,19 @@
 //! cargo run -p mocap-skeleton --example clip_features -- clip.bvh
 //! ```
 
-use mocap_io::Bvh;
-use mocap_skeleton::{
-    Body, CONTACT_NAMES, JOINT_NAMES, JointMap, Motion, Skeleton, features, foot_contacts,
-};
+use mocap_skeleton::{Body, CONTACT_NAMES, JOINT_NAMES, MappedClip, features, foot_contacts};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let Some(path) = std::env::args().nth(1) else {
         eprintln!("usage: clip_features <clip.bvh>");
         std::process::exit(2);
     };
-    let bvh = Bvh::read_file(&path)?;
-    let file_skeleton = Skeleton::from_bvh(&bvh, 1.0)?;
-    let map = JointMap::guess(&file_skeleton)?;
-    let unit = map.unit_for(&file_skeleton);
-    let motion = Motion::from_bvh(&bvh, unit)?.resample(60.0);
-    let resolved = map.resolve(motion.skeleton())?;
-    let positions = resolved.motion_positions(&motion);
+    let clip = MappedClip::read(&path, None)?;
+    let positions = clip.positions_60fps();
     println!(
-        "{path}: map {}, {unit} cm per unit, {} frames at 60 fps",
-        map.name,
+        "{path}: map {}, {} cm per unit, {} frames at 60 fps",
+        clip.map.name,
+        clip.unit,
         positions.len()
     );
 

@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use mocap_io::Bvh;
 use mocap_skeleton::nalgebra::{UnitQuaternion, Vector3};
-use mocap_skeleton::{JointMap, Motion, Skeleton, features};
+use mocap_skeleton::{MappedClip, Motion, features};
 
 fn best_of_five(mut pass: impl FnMut()) -> f64 {
     (0..5)
@@ -29,10 +29,8 @@ fn main() {
         format!("{data}/cmu31/pfnn_holden/LocomotionFlat04_000.bvh")
     });
     let bvh = Bvh::read_file(&path).unwrap_or_else(|e| panic!("{e}"));
-    let file_skeleton = Skeleton::from_bvh(&bvh, 1.0).expect("valid skeleton");
-    let map = JointMap::guess(&file_skeleton).expect("a map fits");
-    let unit = map.unit_for(&file_skeleton);
-    let motion = Motion::from_bvh(&bvh, unit).expect("valid motion");
+    let clip = MappedClip::new(&bvh, None).expect("a map fits");
+    let (unit, motion) = (clip.unit, &clip.motion);
     let skeleton = motion.skeleton();
     let frames = motion.frame_count();
     let n = skeleton.len();
@@ -57,10 +55,10 @@ fn main() {
         seconds / (frames * n) as f64 * 1e9
     );
 
-    let resolved = map.resolve(skeleton).expect("map fits");
+    let resolved = &clip.resolved;
     let mut canonical = Vec::new();
     let seconds =
-        best_of_five(|| canonical = std::hint::black_box(resolved.motion_positions(&motion)));
+        best_of_five(|| canonical = std::hint::black_box(resolved.motion_positions(motion)));
     println!(
         "canonical positions     {:>8.3} us per frame",
         seconds / frames as f64 * 1e6

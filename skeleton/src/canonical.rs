@@ -391,3 +391,12 @@ impl Body {
         .with_standard_layout()
     }
 }
+
+/// Canonical joint positions of every frame of a motion of a [`Body::skeleton`].
+pub fn body_positions(motion: &crate::Motion) -> Vec<crate::Positions> {
+    motion
+        .world_positions()
+        .iter()
+        .map(|p| std::array::from_fn(|j| p[SKELETON_INDEX[j]]))
+        .collect()
+}

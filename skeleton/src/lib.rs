@@ -5,6 +5,7 @@
 //! - The canonical 21-joint body ([`JOINT_NAMES`], [`PARENTS`]), [`JointMap`]s that place it on
 //!   a rig (built-in `cmu`, `cmu-3dsmax`, `cmu21`, `bandai`; TOML files; a guess from names),
 //!   and [`Body`]: bone lengths, the five [`BoneGroup`] ratios, T-poses and the reference body.
+//! - [`MappedClip`]: a BVH read onto the canonical body in one step (map given or guessed).
 //! - The paper's 69 values per frame ([`features`], [`positions_from_features`]) and foot
 //!   contacts ([`foot_contacts`]).
 //!
@@ -48,6 +49,7 @@
 #![warn(missing_docs)]
 
 mod canonical;
+mod clip;
 mod contacts;
 mod error;
 mod euler;
@@ -63,8 +65,9 @@ pub mod strategies;
 
 pub use canonical::{
     Body, BoneGroup, JOINT_COUNT, JOINT_NAMES, PARENTS, Ratios, SKELETON_INDEX,
-    SKELETON_JOINT_COUNT, canonical_index, joint, symmetric_ratios,
+    SKELETON_JOINT_COUNT, body_positions, canonical_index, joint, symmetric_ratios,
 };
+pub use clip::MappedClip;
 pub use contacts::{
     CONTACT_HEIGHT_CM, CONTACT_JOINTS, CONTACT_NAMES, CONTACT_STEP_CM, floor_height, foot_contacts,
 };

@@ -30,17 +30,13 @@ struct Loaded {
 }
 
 fn load(path: &Path) -> Loaded {
-    let bvh = Bvh::read_file(path).unwrap();
-    let file_skeleton = Skeleton::from_bvh(&bvh, 1.0).unwrap();
-    let map = JointMap::guess(&file_skeleton).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    assert_eq!(map.name, expected_map(path), "{}", path.display());
-    let unit = map.unit_for(&file_skeleton);
-    let motion = Motion::from_bvh(&bvh, unit).unwrap().resample(60.0);
-    let resolved = map.resolve(motion.skeleton()).unwrap();
-    let positions = resolved.motion_positions(&motion);
+    let clip = MappedClip::read(path, None).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert_eq!(clip.map.name, expected_map(path), "{}", path.display());
+    let motion = clip.motion.resample(60.0);
+    let positions = clip.resolved.motion_positions(&motion);
     Loaded {
         motion,
-        map: resolved,
+        map: clip.resolved,
         positions,
     }
 }
