@@ -16,7 +16,12 @@ use clap::{Parser, Subcommand};
 
 /// Deep-learning motion retargeting (Jang et al. 2018): fit captured motion to other bodies.
 #[derive(Debug, Parser)]
-#[command(name = "cli", version, about, long_about = None)]
+#[command(
+    name = "cli",
+    version,
+    about = "Deep-learning motion retargeting (Jang et al. 2018): fit captured motion to other bodies",
+    long_about = None
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

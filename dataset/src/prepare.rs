@@ -294,8 +294,22 @@ impl DatasetWriter {
             path: temporary.clone(),
             source,
         };
-        if temporary.exists() {
-            std::fs::remove_dir_all(&temporary).map_err(io)?;
+        // Leftovers of interrupted runs into the same folder (the process that wrote them is
+        // gone, or is a run this one is about to replace anyway).
+        if let Some(parent) = folder.parent().map(|p| {
+            if p.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                p
+            }
+        }) {
+            let prefixes = [format!(".{name}.partial-"), format!(".{name}.old-")];
+            for entry in std::fs::read_dir(parent).into_iter().flatten().flatten() {
+                let stale = entry.file_name().to_string_lossy().into_owned();
+                if prefixes.iter().any(|p| stale.starts_with(p.as_str())) {
+                    std::fs::remove_dir_all(entry.path()).map_err(io)?;
+                }
+            }
         }
         std::fs::create_dir_all(&temporary).map_err(io)?;
         let window = config.window;
