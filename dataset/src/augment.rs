@@ -89,11 +89,14 @@ fn plants(positions: &[Positions], contacts: &[[bool; 4]]) -> Vec<[(f64, Vector3
                     (0, held[t - start])
                 };
                 let mut weight = 1.0 - distance as f64 / (CONTACT_BLEND_FRAMES + 1) as f64;
-                // A blend reaches out only as far as a foot moves in a few frames: a clip
-                // that cuts to another pose must not drag a foot across the cut.
-                let (free, held) = (positions[t][j], at);
-                if distance > 0 && (free.x - held.x).hypot(free.z - held.z) > BLEND_REACH_CM {
-                    weight = 0.0;
+                // A blend pulls less the further the point is from where it will be held,
+                // and not at all past BLEND_REACH_CM: a swinging foot is not yanked down
+                // early, and a clip that cuts to another pose does not drag a foot across the
+                // cut. Fading with the distance keeps the pull continuous.
+                if distance > 0 {
+                    let free = positions[t][j];
+                    let apart = (free.x - at.x).hypot(free.z - at.z);
+                    weight *= (1.0 - apart / BLEND_REACH_CM).max(0.0);
                 }
                 // The nearest run wins where two blends overlap.
                 if weight > slot[k].0 {
