@@ -96,7 +96,7 @@ fn load_and_prepare(
 
 /// The skipped clips for a person: clips too short for a window counted (there can be
 /// thousands), every other failure listed with its path and error. All are in the manifest.
-fn skipped_text(skipped: &[(String, String)], window: usize) -> String {
+fn skipped_text(skipped: &[(String, String)], window: usize, in_manifest: bool) -> String {
     let short: Vec<&(String, String)> = skipped
         .iter()
         .filter(|(_, why)| why.contains("shorter than a window"))
@@ -120,7 +120,7 @@ fn skipped_text(skipped: &[(String, String)], window: usize) -> String {
             out.push_str(&format!("    {path}: {why}\n"));
         }
     }
-    if !skipped.is_empty() {
+    if in_manifest && !skipped.is_empty() {
         out.push_str("  (every skipped clip and why: manifest.json, run.skipped)\n");
     }
     out
@@ -198,6 +198,14 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
         bar.set_message(format!("{rows} rows, {} skipped", skipped.len()));
     }
     bar.finish_and_clear();
+    if writer.clips() == 0 {
+        writer.abandon()?;
+        let why = skipped_text(&skipped, config.window, false);
+        bail!(
+            "no clip could be prepared; nothing was written:\n{}",
+            why.trim_end()
+        );
+    }
     let summary = writer.finish(json!({
         "inputs": args.inputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
         "map": args.map,
@@ -253,7 +261,7 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
             legs.mean_residual(),
             legs.worst
         ));
-        out.push_str(&skipped_text(&skipped, config.window));
+        out.push_str(&skipped_text(&skipped, config.window, true));
         out
     };
     print_result(&text)?;

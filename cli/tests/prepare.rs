@@ -107,3 +107,33 @@ fn prepare_without_an_output_is_a_usage_error() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn prepare_with_nothing_usable_fails_and_writes_nothing() {
+    let dir = std::env::temp_dir().join(format!("mocap-cli-prepare-none-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let broken = dir.join("broken.bvh");
+    std::fs::write(&broken, "not a bvh").unwrap();
+    let out = dir.join("dataset");
+    let result = Command::new(env!("CARGO_BIN_EXE_cli"))
+        .args([
+            "prepare",
+            broken.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(result.status.code(), Some(1));
+    let message = String::from_utf8_lossy(&result.stderr);
+    assert!(
+        message.contains("no clip could be prepared") && message.contains("broken.bvh:1:1"),
+        "{message}"
+    );
+    let left: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left, vec![std::ffi::OsString::from("broken.bvh")]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

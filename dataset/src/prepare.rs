@@ -392,6 +392,21 @@ impl DatasetWriter {
         Ok(())
     }
 
+    /// Clips added so far.
+    pub fn clips(&self) -> usize {
+        self.clips
+    }
+
+    /// Gives the dataset up: the temporary folder is removed and nothing is written.
+    pub fn abandon(self) -> Result<(), DatasetError> {
+        let temporary = self.temporary.clone();
+        drop(self);
+        std::fs::remove_dir_all(&temporary).map_err(|source| DatasetError::Io {
+            path: temporary,
+            source,
+        })
+    }
+
     /// Writes the statistics and the manifest (with `extra` fields such as the joint map) and
     /// moves the dataset into place, replacing a previous one.
     pub fn finish(self, extra: serde_json::Value) -> Result<DatasetSummary, DatasetError> {
