@@ -114,7 +114,7 @@ const BLEND_REACH_CM: f64 = 20.0;
 /// A contact point that drifts further than this (cm, horizontally) within one run is planted
 /// anew: Holden's rule calls a foot in contact while it creeps up to 1.26 cm a frame, and over
 /// a long run (a turn on the spot) one fixed point would be out of the leg's reach.
-pub const REPLANT_DISTANCE_CM: f64 = 8.0;
+pub const REPLANT_DISTANCE_CM: f64 = 20.0;
 
 /// Where one run of contact holds point `joint`, frame by frame: the mean of each stretch
 /// that stays within [`REPLANT_DISTANCE_CM`] of its start, with the steps between stretches
