@@ -77,7 +77,10 @@ fn plants(positions: &[Positions], contacts: &[[bool; 4]]) -> Vec<[(f64, Vector3
     let mut out = vec![[(0.0, Vector3::zeros()); 4]; n];
     for (k, &j) in CONTACT_JOINTS.iter().enumerate() {
         for (start, end) in runs(contacts.iter().map(|c| c[k])) {
-            let held = held_positions(&positions[start..end], j);
+            // Frames of the run where the other point of the same foot touches too.
+            let partner = k ^ 1;
+            let flat: Vec<bool> = contacts[start..end].iter().map(|c| c[partner]).collect();
+            let held = held_positions(&positions[start..end], j, &flat);
             let lo = start.saturating_sub(CONTACT_BLEND_FRAMES);
             let hi = (end + CONTACT_BLEND_FRAMES).min(n);
             for (t, slot) in out.iter_mut().enumerate().take(hi).skip(lo) {
@@ -119,29 +122,31 @@ pub const REPLANT_DISTANCE_CM: f64 = 20.0;
 /// Where one run of contact holds point `joint`, frame by frame: the mean of each stretch
 /// that stays within [`REPLANT_DISTANCE_CM`] of its start, with the steps between stretches
 /// spread over [`CONTACT_BLEND_FRAMES`] frames each way (a moving average within the run).
-fn held_positions(run: &[Positions], joint: usize) -> Vec<Vector3<f64>> {
-    let mut stretch_of = Vec::with_capacity(run.len());
-    let mut means: Vec<Vector3<f64>> = Vec::new();
+fn held_positions(run: &[Positions], joint: usize, flat: &[bool]) -> Vec<Vector3<f64>> {
+    let mut stretches: Vec<(usize, usize)> = Vec::new();
     let mut start = 0;
     for t in 0..run.len() {
         let (a, b) = (run[start][joint], run[t][joint]);
         if (a.x - b.x).hypot(a.z - b.z) > REPLANT_DISTANCE_CM {
+            stretches.push((start, t));
             start = t;
         }
-        if start == t {
-            means.push(Vector3::zeros());
-        }
-        stretch_of.push(means.len() - 1);
     }
-    let mut counts = vec![0usize; means.len()];
-    for (t, &s) in stretch_of.iter().enumerate() {
-        means[s] += run[t][joint];
-        counts[s] += 1;
+    stretches.push((start, run.len()));
+    // Each stretch holds the point where the pose of one frame has it: the middle frame of
+    // the longest flat-foot phase (heel and toe both touching) in the stretch, else the
+    // stretch's middle. Heel and toe held through the same flat phase are then exactly a foot
+    // apart, as in that frame's pose; the means of their separate runs were not, and the foot
+    // pitched to make up the difference. The middle keeps the held point nearest the copied
+    // one over the stretch.
+    let mut raw = Vec::with_capacity(run.len());
+    for &(a, b) in &stretches {
+        let reference = runs(flat[a..b].iter().copied())
+            .into_iter()
+            .max_by_key(|(s, e)| (e - s, usize::MAX - s))
+            .map_or((a + b) / 2, |(s, e)| a + (s + e) / 2);
+        raw.extend(std::iter::repeat_n(run[reference][joint], b - a));
     }
-    for (mean, count) in means.iter_mut().zip(&counts) {
-        *mean /= *count as f64;
-    }
-    let raw: Vec<Vector3<f64>> = stretch_of.iter().map(|&s| means[s]).collect();
     let b = CONTACT_BLEND_FRAMES;
     (0..raw.len())
         .map(|t| {

@@ -1,7 +1,7 @@
 //! Normalization, augmentation and datasets on real clips.
 //!
 //! Contact feet are not yet held under 0.5 cm a frame on every body: with legs 1.8 times the
-//! reference's, up to 5% of contact steps move more (see ARCHITECTURE.md);
+//! reference's, a few contact steps in a thousand move more (see ARCHITECTURE.md);
 //! `cargo run --release -p mocap-dataset --example baseline_report` prints where they stand.
 
 #[path = "../../tests/src/mocap_data.rs"]
