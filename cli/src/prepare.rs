@@ -6,7 +6,9 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use mocap_dataset::{ClipWindows, DatasetConfig, DatasetWriter, IkSummary, prepare_clip};
+use mocap_dataset::{
+    ClipWindows, DatasetConfig, DatasetWriter, FootSummary, IkSummary, prepare_clip,
+};
 use mocap_skeleton::{JointMap, MappedClip};
 use rayon::prelude::*;
 use serde_json::json;
@@ -166,6 +168,7 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
     let mut skipped: Vec<(String, String)> = Vec::new();
     let mut maps: Vec<String> = Vec::new();
     let (mut normalization, mut legs) = (IkSummary::default(), IkSummary::default());
+    let mut feet = FootSummary::default();
     let mut first_window: Option<(String, ClipWindows)> = None;
     let mut rows = 0usize;
     // Clips are prepared in parallel a chunk at a time and written in order, so memory stays
@@ -184,6 +187,7 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
                     rows += windows.starts.len() * windows.ratios.len();
                     normalization.merge(&windows.normalization);
                     legs.merge(&windows.legs);
+                    feet.merge(&windows.feet);
                     if !maps.contains(&map) {
                         maps.push(map);
                     }
@@ -232,6 +236,7 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
         "rows": summary.rows,
         "validation_rows": summary.validation_rows,
         "normalization_ik": {"solves": normalization.solves, "converged": rate(&normalization), "mean_residual_cm": normalization.mean_residual(), "worst_cm": normalization.worst},
+        "feet": {"contact_steps": feet.steps, "steps_over_0.5_cm": feet.steps_over_half_cm, "worst_step_cm": feet.worst_step, "deepest_under_floor_cm": feet.deepest},
         "leg_ik": {"solves": legs.solves, "converged": rate(&legs), "mean_residual_cm": legs.mean_residual(), "worst_cm": legs.worst},
         "seconds": seconds,
     });
@@ -260,6 +265,10 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
             100.0 * rate(&legs),
             legs.mean_residual(),
             legs.worst
+        ));
+        out.push_str(&format!(
+            "  planted feet: {} of {} contact steps moved more than 0.5 cm horizontally (worst {:.2} cm); deepest under the floor {:.4} cm\n",
+            feet.steps_over_half_cm, feet.steps, feet.worst_step, feet.deepest
         ));
         out.push_str(&skipped_text(&skipped, config.window, true));
         out

@@ -52,6 +52,15 @@ fn prepare_writes_a_dataset_and_reports_what_it_skipped() {
     assert_eq!(report["clips_read"], 4);
     assert_eq!(report["clips_written"], 2);
     assert_eq!(report["rows"], 3 * 27);
+    // Every body's feet stay on or above the floor; contact steps are counted.
+    assert!(
+        report["feet"]["deepest_under_floor_cm"].as_f64().unwrap() < 0.1,
+        "{report}"
+    );
+    assert!(
+        report["feet"]["contact_steps"].as_u64().unwrap() > 1000,
+        "{report}"
+    );
     let skipped = report["clips_skipped"].as_array().unwrap();
     assert_eq!(skipped.len(), 2);
     let reasons: Vec<&str> = skipped.iter().map(|s| s["why"].as_str().unwrap()).collect();

@@ -46,6 +46,6 @@ pub use augment::{
 pub use error::DatasetError;
 pub use normalize::{Normalized, normalize};
 pub use prepare::{
-    ClipWindows, DatasetConfig, DatasetSummary, DatasetWriter, IkSummary, is_validation,
-    prepare_clip, training_ratios,
+    ClipWindows, DatasetConfig, DatasetSummary, DatasetWriter, FootSummary, IkSummary,
+    is_validation, prepare_clip, training_ratios,
 };

@@ -100,6 +100,48 @@ impl IkSummary {
     }
 }
 
+/// How well augmented feet held: horizontal steps of heel and toe between frames both in
+/// contact, and how deep any went under the floor, over every body of a clip.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FootSummary {
+    /// Contact steps measured.
+    pub steps: usize,
+    /// Of which moved more than 0.5 cm horizontally.
+    pub steps_over_half_cm: usize,
+    /// The largest horizontal contact step (cm).
+    pub worst_step: f64,
+    /// The deepest any heel or toe went under the floor (cm, 0 if none).
+    pub deepest: f64,
+}
+
+impl FootSummary {
+    /// Measures one augmented motion against the contacts it was planted with.
+    pub fn measure(positions: &[mocap_skeleton::Positions], contacts: &[[bool; 4]]) -> FootSummary {
+        let mut out = FootSummary::default();
+        for t in 0..positions.len() {
+            for (k, &j) in mocap_skeleton::CONTACT_JOINTS.iter().enumerate() {
+                out.deepest = out.deepest.max(-positions[t][j].y);
+                if t + 1 < positions.len() && contacts[t][k] && contacts[t + 1][k] {
+                    let step = positions[t + 1][j] - positions[t][j];
+                    let horizontal = step.x.hypot(step.z);
+                    out.steps += 1;
+                    out.steps_over_half_cm += usize::from(horizontal > 0.5);
+                    out.worst_step = out.worst_step.max(horizontal);
+                }
+            }
+        }
+        out
+    }
+
+    /// Both summaries together.
+    pub fn merge(&mut self, other: &FootSummary) {
+        self.steps += other.steps;
+        self.steps_over_half_cm += other.steps_over_half_cm;
+        self.worst_step = self.worst_step.max(other.worst_step);
+        self.deepest = self.deepest.max(other.deepest);
+    }
+}
+
 /// One clip's windows: the source features X (normalized), the retargeted Y of each body, the
 /// source's contacts F.
 #[derive(Clone, Debug, PartialEq)]
@@ -124,6 +166,8 @@ pub struct ClipWindows {
     pub normalization: IkSummary,
     /// Leg IK over all bodies.
     pub legs: IkSummary,
+    /// Planted feet over all bodies.
+    pub feet: FootSummary,
 }
 
 /// Normalizes one clip (a motion in cm, as read with its map's unit), retargets it to every
@@ -147,12 +191,14 @@ pub fn prepare_clip(
     normalized.reports.iter().for_each(|r| normalization.add(r));
     let contacts = foot_contacts(&normalized.positions);
     let mut legs = IkSummary::default();
+    let mut feet = FootSummary::default();
     let y = config
         .ratios
         .iter()
         .map(|ratios| {
             let augmented = augment(&normalized.motion, &contacts, &reference, ratios, leg_ik());
             augmented.leg_reports.iter().for_each(|(_, r)| legs.add(r));
+            feet.merge(&FootSummary::measure(&augmented.positions, &contacts));
             features(&augmented.positions)
         })
         .collect::<Vec<_>>();
@@ -179,6 +225,7 @@ pub fn prepare_clip(
         alpha: normalized.alpha,
         normalization,
         legs,
+        feet,
     })
 }
 
