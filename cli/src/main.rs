@@ -8,6 +8,7 @@ mod clip;
 mod inspect;
 mod output;
 mod prepare;
+mod retarget;
 mod sheet;
 
 use std::process::ExitCode;
@@ -33,6 +34,8 @@ enum Command {
     Inspect(inspect::InspectArgs),
     /// Make a training dataset: normalize clips, retarget them to 27 bodies, cut windows.
     Prepare(prepare::PrepareArgs),
+    /// Fit a clip to a body of other proportions (BVH in, BVH out; the IK baseline for now).
+    Retarget(retarget::RetargetArgs),
 }
 
 fn run() -> anyhow::Result<ExitCode> {
@@ -40,6 +43,7 @@ fn run() -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Inspect(args) => inspect::run(&args),
         Command::Prepare(args) => prepare::run(&args),
+        Command::Retarget(args) => retarget::run(&args),
     }
 }
 

@@ -187,18 +187,11 @@ fn floor_target(joint: usize, at: Vector3<f64>) -> Target {
     Target::joint(joint, Vector3::new(at.x, 0.0, at.z), 1.0).on_axes(false, true, false)
 }
 
-/// The normalized motion on the reference body scaled by `ratios` (the paper's augmentation,
-/// and the baseline retargeter): local rotations copied, the root's horizontal travel scaled
-/// by the leg ratio (the mean of the two) and its height by the ratio of T-pose hip heights,
-/// then leg IK so that heels and toes in contact (`contacts`, of the normalized motion) stay
-/// planted and none goes under the floor.
-pub fn augment(
-    normalized: &Motion,
-    contacts: &[[bool; 4]],
-    reference: &Body,
-    ratios: &Ratios,
-    ik: IkConfig,
-) -> Augmented {
+/// The normalized motion copied onto the reference body scaled by `ratios`, before any IK:
+/// local rotations as they are, the root's horizontal travel scaled by the leg ratio (the mean
+/// of the two) and its height by the ratio of T-pose hip heights. This plain scaled copy is
+/// what [`augment`] starts from, and what its feet are measured against.
+pub fn copy_to_body(normalized: &Motion, reference: &Body, ratios: &Ratios) -> (Body, Motion) {
     let body = reference.scaled(ratios);
     let skeleton = body.skeleton();
     assert_eq!(
@@ -221,7 +214,25 @@ pub fn augment(
         translations.extend(t);
         rotations.extend_from_slice(normalized.rotations(f));
     }
-    let mut motion = Motion::new(skeleton.clone(), normalized.fps(), translations, rotations);
+    let motion = Motion::new(skeleton, normalized.fps(), translations, rotations);
+    (body, motion)
+}
+
+/// The normalized motion on the reference body scaled by `ratios` (the paper's augmentation,
+/// and the baseline retargeter): local rotations copied, the root's horizontal travel scaled
+/// by the leg ratio (the mean of the two) and its height by the ratio of T-pose hip heights,
+/// then leg IK so that heels and toes in contact (`contacts`, of the normalized motion) stay
+/// planted and none goes under the floor.
+pub fn augment(
+    normalized: &Motion,
+    contacts: &[[bool; 4]],
+    reference: &Body,
+    ratios: &Ratios,
+    ik: IkConfig,
+) -> Augmented {
+    let (body, mut motion) = copy_to_body(normalized, reference, ratios);
+    let skeleton = motion.skeleton().clone();
+    let frames = motion.frame_count();
     let copied = body_positions(&motion);
     let plants = plants(&copied, contacts);
 

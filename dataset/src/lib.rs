@@ -40,7 +40,7 @@ pub mod npy;
 mod prepare;
 
 pub use augment::{
-    Augmented, Baseline, CONTACT_BLEND_FRAMES, REPLANT_DISTANCE_CM, augment, leg_ik,
+    Augmented, Baseline, CONTACT_BLEND_FRAMES, REPLANT_DISTANCE_CM, augment, copy_to_body, leg_ik,
     retarget_baseline,
 };
 pub use error::DatasetError;

@@ -199,6 +199,20 @@ impl Motion {
     /// The motion at another frame rate: translations interpolated linearly, rotations by
     /// slerp, over the same duration (the last frame at or before the source's last).
     pub fn resample(&self, fps: f64) -> Motion {
+        let frames = self.frame_count();
+        // A tiny tolerance keeps the last frame when the durations agree to rounding.
+        let count = if frames == 0 {
+            0
+        } else {
+            ((frames - 1) as f64 * fps / self.fps + 1e-6).floor() as usize + 1
+        };
+        self.resample_frames(fps, count)
+    }
+
+    /// `count` frames at `fps`, frame k at time k / fps; times past the last frame hold it.
+    /// For writing a result back at a clip's own rate and frame count, which a round trip
+    /// through 60 fps can shorten by a frame (an even count at 120 fps).
+    pub fn resample_frames(&self, fps: f64, count: usize) -> Motion {
         assert!(fps > 0.0 && fps.is_finite(), "fps must be positive");
         let n = self.skeleton.len();
         let frames = self.frame_count();
@@ -208,8 +222,6 @@ impl Motion {
                 ..self.clone()
             };
         }
-        // A tiny tolerance keeps the last frame when the durations agree to rounding.
-        let count = ((frames - 1) as f64 * fps / self.fps + 1e-6).floor() as usize + 1;
         let mut translations = Vec::with_capacity(count * n);
         let mut rotations = Vec::with_capacity(count * n);
         for k in 0..count {

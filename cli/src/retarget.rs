@@ -1,0 +1,147 @@
+//! `retarget`: a clip onto a body of other proportions, BVH in and BVH out.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use mocap_dataset::{FootSummary, copy_to_body, retarget_baseline};
+use mocap_skeleton::{Body, BoneGroup, MappedClip, Ratios, body_positions};
+use serde_json::json;
+
+use crate::clip::{Clip, choose_map};
+use crate::output::{print_result, write_output};
+
+/// Arguments of `retarget`.
+#[derive(Debug, clap::Args)]
+pub(crate) struct RetargetArgs {
+    /// The source clip.
+    clip: PathBuf,
+    /// Where to write the retargeted clip (BVH, centimetres, the source's frame rate).
+    #[arg(long)]
+    out: PathBuf,
+    /// Joint map of the source: a built-in name, a TOML file, or `guess`.
+    #[arg(long, default_value = "guess")]
+    map: String,
+    /// Both arms' length, relative to the reference body.
+    #[arg(long, conflicts_with_all = ["right_arm", "left_arm", "target"])]
+    arms: Option<f64>,
+    /// Both legs' length, relative to the reference body.
+    #[arg(long, conflicts_with_all = ["right_leg", "left_leg", "target"])]
+    legs: Option<f64>,
+    /// The spine's length (and the hip and shoulder links), relative to the reference body.
+    #[arg(long, conflicts_with = "target")]
+    spine: Option<f64>,
+    /// The right arm alone.
+    #[arg(long, conflicts_with = "target")]
+    right_arm: Option<f64>,
+    /// The left arm alone.
+    #[arg(long, conflicts_with = "target")]
+    left_arm: Option<f64>,
+    /// The right leg alone.
+    #[arg(long, conflicts_with = "target")]
+    right_leg: Option<f64>,
+    /// The left leg alone.
+    #[arg(long, conflicts_with = "target")]
+    left_leg: Option<f64>,
+    /// A rig (BVH) whose bone lengths give the ratios; its joint map is guessed.
+    #[arg(long, value_name = "RIG_BVH")]
+    target: Option<PathBuf>,
+    /// Replace the output if it exists.
+    #[arg(long)]
+    force: bool,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// The five ratios from the flags: a group left out keeps the reference's length (1).
+fn ratios_from(args: &RetargetArgs) -> anyhow::Result<Ratios> {
+    if let Some(rig) = &args.target {
+        let target =
+            MappedClip::read(rig, None).with_context(|| format!("target rig {}", rig.display()))?;
+        let body = Body::measure_median(&target.positions_60fps());
+        return Ok(body.ratios_to(&Body::reference()));
+    }
+    let given = [
+        args.right_arm.or(args.arms),
+        args.left_arm.or(args.arms),
+        args.right_leg.or(args.legs),
+        args.left_leg.or(args.legs),
+        args.spine,
+    ];
+    if given.iter().all(Option::is_none) {
+        bail!(
+            "say which body: --arms, --legs, --spine (or --right-arm ... --left-leg), or --target rig.bvh"
+        );
+    }
+    let ratios = given.map(|r| r.unwrap_or(1.0));
+    if let Some(bad) = ratios.iter().find(|r| !(r.is_finite() && **r > 0.0)) {
+        bail!("bone ratios must be positive numbers, got {bad}");
+    }
+    Ok(ratios)
+}
+
+pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
+    if args.out.exists() && !args.force {
+        bail!("{} exists; pass --force to replace it", args.out.display());
+    }
+    let ratios = ratios_from(args)?;
+    choose_map(&args.map)?;
+    let start = Instant::now();
+    let clip = Clip::load(&args.clip, &args.map)?;
+    let baseline = retarget_baseline(&clip.mapped.motion, &clip.mapped.map, &ratios)
+        .with_context(|| format!("retargeting {}", args.clip.display()))?;
+    let fps = clip.mapped.motion.fps();
+    // The source's own rate and frame count.
+    let output = baseline
+        .retargeted
+        .motion
+        .resample_frames(fps, clip.mapped.motion.frame_count());
+    let bvh = output.to_bvh(1.0);
+    write_output(&args.out, bvh.to_text().as_bytes(), args.force)?;
+    let seconds = start.elapsed().as_secs_f64();
+
+    let feet = FootSummary::measure(&baseline.retargeted.positions, &baseline.contacts);
+    let (_, copy) = copy_to_body(&baseline.normalized.motion, &Body::reference(), &ratios);
+    let copied = FootSummary::measure(&body_positions(&copy), &baseline.contacts);
+    let body = &baseline.retargeted.body;
+    let report = json!({
+        "source": args.clip.display().to_string(),
+        "out": args.out.display().to_string(),
+        "method": "IK baseline (no model)",
+        "map": clip.mapped.map.name,
+        "ratios": BoneGroup::ALL.iter().map(|g| (g.name().to_string(), json!(ratios[*g as usize]))).collect::<serde_json::Map<_, _>>(),
+        "frames": bvh.frame_count(),
+        "fps": fps,
+        "hip_height_cm": body.hip_height(),
+        "normalization_alpha": baseline.normalized.alpha,
+        "contact_steps": feet.steps,
+        "contact_steps_over_0.5_cm": feet.steps_over_half_cm,
+        "worst_contact_step_cm": feet.worst_step,
+        "plain_copy_contact_steps_over_0.5_cm": copied.steps_over_half_cm,
+        "plain_copy_worst_contact_step_cm": copied.worst_step,
+        "deepest_under_floor_cm": feet.deepest,
+        "seconds": seconds,
+    });
+    let text = if args.json {
+        serde_json::to_string_pretty(&report)? + "\n"
+    } else {
+        format!(
+            "{}: {} frames at {fps} fps, body ratios (right arm, left arm, right leg, left leg, spine) {:?}, hips {:.1} cm high, in {seconds:.2} s\n  \
+             planted feet: {} of {} contact steps over 0.5 cm (worst {:.2} cm; a plain scaled copy: {}, worst {:.2} cm), deepest under the floor {:.4} cm\n",
+            args.out.display(),
+            bvh.frame_count(),
+            ratios,
+            body.hip_height(),
+            feet.steps_over_half_cm,
+            feet.steps,
+            feet.worst_step,
+            copied.steps_over_half_cm,
+            copied.worst_step,
+            feet.deepest
+        )
+    };
+    print_result(&text)?;
+    Ok(ExitCode::SUCCESS)
+}
