@@ -96,6 +96,22 @@ fn load_and_prepare(
     Ok((clip.map.name, windows))
 }
 
+/// One line on how an IK stage did.
+fn ik_line(stage: &str, summary: &IkSummary) -> String {
+    let converged = if summary.solves == 0 {
+        1.0
+    } else {
+        summary.converged as f64 / summary.solves as f64
+    };
+    format!(
+        "  {stage}: {} frames, {:.1}% converged to 1e-3 cm, mean residual {:.4} cm, worst point {:.3} cm off\n",
+        summary.solves,
+        100.0 * converged,
+        summary.mean_residual(),
+        summary.worst
+    )
+}
+
 /// The skipped clips for a person: clips too short for a window counted (there can be
 /// thousands), every other failure listed with its path and error. All are in the manifest.
 fn skipped_text(skipped: &[(String, String)], window: usize, in_manifest: bool) -> String {
@@ -252,20 +268,8 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
             clips.len(),
             summary.validation_rows
         );
-        out.push_str(&format!(
-            "  normalization IK: {} frames, {:.1}% converged to 1e-3 cm, mean residual {:.3} cm, worst joint {:.3} cm off\n",
-            normalization.solves,
-            100.0 * rate(&normalization),
-            normalization.mean_residual(),
-            normalization.worst
-        ));
-        out.push_str(&format!(
-            "  leg IK: {} frames, {:.1}% converged, mean residual {:.4} cm, worst point {:.3} cm off\n",
-            legs.solves,
-            100.0 * rate(&legs),
-            legs.mean_residual(),
-            legs.worst
-        ));
+        out.push_str(&ik_line("normalization IK", &normalization));
+        out.push_str(&ik_line("leg IK", &legs));
         out.push_str(&format!(
             "  planted feet: {} of {} contact steps moved more than 0.5 cm horizontally (worst {:.2} cm); deepest under the floor {:.4} cm\n",
             feet.steps_over_half_cm, feet.steps, feet.worst_step, feet.deepest
