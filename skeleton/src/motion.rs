@@ -102,9 +102,18 @@ impl Motion {
     /// local rotations in the layout's order. A joint with fewer than three rotation channels
     /// keeps only what its axes can express, so write edited motions from a skeleton
     /// [`Skeleton::with_standard_layout`].
+    ///
+    /// The OFFSET of an axis that has a position channel is written as 0: such a channel
+    /// replaces the offset (MotionBuilder, Blender), while three.js's BVHLoader adds it, and
+    /// only a zero offset reads the same both ways.
     pub fn to_bvh(&self, unit: f64) -> Bvh {
         let skeleton = &self.skeleton;
-        let joints = skeleton.bvh_joints(unit);
+        let mut joints = skeleton.bvh_joints(unit);
+        for joint in &mut joints {
+            for channel in joint.channels.clone().iter().filter(|c| !c.is_rotation()) {
+                joint.offset[channel.axis()] = 0.0;
+            }
+        }
         let axes: Vec<Vec<usize>> = joints
             .iter()
             .map(|j| rotation_axes_checked(j).expect("the skeleton was checked when built"))

@@ -1,0 +1,121 @@
+//! Our BVH output read by three.js's BVHLoader, an independent reader with its own reading of
+//! OFFSET and position channels: the world positions it computes must be ours.
+//!
+//! `.ci/run` installs three.js with npm under `target/threejs`; elsewhere the test says it was
+//! skipped when three.js or node is missing.
+
+#[path = "../../tests/src/mocap_data.rs"]
+mod mocap_data;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use mocap_io::Bvh;
+use mocap_skeleton::Motion;
+
+fn three_dir() -> Option<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/threejs/node_modules/three");
+    let node = Command::new("node")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if node && dir.join("build/three.module.js").exists() {
+        return Some(dir);
+    }
+    assert!(
+        !mocap_data::under_ci(),
+        "CI must install node and three.js under {} (see .ci/run)",
+        dir.display()
+    );
+    eprintln!("skipped: needs node and `npm install --prefix target/threejs three@0.187.0`");
+    None
+}
+
+/// `frame,joint,x,y,z` rows as three.js computes them.
+fn threejs_positions(three: &Path, bvh: &Path) -> Vec<(usize, String, [f64; 3])> {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tools/threejs/bvh_positions.mjs");
+    let out = Command::new("node")
+        .arg(script)
+        .arg(bvh)
+        .env("THREE_DIR", three)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|line| {
+            let f: Vec<&str> = line.split(',').collect();
+            (
+                f[0].parse().unwrap(),
+                f[1].to_string(),
+                [
+                    f[2].parse().unwrap(),
+                    f[3].parse().unwrap(),
+                    f[4].parse().unwrap(),
+                ],
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn threejs_reads_our_retargeted_bvh_as_we_do() {
+    let Some(data) = mocap_data::mocap_data("threejs_reads_our_retargeted_bvh_as_we_do") else {
+        return;
+    };
+    let Some(three) = three_dir() else {
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("mocap-cli-threejs-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for clip in [
+        "fixtures/bandai22_walk_happy_002.bvh",
+        "cmu21/content/walk.bvh",
+    ] {
+        let out = dir.join("out.bvh");
+        let status = Command::new(env!("CARGO_BIN_EXE_cli"))
+            .args([
+                "retarget",
+                data.join(clip).to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--legs",
+                "1.3",
+                "--spine",
+                "0.8",
+                "--force",
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            status.status.success(),
+            "{}",
+            String::from_utf8_lossy(&status.stderr)
+        );
+        let motion = Motion::from_bvh(&Bvh::read_file(&out).unwrap(), 1.0).unwrap();
+        let ours = motion.world_positions();
+        let names = motion.skeleton().names();
+        let theirs = threejs_positions(&three, &out);
+        assert_eq!(theirs.len(), ours.len() * names.len(), "{clip}");
+        let mut worst: f64 = 0.0;
+        for (frame, name, p) in &theirs {
+            let j = names.iter().position(|n| n == name).unwrap();
+            let q = ours[*frame][j];
+            // three.js keeps keyframes in f32: a few millionths of the 200 cm the clip travels.
+            let error = ((p[0] - q.x).powi(2) + (p[1] - q.y).powi(2) + (p[2] - q.z).powi(2)).sqrt();
+            worst = worst.max(error);
+        }
+        eprintln!("{clip}: three.js and mocap-skeleton agree to {worst:.2e} cm");
+        assert!(
+            worst < 1e-3,
+            "{clip}: three.js reads our output {worst} cm off"
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
