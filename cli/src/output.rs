@@ -4,14 +4,17 @@ use std::path::Path;
 
 use anyhow::{Context, bail};
 
-/// Writes `bytes` to `path` through a temporary name and a rename. An existing file is only
-/// replaced when `force` is set.
+/// Writes `bytes` to `path` through a temporary name and a rename, creating its folder. An
+/// existing file is only replaced when `force` is set.
 pub(crate) fn write_output(path: &Path, bytes: &[u8], force: bool) -> anyhow::Result<()> {
     if path.exists() && !force {
         bail!("{} exists; pass --force to replace it", path.display());
     }
-    mocap_io::write_atomically(path, bytes)
-        .with_context(|| format!("cannot write {}", path.display()))
+    if let Some(folder) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(folder)
+            .with_context(|| format!("cannot create the folder {}", folder.display()))?;
+    }
+    mocap_io::write_atomically(path, bytes).context("cannot write the output")
 }
 
 /// Prints a command's result to stdout. A reader that stops early (`cli inspect ... | head`)

@@ -24,8 +24,9 @@ pub enum DatasetError {
     /// A bone ratio is not a positive number.
     #[error("bone ratio {0} is not a positive number")]
     BadRatio(f64),
-    /// Reading a clip or writing the dataset failed.
-    #[error("{path}: {source}")]
+    /// Reading a clip or writing the dataset failed. The message names the file; the
+    /// operating system's error is the `source`.
+    #[error("{}", path.display())]
     Io {
         /// The file or folder.
         path: std::path::PathBuf,

@@ -25,8 +25,9 @@ pub enum BvhError {
         /// What is wrong.
         what: String,
     },
-    /// The file could not be read or written.
-    #[error("{}: {source}", path.display())]
+    /// The file could not be read or written. The message names the file; the operating
+    /// system's error is the `source` (printed after it by error reporters, not repeated).
+    #[error("{}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
