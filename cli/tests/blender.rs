@@ -3,14 +3,14 @@
 //!
 //! `.ci/run` installs Debian's `blender`; elsewhere the test says it was skipped without it.
 
+mod common;
 #[path = "../../tests/src/mocap_data.rs"]
 mod mocap_data;
 
 use std::path::Path;
 use std::process::Command;
 
-use mocap_io::Bvh;
-use mocap_skeleton::Motion;
+use common::{PositionRow, parse_positions_csv};
 
 fn blender_available() -> bool {
     let found = Command::new("blender")
@@ -28,7 +28,7 @@ fn blender_available() -> bool {
 }
 
 /// `frame,joint,x,y,z` rows as Blender computes them, in the file's axes.
-fn blender_positions(bvh: &Path) -> Vec<(usize, String, [f64; 3])> {
+fn blender_positions(bvh: &Path) -> Vec<PositionRow> {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tools/blender/bvh_positions.py");
     let out = Command::new("blender")
         .args(["-b", "--factory-startup", "--python"])
@@ -48,41 +48,12 @@ fn blender_positions(bvh: &Path) -> Vec<(usize, String, [f64; 3])> {
                 String::from_utf8_lossy(&out.stderr)
             )
         });
-    csv.lines()
-        .skip(1)
-        .map(|line| {
-            let f: Vec<&str> = line.split(',').collect();
-            (
-                f[0].parse().unwrap(),
-                f[1].to_string(),
-                [
-                    f[2].parse().unwrap(),
-                    f[3].parse().unwrap(),
-                    f[4].parse().unwrap(),
-                ],
-            )
-        })
-        .collect()
+    parse_positions_csv(csv)
 }
 
 /// The largest distance between Blender's positions and mocap-skeleton's for a file.
 fn worst_difference(bvh: &Path) -> f64 {
-    let motion = Motion::from_bvh(&Bvh::read_file(bvh).unwrap(), 1.0).unwrap();
-    let ours = motion.world_positions();
-    let names = motion.skeleton().names();
-    let theirs = blender_positions(bvh);
-    assert_eq!(theirs.len(), ours.len() * names.len(), "{}", bvh.display());
-    theirs
-        .iter()
-        .map(|(frame, name, p)| {
-            let j = names
-                .iter()
-                .position(|n| n == name)
-                .unwrap_or_else(|| panic!("Blender bone {name}"));
-            let q = ours[*frame][j];
-            ((p[0] - q.x).powi(2) + (p[1] - q.y).powi(2) + (p[2] - q.z).powi(2)).sqrt()
-        })
-        .fold(0.0, f64::max)
+    common::worst_difference(bvh, &blender_positions(bvh))
 }
 
 #[test]

@@ -4,14 +4,14 @@
 //! `.ci/run` installs three.js with npm under `target/threejs`; elsewhere the test says it was
 //! skipped when three.js or node is missing.
 
+mod common;
 #[path = "../../tests/src/mocap_data.rs"]
 mod mocap_data;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use mocap_io::Bvh;
-use mocap_skeleton::Motion;
+use common::{PositionRow, parse_positions_csv, worst_difference};
 
 fn three_dir() -> Option<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/threejs/node_modules/three");
@@ -32,7 +32,7 @@ fn three_dir() -> Option<PathBuf> {
 }
 
 /// `frame,joint,x,y,z` rows as three.js computes them.
-fn threejs_positions(three: &Path, bvh: &Path) -> Vec<(usize, String, [f64; 3])> {
+fn threejs_positions(three: &Path, bvh: &Path) -> Vec<PositionRow> {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tools/threejs/bvh_positions.mjs");
     let out = Command::new("node")
         .arg(script)
@@ -45,23 +45,7 @@ fn threejs_positions(three: &Path, bvh: &Path) -> Vec<(usize, String, [f64; 3])>
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    String::from_utf8(out.stdout)
-        .unwrap()
-        .lines()
-        .skip(1)
-        .map(|line| {
-            let f: Vec<&str> = line.split(',').collect();
-            (
-                f[0].parse().unwrap(),
-                f[1].to_string(),
-                [
-                    f[2].parse().unwrap(),
-                    f[3].parse().unwrap(),
-                    f[4].parse().unwrap(),
-                ],
-            )
-        })
-        .collect()
+    parse_positions_csv(&String::from_utf8(out.stdout).unwrap())
 }
 
 #[test]
@@ -98,19 +82,8 @@ fn threejs_reads_our_retargeted_bvh_as_we_do() {
             "{}",
             String::from_utf8_lossy(&status.stderr)
         );
-        let motion = Motion::from_bvh(&Bvh::read_file(&out).unwrap(), 1.0).unwrap();
-        let ours = motion.world_positions();
-        let names = motion.skeleton().names();
-        let theirs = threejs_positions(&three, &out);
-        assert_eq!(theirs.len(), ours.len() * names.len(), "{clip}");
-        let mut worst: f64 = 0.0;
-        for (frame, name, p) in &theirs {
-            let j = names.iter().position(|n| n == name).unwrap();
-            let q = ours[*frame][j];
-            // three.js keeps keyframes in f32: a few millionths of the 200 cm the clip travels.
-            let error = ((p[0] - q.x).powi(2) + (p[1] - q.y).powi(2) + (p[2] - q.z).powi(2)).sqrt();
-            worst = worst.max(error);
-        }
+        // three.js keeps keyframes in f32: a few millionths of the 200 cm the clip travels.
+        let worst = worst_difference(&out, &threejs_positions(&three, &out));
         eprintln!("{clip}: three.js and mocap-skeleton agree to {worst:.2e} cm");
         assert!(
             worst < 1e-3,

@@ -1,0 +1,48 @@
+//! What the tests that hold other readers (Blender, three.js) to ours share.
+
+#![allow(dead_code)]
+
+use std::path::Path;
+
+use mocap_io::Bvh;
+use mocap_skeleton::Motion;
+
+/// One row of a `frame,joint,x,y,z` CSV.
+pub(crate) type PositionRow = (usize, String, [f64; 3]);
+
+/// The rows of a `frame,joint,x,y,z` CSV (header first).
+pub(crate) fn parse_positions_csv(csv: &str) -> Vec<PositionRow> {
+    csv.lines()
+        .skip(1)
+        .map(|line| {
+            let f: Vec<&str> = line.split(',').collect();
+            let number =
+                |i: usize| -> f64 { f[i].parse().unwrap_or_else(|_| panic!("bad row {line}")) };
+            (
+                f[0].parse().unwrap(),
+                f[1].to_string(),
+                [number(2), number(3), number(4)],
+            )
+        })
+        .collect()
+}
+
+/// The largest distance between another reader's joint positions and mocap-skeleton's for the
+/// same file (read in file units); every joint of every frame must be there.
+pub(crate) fn worst_difference(bvh: &Path, theirs: &[PositionRow]) -> f64 {
+    let motion = Motion::from_bvh(&Bvh::read_file(bvh).unwrap(), 1.0).unwrap();
+    let ours = motion.world_positions();
+    let names = motion.skeleton().names();
+    assert_eq!(theirs.len(), ours.len() * names.len(), "{}", bvh.display());
+    theirs
+        .iter()
+        .map(|(frame, name, p)| {
+            let j = names
+                .iter()
+                .position(|n| n == name)
+                .unwrap_or_else(|| panic!("joint {name}"));
+            let q = ours[*frame][j];
+            ((p[0] - q.x).powi(2) + (p[1] - q.y).powi(2) + (p[2] - q.z).powi(2)).sqrt()
+        })
+        .fold(0.0, f64::max)
+}
