@@ -98,15 +98,10 @@ fn load_and_prepare(
 
 /// One line on how an IK stage did.
 fn ik_line(stage: &str, summary: &IkSummary) -> String {
-    let converged = if summary.solves == 0 {
-        1.0
-    } else {
-        summary.converged as f64 / summary.solves as f64
-    };
     format!(
         "  {stage}: {} frames, {:.1}% converged to 1e-3 cm, mean residual {:.4} cm, worst point {:.3} cm off\n",
         summary.solves,
-        100.0 * converged,
+        100.0 * summary.converged_share(),
         summary.mean_residual(),
         summary.worst
     )
@@ -237,13 +232,6 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
         crate::sheet::write_contact_sheet(sheet, name, windows, args.force)?;
         eprintln!("wrote {}", sheet.display());
     }
-    let rate = |s: &IkSummary| {
-        if s.solves == 0 {
-            1.0
-        } else {
-            s.converged as f64 / s.solves as f64
-        }
-    };
     let report = json!({
         "out": summary.folder.display().to_string(),
         "clips_read": clips.len(),
@@ -251,9 +239,9 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
         "clips_skipped": skipped.iter().map(|(p, e)| json!({"clip": p, "why": e})).collect::<Vec<_>>(),
         "rows": summary.rows,
         "validation_rows": summary.validation_rows,
-        "normalization_ik": {"solves": normalization.solves, "converged": rate(&normalization), "mean_residual_cm": normalization.mean_residual(), "worst_cm": normalization.worst},
+        "normalization_ik": {"solves": normalization.solves, "converged": normalization.converged_share(), "mean_residual_cm": normalization.mean_residual(), "worst_cm": normalization.worst},
         "feet": {"contact_steps": feet.steps, "steps_over_0.5_cm": feet.steps_over_half_cm, "worst_step_cm": feet.worst_step, "deepest_under_floor_cm": feet.deepest},
-        "leg_ik": {"solves": legs.solves, "converged": rate(&legs), "mean_residual_cm": legs.mean_residual(), "worst_cm": legs.worst},
+        "leg_ik": {"solves": legs.solves, "converged": legs.converged_share(), "mean_residual_cm": legs.mean_residual(), "worst_cm": legs.worst},
         "seconds": seconds,
     });
     let text = if args.json {

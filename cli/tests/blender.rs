@@ -78,26 +78,17 @@ fn blender_reads_real_clips_and_our_output_as_we_do() {
     let dir = std::env::temp_dir().join(format!("mocap-cli-blender-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join("out.bvh");
-    let status = Command::new(env!("CARGO_BIN_EXE_cli"))
-        .args([
-            "retarget",
-            data.join("fixtures/bandai22_walk_happy_002.bvh")
-                .to_str()
-                .unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--legs",
-            "1.3",
-            "--arms",
-            "0.8",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        status.status.success(),
-        "{}",
-        String::from_utf8_lossy(&status.stderr)
-    );
+    let source = data.join("fixtures/bandai22_walk_happy_002.bvh");
+    common::cli_ok(&[
+        "retarget",
+        source.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--legs",
+        "1.3",
+        "--arms",
+        "0.8",
+    ]);
     let worst = worst_difference(&out);
     eprintln!("retargeted: Blender and mocap-skeleton agree to {worst:.2e} cm");
     assert!(worst < 1e-3, "Blender reads our output {worst} cm off");

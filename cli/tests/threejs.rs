@@ -63,25 +63,18 @@ fn threejs_reads_our_retargeted_bvh_as_we_do() {
         "cmu21/content/walk.bvh",
     ] {
         let out = dir.join("out.bvh");
-        let status = Command::new(env!("CARGO_BIN_EXE_cli"))
-            .args([
-                "retarget",
-                data.join(clip).to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-                "--legs",
-                "1.3",
-                "--spine",
-                "0.8",
-                "--force",
-            ])
-            .output()
-            .unwrap();
-        assert!(
-            status.status.success(),
-            "{}",
-            String::from_utf8_lossy(&status.stderr)
-        );
+        let source = data.join(clip);
+        common::cli_ok(&[
+            "retarget",
+            source.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--legs",
+            "1.3",
+            "--spine",
+            "0.8",
+            "--force",
+        ]);
         // three.js keeps keyframes in f32: a few millionths of the 200 cm the clip travels.
         let worst = worst_difference(&out, &threejs_positions(&three, &out));
         eprintln!("{clip}: three.js and mocap-skeleton agree to {worst:.2e} cm");

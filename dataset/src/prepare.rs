@@ -82,6 +82,15 @@ impl IkSummary {
         self.residual_sum += report.residual;
     }
 
+    /// The share of solves that converged (1 when there were none).
+    pub fn converged_share(&self) -> f64 {
+        if self.solves == 0 {
+            1.0
+        } else {
+            self.converged as f64 / self.solves as f64
+        }
+    }
+
     /// The mean weighted RMS residual of a solve (cm).
     pub fn mean_residual(&self) -> f64 {
         if self.solves == 0 {

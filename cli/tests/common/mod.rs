@@ -3,6 +3,7 @@
 #![allow(dead_code)]
 
 use std::path::Path;
+use std::process::Command;
 
 use mocap_io::Bvh;
 use mocap_skeleton::Motion;
@@ -45,4 +46,18 @@ pub(crate) fn worst_difference(bvh: &Path, theirs: &[PositionRow]) -> f64 {
             ((p[0] - q.x).powi(2) + (p[1] - q.y).powi(2) + (p[2] - q.z).powi(2)).sqrt()
         })
         .fold(0.0, f64::max)
+}
+
+/// Runs `cli` with these arguments and returns its stdout; fails the test if it fails.
+pub(crate) fn cli_ok(args: &[&str]) -> Vec<u8> {
+    let out = Command::new(env!("CARGO_BIN_EXE_cli"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "cli {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out.stdout
 }
