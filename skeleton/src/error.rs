@@ -34,9 +34,6 @@ pub enum SkeletonError {
         /// What is wrong.
         what: String,
     },
-    /// Two motions or arrays that must agree do not.
-    #[error("{0}")]
-    Mismatch(String),
 }
 
 /// One canonical joint a map could not place (see [`SkeletonError::Unmapped`]).
