@@ -1,5 +1,60 @@
-//! The retargeting network, from scratch on ndarray (not built yet).
+//! The retargeting network of Jang et al. 2018, from scratch on ndarray.
 //!
-//! This crate will hold a reverse-mode autodiff tape of a closed set of ops, the layers of the
-//! paper's Table 1 (conv1d, max-pool, upsampling, dense, ReLU, ELU), its losses, Adam, training
-//! and `.safetensors` checkpoints.
+//! - [`Tape`]: reverse-mode automatic differentiation over a closed set of ops (matmul, dense,
+//!   bias, conv1d, max-pool, nearest upsampling, ReLU, ELU, reshape, concat, sums and means,
+//!   mean squared error, the temporal smoothness term). Ops run eagerly; one reverse pass
+//!   gives every gradient. Generic over [`Scalar`]: `f32` to train, `f64` to check gradients.
+//! - [`Model`]: the paper's Table 1 at any widths ([`ModelConfig::paper`] is 60 M parameters),
+//!   split into [`Model::encode`] and [`Model::decode`] so that the latent code can be
+//!   optimized with the weights frozen.
+//! - [`Adam`], [`Trainer`] (shuffled batches, the paper's loss, exact resume) and
+//!   [`Checkpoint`] (`.safetensors` a PyTorch user opens; written atomically).
+//!
+//! Tensors are `(batch, frames, channels)`, as the paper writes a window (240 x 69); weights
+//! are stored in PyTorch's layouts (`Conv1d`: `(out, in, kernel)`, `Linear`: `(out, in)`).
+//! Products run through matrixmultiply on all cores.
+//!
+//! ```
+//! use mocap_nn::{Model, ModelConfig, Tape, training_loss, LossWeights};
+//! use ndarray::{ArrayD, IxDyn};
+//!
+//! // The paper's architecture at small widths: 16 frames of 6 values, 2 ratios.
+//! let config = ModelConfig { frames: 16, channels: 6, ratios: 2, widths: [4, 6, 8], kernel: 3 };
+//! let model = Model::<f64>::new(config, 1);
+//! let x = ArrayD::from_shape_fn(IxDyn(&[2, 16, 6]), |i| (i[1] as f64 * 0.3).sin());
+//! let z = ArrayD::from_elem(IxDyn(&[2, 2]), 1.3);
+//!
+//! let mut tape = Tape::new();
+//! let vars = model.record(&mut tape, true);
+//! let (xv, zv) = (tape.input(x.clone(), false), tape.input(z, false));
+//! let (latent, output) = model.forward(&mut tape, &vars, xv, zv);
+//! assert_eq!(tape.value(latent).shape(), [2, 2, 8]);
+//! assert_eq!(tape.value(output).shape(), [2, 16, 6]);
+//!
+//! // Train it to reproduce its input: the loss's gradient reaches every parameter.
+//! let target = tape.input(x, false);
+//! let (loss, _, _) = training_loss(&mut tape, output, target, LossWeights::default());
+//! let grads = tape.backward(loss);
+//! assert!(vars.params.iter().all(|&p| grads.get(p).is_some()));
+//! ```
+#![warn(missing_docs)]
+
+mod adam;
+mod checkpoint;
+mod conv;
+mod model;
+mod rng;
+pub mod safetensors;
+mod scalar;
+mod tape;
+mod train;
+
+pub use adam::{Adam, AdamConfig};
+pub use checkpoint::{Checkpoint, FeatureStats};
+pub use model::{
+    Layer, LayerKind, LossWeights, Model, ModelConfig, ModelVars, Parameters, training_loss,
+};
+pub use rng::Rng;
+pub use scalar::Scalar;
+pub use tape::{Gradients, Tape, Var};
+pub use train::{Losses, StepReport, Trainer, TrainingState, Windows, evaluate};

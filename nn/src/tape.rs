@@ -1,0 +1,603 @@
+//! The tape: a Wengert list of a closed set of ops, evaluated eagerly, differentiated by one
+//! reverse pass.
+//!
+//! Tensors are laid out as the paper writes them: time before channels. A batch of clips is
+//! `(batch, frames, channels)`; a dense layer's input is `(batch, features)`. Parameters are
+//! borrowed, not copied, so recording the 59 M-value dense layer costs nothing.
+
+use crate::conv;
+use crate::scalar::Scalar;
+use ndarray::{Array2, ArrayD, ArrayView2, ArrayViewD, Axis, CowArray, Ix2, Ix3, IxDyn, Slice};
+
+/// Every other frame from `first` (0 or 1) on. (`slice_axis` rather than `s!`, whose
+/// expansion allows unsafe code, which the workspace forbids.)
+fn alternate(first: usize) -> Slice {
+    Slice::new(first as isize, None, 2)
+}
+
+/// Frames `start..end` (`None`: to the end).
+fn frames(start: usize, end: Option<usize>) -> Slice {
+    Slice::new(start as isize, end.map(|e| e as isize), 1)
+}
+
+/// A value recorded on a [`Tape`]: an index into it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Var(usize);
+
+#[derive(Debug)]
+enum Op<T> {
+    /// An input or a parameter.
+    Leaf,
+    MatMul(Var, Var),
+    /// `x · wᵀ + b` with `w` as PyTorch stores it, `(out, in)`.
+    Linear {
+        x: Var,
+        w: Var,
+        b: Var,
+    },
+    AddBias(Var, Var),
+    /// Same padding, stride 1; `columns` is the im2col matrix kept for the weight gradient.
+    Conv1d {
+        x: Var,
+        w: Var,
+        b: Var,
+        columns: Array2<T>,
+    },
+    /// For each output value, whether the second of its two inputs was the larger.
+    MaxPool2 {
+        x: Var,
+        took_second: Vec<bool>,
+    },
+    Upsample2(Var),
+    Relu(Var),
+    Elu(Var),
+    Reshape(Var),
+    /// Along the last axis of two matrices.
+    Concat(Var, Var),
+    Add(Var, Var),
+    Scale(Var, T),
+    Sum(Var),
+    Mean(Var),
+    MeanSquaredError(Var, Var),
+    Smoothness(Var),
+}
+
+#[derive(Debug)]
+struct Node<'p, T> {
+    value: CowArray<'p, T, IxDyn>,
+    op: Op<T>,
+    needs_grad: bool,
+}
+
+/// The record of one evaluation. Ops compute their value at once; [`Tape::backward`] then
+/// returns the gradient of a scalar with respect to every value that needs one.
+#[derive(Debug, Default)]
+pub struct Tape<'p, T: Scalar> {
+    nodes: Vec<Node<'p, T>>,
+}
+
+/// Gradients from one reverse pass, by [`Var`]; values that need none have none.
+#[derive(Debug)]
+pub struct Gradients<T> {
+    grads: Vec<Option<ArrayD<T>>>,
+}
+
+impl<T: Scalar> Gradients<T> {
+    /// The gradient of `var`, if the output depended on it and it asked for one.
+    pub fn get(&self, var: Var) -> Option<&ArrayD<T>> {
+        self.grads.get(var.0).and_then(Option::as_ref)
+    }
+
+    /// Takes the gradient of `var` out.
+    pub fn take(&mut self, var: Var) -> Option<ArrayD<T>> {
+        self.grads.get_mut(var.0).and_then(Option::take)
+    }
+}
+
+impl<'p, T: Scalar> Tape<'p, T> {
+    /// An empty tape.
+    pub fn new() -> Self {
+        Tape { nodes: Vec::new() }
+    }
+
+    /// The value of `var`.
+    pub fn value(&self, var: Var) -> ArrayViewD<'_, T> {
+        self.nodes[var.0].value.view()
+    }
+
+    /// Number of recorded values.
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Whether nothing is recorded.
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    fn push(&mut self, value: CowArray<'p, T, IxDyn>, op: Op<T>, needs_grad: bool) -> Var {
+        self.nodes.push(Node {
+            value,
+            op,
+            needs_grad,
+        });
+        Var(self.nodes.len() - 1)
+    }
+
+    fn derived(&mut self, value: ArrayD<T>, op: Op<T>, inputs: &[Var]) -> Var {
+        let needs_grad = inputs.iter().any(|v| self.nodes[v.0].needs_grad);
+        self.push(CowArray::from(value), op, needs_grad)
+    }
+
+    fn v(&self, var: Var) -> &CowArray<'p, T, IxDyn> {
+        &self.nodes[var.0].value
+    }
+
+    fn matrix(&self, var: Var) -> ArrayView2<'_, T> {
+        self.v(var)
+            .view()
+            .into_dimensionality::<Ix2>()
+            .expect("a matrix (checked when recorded)")
+    }
+
+    /// An owned input; `needs_grad` asks for its gradient (a latent code being optimized).
+    pub fn input(&mut self, value: ArrayD<T>, needs_grad: bool) -> Var {
+        self.push(CowArray::from(value), Op::Leaf, needs_grad)
+    }
+
+    /// A borrowed parameter: no copy, and its gradient is computed.
+    pub fn param(&mut self, value: &'p ArrayD<T>) -> Var {
+        self.push(CowArray::from(value.view()), Op::Leaf, true)
+    }
+
+    /// A borrowed value that needs no gradient (a frozen parameter, a fixed target).
+    pub fn constant(&mut self, value: &'p ArrayD<T>) -> Var {
+        self.push(CowArray::from(value.view()), Op::Leaf, false)
+    }
+
+    /// Matrix product `(m, k) · (k, n)`.
+    pub fn matmul(&mut self, a: Var, b: Var) -> Var {
+        let (av, bv) = (self.matrix(a), self.matrix(b));
+        assert_eq!(av.ncols(), bv.nrows(), "matmul: inner sizes differ");
+        let value = av.dot(&bv).into_dyn();
+        self.derived(value, Op::MatMul(a, b), &[a, b])
+    }
+
+    /// Dense layer `x · wᵀ + b`: `x (batch, in)`, `w (out, in)` (PyTorch's layout), `b (out)`.
+    pub fn linear(&mut self, x: Var, w: Var, b: Var) -> Var {
+        let (xv, wv) = (self.matrix(x), self.matrix(w));
+        let bv = self.v(b);
+        assert_eq!(
+            xv.ncols(),
+            wv.ncols(),
+            "linear: input width differs from the weight's"
+        );
+        assert_eq!(
+            bv.shape(),
+            [wv.nrows()],
+            "linear: bias length differs from outputs"
+        );
+        // (w · xᵀ)ᵀ: the big matrix as the left operand is twice as fast at small batches.
+        let mut value = wv
+            .dot(&xv.t())
+            .reversed_axes()
+            .as_standard_layout()
+            .into_owned();
+        value += &bv
+            .view()
+            .into_dimensionality::<ndarray::Ix1>()
+            .expect("vector");
+        self.derived(value.into_dyn(), Op::Linear { x, w, b }, &[x, w, b])
+    }
+
+    /// Adds a bias over the last axis.
+    pub fn add_bias(&mut self, x: Var, b: Var) -> Var {
+        let (xv, bv) = (self.v(x), self.v(b));
+        assert_eq!(bv.ndim(), 1, "add_bias: the bias is a vector");
+        assert_eq!(
+            xv.shape().last(),
+            bv.shape().first(),
+            "add_bias: lengths differ"
+        );
+        let value = &xv.view() + &bv.view();
+        self.derived(value, Op::AddBias(x, b), &[x, b])
+    }
+
+    /// 1-d convolution over time, same padding, stride 1: `x (batch, frames, in)`,
+    /// `w (out, in, kernel)` (PyTorch's layout; kernel odd), `b (out)` -> `(batch, frames, out)`.
+    pub fn conv1d(&mut self, x: Var, w: Var, b: Var) -> Var {
+        let xv = self
+            .v(x)
+            .view()
+            .into_dimensionality::<Ix3>()
+            .expect("conv1d: x is 3-d");
+        let wv = self
+            .v(w)
+            .view()
+            .into_dimensionality::<Ix3>()
+            .expect("conv1d: w is 3-d");
+        let bv = self.v(b);
+        assert_eq!(
+            xv.dim().2,
+            wv.dim().1,
+            "conv1d: input channels differ from the weight's"
+        );
+        assert_eq!(
+            wv.dim().2 % 2,
+            1,
+            "conv1d: same padding needs an odd kernel"
+        );
+        assert_eq!(
+            bv.shape(),
+            [wv.dim().0],
+            "conv1d: bias length differs from outputs"
+        );
+        let columns = conv::im2col(xv, wv.dim().2);
+        let weights = conv::weight_matrix(wv);
+        let (batch, frames, _) = xv.dim();
+        let mut out = columns.dot(&weights);
+        out += &bv
+            .view()
+            .into_dimensionality::<ndarray::Ix1>()
+            .expect("vector");
+        let value = out
+            .into_shape_with_order((batch, frames, wv.dim().0))
+            .expect("rows are batch x frames")
+            .into_dyn();
+        self.derived(value, Op::Conv1d { x, w, b, columns }, &[x, w, b])
+    }
+
+    /// Max-pooling over time by 2: `(batch, frames, c)` -> `(batch, frames / 2, c)`.
+    pub fn max_pool2(&mut self, x: Var) -> Var {
+        let xv = self
+            .v(x)
+            .view()
+            .into_dimensionality::<Ix3>()
+            .expect("max_pool2: x is 3-d");
+        let (batch, frames, channels) = xv.dim();
+        assert!(frames % 2 == 0, "max_pool2: an even number of frames");
+        let mut value = ndarray::Array3::<T>::zeros((batch, frames / 2, channels));
+        let mut took_second = Vec::with_capacity(value.len());
+        for ((b, t, c), out) in value.indexed_iter_mut() {
+            let (first, second) = (xv[(b, 2 * t, c)], xv[(b, 2 * t + 1, c)]);
+            took_second.push(second > first);
+            *out = if second > first { second } else { first };
+        }
+        self.derived(value.into_dyn(), Op::MaxPool2 { x, took_second }, &[x])
+    }
+
+    /// Nearest-neighbour upsampling over time by 2: `(batch, frames, c)` -> `(batch, 2 frames, c)`.
+    pub fn upsample2(&mut self, x: Var) -> Var {
+        let xv = self
+            .v(x)
+            .view()
+            .into_dimensionality::<Ix3>()
+            .expect("upsample2: x is 3-d");
+        let (batch, frames, channels) = xv.dim();
+        let mut value = ndarray::Array3::<T>::zeros((batch, 2 * frames, channels));
+        value.slice_axis_mut(Axis(1), alternate(0)).assign(&xv);
+        value.slice_axis_mut(Axis(1), alternate(1)).assign(&xv);
+        self.derived(value.into_dyn(), Op::Upsample2(x), &[x])
+    }
+
+    /// max(x, 0).
+    pub fn relu(&mut self, x: Var) -> Var {
+        let value = self.v(x).mapv(|v| v.max(T::zero()));
+        self.derived(value, Op::Relu(x), &[x])
+    }
+
+    /// ELU with alpha 1: x above 0, exp(x) - 1 below.
+    pub fn elu(&mut self, x: Var) -> Var {
+        let value = self
+            .v(x)
+            .mapv(|v| if v > T::zero() { v } else { v.exp_m1() });
+        self.derived(value, Op::Elu(x), &[x])
+    }
+
+    /// The same values in another shape (row-major order).
+    pub fn reshape(&mut self, x: Var, shape: &[usize]) -> Var {
+        let value = self
+            .v(x)
+            .as_standard_layout()
+            .into_owned()
+            .into_shape_with_order(IxDyn(shape))
+            .expect("reshape: the sizes differ");
+        self.derived(value, Op::Reshape(x), &[x])
+    }
+
+    /// Two matrices side by side: `(n, a)` and `(n, b)` -> `(n, a + b)`.
+    pub fn concat(&mut self, a: Var, b: Var) -> Var {
+        let value = ndarray::concatenate(Axis(1), &[self.matrix(a), self.matrix(b)])
+            .expect("concat: the row counts differ")
+            .into_dyn();
+        self.derived(value, Op::Concat(a, b), &[a, b])
+    }
+
+    /// Elementwise sum of two values of one shape.
+    pub fn add(&mut self, a: Var, b: Var) -> Var {
+        assert_eq!(self.v(a).shape(), self.v(b).shape(), "add: shapes differ");
+        let value = &self.v(a).view() + &self.v(b).view();
+        self.derived(value, Op::Add(a, b), &[a, b])
+    }
+
+    /// `factor * x`.
+    pub fn scale(&mut self, x: Var, factor: T) -> Var {
+        let value = self.v(x).mapv(|v| v * factor);
+        self.derived(value, Op::Scale(x, factor), &[x])
+    }
+
+    /// The sum of all values, as a scalar (shape `[]`).
+    pub fn sum(&mut self, x: Var) -> Var {
+        let value = ArrayD::from_elem(IxDyn(&[]), self.v(x).sum());
+        self.derived(value, Op::Sum(x), &[x])
+    }
+
+    /// The mean of all values, as a scalar.
+    pub fn mean(&mut self, x: Var) -> Var {
+        let v = self.v(x);
+        let value = ArrayD::from_elem(IxDyn(&[]), v.sum() / T::from_f64(v.len() as f64));
+        self.derived(value, Op::Mean(x), &[x])
+    }
+
+    /// mean((a - b)²) over all values, as a scalar.
+    pub fn mse(&mut self, a: Var, b: Var) -> Var {
+        let (av, bv) = (self.v(a), self.v(b));
+        assert_eq!(av.shape(), bv.shape(), "mse: shapes differ");
+        let total = ndarray::Zip::from(av)
+            .and(bv)
+            .fold(T::zero(), |acc, &p, &q| acc + (p - q) * (p - q));
+        let value = ArrayD::from_elem(IxDyn(&[]), total / T::from_f64(av.len() as f64));
+        self.derived(value, Op::MeanSquaredError(a, b), &[a, b])
+    }
+
+    /// The temporal smoothness term: mean over batch, frames 1.. and channels of
+    /// (x_t - x_{t-1})², for `x (batch, frames, channels)`.
+    pub fn smoothness(&mut self, x: Var) -> Var {
+        let xv = self
+            .v(x)
+            .view()
+            .into_dimensionality::<Ix3>()
+            .expect("smoothness: x is 3-d");
+        let count = xv.dim().1;
+        assert!(count >= 2, "smoothness: at least two frames");
+        let later = xv.slice_axis(Axis(1), frames(1, None));
+        let earlier = xv.slice_axis(Axis(1), frames(0, Some(count - 1)));
+        let count = later.len();
+        let total = ndarray::Zip::from(&later)
+            .and(&earlier)
+            .fold(T::zero(), |acc, &p, &q| acc + (p - q) * (p - q));
+        let value = ArrayD::from_elem(IxDyn(&[]), total / T::from_f64(count as f64));
+        self.derived(value, Op::Smoothness(x), &[x])
+    }
+
+    /// The gradient of the scalar `output` with respect to every value that needs one.
+    pub fn backward(&self, output: Var) -> Gradients<T> {
+        assert_eq!(self.v(output).len(), 1, "backward: the output is a scalar");
+        let seed = ArrayD::from_elem(self.v(output).raw_dim(), T::one());
+        self.backward_with(output, seed)
+    }
+
+    /// The vector-Jacobian product: the gradient of `sum(seed * output)`.
+    pub fn backward_with(&self, output: Var, seed: ArrayD<T>) -> Gradients<T> {
+        assert_eq!(
+            seed.shape(),
+            self.v(output).shape(),
+            "backward: seed shape differs"
+        );
+        let mut grads: Vec<Option<ArrayD<T>>> = (0..self.nodes.len()).map(|_| None).collect();
+        grads[output.0] = Some(seed);
+        for index in (0..=output.0).rev() {
+            let node = &self.nodes[index];
+            if !node.needs_grad {
+                grads[index] = None;
+                continue;
+            }
+            let Some(grad) = grads[index].take() else {
+                continue;
+            };
+            if let Op::Leaf = node.op {
+                grads[index] = Some(grad);
+                continue;
+            }
+            self.propagate(&node.op, &node.value, grad, &mut grads);
+        }
+        Gradients { grads }
+    }
+
+    fn wants(&self, var: Var) -> bool {
+        self.nodes[var.0].needs_grad
+    }
+
+    fn propagate(
+        &self,
+        op: &Op<T>,
+        value: &CowArray<'p, T, IxDyn>,
+        grad: ArrayD<T>,
+        grads: &mut [Option<ArrayD<T>>],
+    ) {
+        let mut give = |var: Var, g: ArrayD<T>| {
+            if !self.wants(var) {
+                return;
+            }
+            // Products may come back column-major; gradients leave in row-major order.
+            let g = if g.is_standard_layout() {
+                g
+            } else {
+                g.as_standard_layout().into_owned()
+            };
+            match &mut grads[var.0] {
+                Some(existing) => *existing += &g,
+                slot => *slot = Some(g),
+            }
+        };
+        let as_matrix = |g: &ArrayD<T>| {
+            g.view()
+                .into_dimensionality::<Ix2>()
+                .expect("gradient of a matrix")
+                .to_owned()
+        };
+        match *op {
+            Op::Leaf => unreachable!("leaves are kept, not propagated"),
+            Op::MatMul(a, b) => {
+                let g = as_matrix(&grad);
+                if self.wants(a) {
+                    give(a, g.dot(&self.matrix(b).t()).into_dyn());
+                }
+                if self.wants(b) {
+                    give(b, self.matrix(a).t().dot(&g).into_dyn());
+                }
+            }
+            Op::Linear { x, w, b } => {
+                let g = as_matrix(&grad);
+                if self.wants(x) {
+                    // (wᵀ · gᵀ)ᵀ, for the same reason as in the forward pass.
+                    let gx = self.matrix(w).t().dot(&g.t()).reversed_axes();
+                    give(x, gx.as_standard_layout().into_owned().into_dyn());
+                }
+                if self.wants(w) {
+                    give(w, g.t().dot(&self.matrix(x)).into_dyn());
+                }
+                if self.wants(b) {
+                    give(b, g.sum_axis(Axis(0)).into_dyn());
+                }
+            }
+            Op::AddBias(x, b) => {
+                if self.wants(b) {
+                    let channels = grad.shape().last().copied().unwrap_or(1);
+                    let rows = grad.len() / channels.max(1);
+                    let flat = grad
+                        .view()
+                        .into_shape_with_order((rows, channels))
+                        .expect("standard layout");
+                    give(b, flat.sum_axis(Axis(0)).into_dyn());
+                }
+                give(x, grad);
+            }
+            Op::Conv1d {
+                x,
+                w,
+                b,
+                ref columns,
+            } => {
+                let (batch, frames, out_channels) = grad
+                    .view()
+                    .into_dimensionality::<Ix3>()
+                    .expect("conv output is 3-d")
+                    .dim();
+                let g = grad
+                    .into_shape_with_order((batch * frames, out_channels))
+                    .expect("standard layout");
+                let wv = self.v(w).view().into_dimensionality::<Ix3>().expect("3-d");
+                if self.wants(w) {
+                    let weight_grad = columns.t().dot(&g);
+                    give(
+                        w,
+                        conv::weight_from_matrix(weight_grad.view(), wv.dim()).into_dyn(),
+                    );
+                }
+                if self.wants(b) {
+                    give(b, g.sum_axis(Axis(0)).into_dyn());
+                }
+                if self.wants(x) {
+                    let column_grad = g.dot(&conv::weight_matrix(wv).t());
+                    let in_channels = wv.dim().1;
+                    give(
+                        x,
+                        conv::col2im(column_grad.view(), batch, frames, in_channels).into_dyn(),
+                    );
+                }
+            }
+            Op::MaxPool2 { x, ref took_second } => {
+                let g = grad.into_dimensionality::<Ix3>().expect("3-d");
+                let (batch, half, channels) = g.dim();
+                let mut gx = ndarray::Array3::<T>::zeros((batch, 2 * half, channels));
+                for (((b, t, c), &gv), &second) in g.indexed_iter().zip(took_second) {
+                    gx[(b, 2 * t + usize::from(second), c)] = gv;
+                }
+                give(x, gx.into_dyn());
+            }
+            Op::Upsample2(x) => {
+                let g = grad.into_dimensionality::<Ix3>().expect("3-d");
+                let gx =
+                    &g.slice_axis(Axis(1), alternate(0)) + &g.slice_axis(Axis(1), alternate(1));
+                give(x, gx.into_dyn());
+            }
+            Op::Relu(x) => {
+                let mut g = grad;
+                ndarray::Zip::from(&mut g).and(value).for_each(|g, &y| {
+                    if y <= T::zero() {
+                        *g = T::zero();
+                    }
+                });
+                give(x, g);
+            }
+            Op::Elu(x) => {
+                let mut g = grad;
+                // Below zero, d/dx (exp(x) - 1) = exp(x) = y + 1.
+                ndarray::Zip::from(&mut g).and(value).for_each(|g, &y| {
+                    if y <= T::zero() {
+                        *g = *g * (y + T::one());
+                    }
+                });
+                give(x, g);
+            }
+            Op::Reshape(x) => {
+                let shape = self.v(x).raw_dim();
+                give(x, grad.into_shape_with_order(shape).expect("same size"));
+            }
+            Op::Concat(a, b) => {
+                let g = as_matrix(&grad);
+                let split = self.matrix(a).ncols();
+                give(
+                    a,
+                    g.slice_axis(Axis(1), frames(0, Some(split)))
+                        .to_owned()
+                        .into_dyn(),
+                );
+                give(
+                    b,
+                    g.slice_axis(Axis(1), frames(split, None))
+                        .to_owned()
+                        .into_dyn(),
+                );
+            }
+            Op::Add(a, b) => {
+                give(a, grad.clone());
+                give(b, grad);
+            }
+            Op::Scale(x, factor) => give(x, grad.mapv(|g| g * factor)),
+            Op::Sum(x) => {
+                let g = grad.first().copied().expect("scalar");
+                give(x, ArrayD::from_elem(self.v(x).raw_dim(), g));
+            }
+            Op::Mean(x) => {
+                let n = T::from_f64(self.v(x).len() as f64);
+                let g = grad.first().copied().expect("scalar") / n;
+                give(x, ArrayD::from_elem(self.v(x).raw_dim(), g));
+            }
+            Op::MeanSquaredError(a, b) => {
+                let n = T::from_f64(self.v(a).len() as f64);
+                let factor = grad.first().copied().expect("scalar") * T::from_f64(2.0) / n;
+                let diff = (&self.v(a).view() - &self.v(b).view()).mapv(|d| d * factor);
+                if self.wants(b) {
+                    give(b, diff.mapv(|d| -d));
+                }
+                give(a, diff);
+            }
+            Op::Smoothness(x) => {
+                let xv = self.v(x).view().into_dimensionality::<Ix3>().expect("3-d");
+                let (batch, count, channels) = xv.dim();
+                let n = T::from_f64((batch * (count - 1) * channels) as f64);
+                let factor = grad.first().copied().expect("scalar") * T::from_f64(2.0) / n;
+                let diff = (&xv.slice_axis(Axis(1), frames(1, None))
+                    - &xv.slice_axis(Axis(1), frames(0, Some(count - 1))))
+                    .mapv(|d| d * factor);
+                let mut gx = ndarray::Array3::<T>::zeros(xv.dim());
+                gx.slice_axis_mut(Axis(1), frames(1, None)).assign(&diff);
+                let mut earlier = gx.slice_axis_mut(Axis(1), frames(0, Some(count - 1)));
+                earlier -= &diff;
+                give(x, gx.into_dyn());
+            }
+        }
+    }
+}

@@ -1,0 +1,251 @@
+//! Every op, every layer and a whole small model: the tape's gradients equal central
+//! differences in f64, on random shapes and values.
+
+use mocap_nn::{LossWeights, Model, ModelConfig, Rng, Tape, Var, training_loss};
+use ndarray::{ArrayD, IxDyn};
+
+/// Relative error allowed between the tape's gradient and central differences.
+const TOLERANCE: f64 = 1e-6;
+const STEP: f64 = 1e-6;
+
+fn random(rng: &mut Rng, shape: &[usize]) -> ArrayD<f64> {
+    ArrayD::from_shape_simple_fn(IxDyn(shape), || rng.normal())
+}
+
+/// Checks d/d(inputs) of `sum(weights * f(inputs))`, for random weights, against central
+/// differences of every input value.
+fn check<'m>(
+    name: &str,
+    seed: u64,
+    inputs: Vec<ArrayD<f64>>,
+    f: impl Fn(&mut Tape<'m, f64>, &[Var]) -> Var,
+) {
+    let mut rng = Rng::new(seed ^ 0xABCD);
+    let evaluate = |inputs: &[ArrayD<f64>], weights: Option<&ArrayD<f64>>| {
+        let mut tape = Tape::new();
+        let vars: Vec<Var> = inputs.iter().map(|x| tape.input(x.clone(), true)).collect();
+        let out = f(&mut tape, &vars);
+        let value = tape.value(out).to_owned();
+        let total = weights.map_or(0.0, |w| (&value * w).sum());
+        (value, total)
+    };
+    let (value, _) = evaluate(&inputs, None);
+    let weights = random(&mut rng, value.shape());
+    let mut tape = Tape::new();
+    let vars: Vec<Var> = inputs.iter().map(|x| tape.input(x.clone(), true)).collect();
+    let out = f(&mut tape, &vars);
+    let grads = tape.backward_with(out, weights.clone());
+    for (index, input) in inputs.iter().enumerate() {
+        let analytic = grads
+            .get(vars[index])
+            .unwrap_or_else(|| panic!("{name}: no gradient for input {index}"));
+        assert_eq!(
+            analytic.shape(),
+            input.shape(),
+            "{name}: gradient shape of input {index}"
+        );
+        let mut worst: f64 = 0.0;
+        let mut scale: f64 = 1e-8;
+        for flat in 0..input.len() {
+            let mut shifted = inputs.clone();
+            shifted[index].as_slice_mut().expect("standard")[flat] += STEP;
+            let (_, plus) = evaluate(&shifted, Some(&weights));
+            shifted[index].as_slice_mut().expect("standard")[flat] -= 2.0 * STEP;
+            let (_, minus) = evaluate(&shifted, Some(&weights));
+            let numeric = (plus - minus) / (2.0 * STEP);
+            let exact = analytic.as_slice().expect("standard")[flat];
+            worst = worst.max((numeric - exact).abs());
+            scale = scale.max(numeric.abs()).max(exact.abs());
+        }
+        let relative = worst / scale;
+        assert!(
+            relative < TOLERANCE,
+            "{name}, input {index}: relative error {relative:.2e}"
+        );
+    }
+}
+
+#[test]
+fn every_op_matches_central_differences() {
+    for seed in 0..4u64 {
+        let mut rng = Rng::new(seed);
+        let (b, t, c, o) = (
+            1 + rng.below(3),
+            2 * (2 + rng.below(4)),
+            1 + rng.below(4),
+            1 + rng.below(5),
+        );
+        let kernel = [1, 3, 5, 7][rng.below(4)];
+        let x3 = random(&mut rng, &[b, t, c]);
+        let m = random(&mut rng, &[b, c]);
+        check(
+            "matmul",
+            seed,
+            vec![m.clone(), random(&mut rng, &[c, o])],
+            |tape, v| tape.matmul(v[0], v[1]),
+        );
+        check(
+            "linear",
+            seed,
+            vec![m.clone(), random(&mut rng, &[o, c]), random(&mut rng, &[o])],
+            |tape, v| tape.linear(v[0], v[1], v[2]),
+        );
+        check(
+            "add_bias",
+            seed,
+            vec![x3.clone(), random(&mut rng, &[c])],
+            |tape, v| tape.add_bias(v[0], v[1]),
+        );
+        check(
+            "conv1d",
+            seed,
+            vec![
+                x3.clone(),
+                random(&mut rng, &[o, c, kernel]),
+                random(&mut rng, &[o]),
+            ],
+            |tape, v| tape.conv1d(v[0], v[1], v[2]),
+        );
+        check("max_pool2", seed, vec![x3.clone()], |tape, v| {
+            tape.max_pool2(v[0])
+        });
+        check("upsample2", seed, vec![x3.clone()], |tape, v| {
+            tape.upsample2(v[0])
+        });
+        check("relu", seed, vec![x3.clone()], |tape, v| tape.relu(v[0]));
+        check("elu", seed, vec![x3.clone()], |tape, v| tape.elu(v[0]));
+        check("reshape", seed, vec![x3.clone()], |tape, v| {
+            tape.reshape(v[0], &[b, t * c])
+        });
+        check(
+            "concat",
+            seed,
+            vec![m.clone(), random(&mut rng, &[b, o])],
+            |tape, v| tape.concat(v[0], v[1]),
+        );
+        check(
+            "add",
+            seed,
+            vec![x3.clone(), random(&mut rng, &[b, t, c])],
+            |tape, v| tape.add(v[0], v[1]),
+        );
+        check("scale", seed, vec![x3.clone()], |tape, v| {
+            tape.scale(v[0], -1.7)
+        });
+        check("sum", seed, vec![x3.clone()], |tape, v| tape.sum(v[0]));
+        check("mean", seed, vec![x3.clone()], |tape, v| tape.mean(v[0]));
+        check(
+            "mse",
+            seed,
+            vec![x3.clone(), random(&mut rng, &[b, t, c])],
+            |tape, v| tape.mse(v[0], v[1]),
+        );
+        check("smoothness", seed, vec![x3.clone()], |tape, v| {
+            tape.smoothness(v[0])
+        });
+        // A value used twice accumulates both gradients.
+        check("shared input", seed, vec![x3.clone()], |tape, v| {
+            let r = tape.relu(v[0]);
+            tape.add(r, v[0])
+        });
+    }
+}
+
+#[test]
+fn every_layer_matches_central_differences() {
+    for seed in 0..3u64 {
+        let mut rng = Rng::new(100 + seed);
+        let (b, t, c, o) = (2, 8, 3, 4);
+        // Encoder layer: conv, ReLU, pool.
+        check(
+            "encoder layer",
+            seed,
+            vec![
+                random(&mut rng, &[b, t, c]),
+                random(&mut rng, &[o, c, 3]),
+                random(&mut rng, &[o]),
+            ],
+            |tape, v| {
+                let h = tape.conv1d(v[0], v[1], v[2]);
+                let h = tape.relu(h);
+                tape.max_pool2(h)
+            },
+        );
+        // Bottleneck: flatten, concat ratios, dense, ELU, reshape.
+        check(
+            "dense layer",
+            seed,
+            vec![
+                random(&mut rng, &[b, 2, c]),
+                random(&mut rng, &[b, 2]),
+                random(&mut rng, &[2 * c, 2 * c + 2]),
+                random(&mut rng, &[2 * c]),
+            ],
+            |tape, v| {
+                let flat = tape.reshape(v[0], &[b, 2 * c]);
+                let joined = tape.concat(flat, v[1]);
+                let d = tape.linear(joined, v[2], v[3]);
+                let d = tape.elu(d);
+                tape.reshape(d, &[b, 2, c])
+            },
+        );
+        // Decoder layer: conv, ReLU, upsample.
+        check(
+            "decoder layer",
+            seed,
+            vec![
+                random(&mut rng, &[b, t, c]),
+                random(&mut rng, &[o, c, 5]),
+                random(&mut rng, &[o]),
+            ],
+            |tape, v| {
+                let h = tape.conv1d(v[0], v[1], v[2]);
+                let h = tape.relu(h);
+                tape.upsample2(h)
+            },
+        );
+    }
+}
+
+fn tiny() -> ModelConfig {
+    ModelConfig {
+        frames: 16,
+        channels: 5,
+        ratios: 3,
+        widths: [3, 4, 5],
+        kernel: 3,
+    }
+}
+
+#[test]
+fn the_whole_model_and_its_loss_match_central_differences() {
+    for seed in 0..2u64 {
+        let mut rng = Rng::new(200 + seed);
+        let model = Model::<f64>::new(tiny(), seed);
+        let x = random(&mut rng, &[2, 16, 5]);
+        let y = random(&mut rng, &[2, 16, 5]);
+        let z = random(&mut rng, &[2, 3]);
+        let mut inputs = model.params.tensors().to_vec();
+        inputs.extend([x, y, z]);
+        let names = model.params.names().len();
+        check("model loss", seed, inputs, |tape, v| {
+            let vars = mocap_nn::ModelVars {
+                params: v[..names].to_vec(),
+            };
+            let (_, out) = model.forward(tape, &vars, v[names], v[names + 2]);
+            let (loss, _, _) = training_loss(tape, out, v[names + 1], LossWeights::default());
+            loss
+        });
+    }
+}
+
+#[test]
+fn the_decoder_gradient_reaches_the_latent_code_with_frozen_weights() {
+    let mut rng = Rng::new(9);
+    let model = Model::<f64>::new(tiny(), 4);
+    let latent = random(&mut rng, &[1, 2, 5]);
+    check("decoder from latent", 9, vec![latent], |tape, v| {
+        let vars = model.record(tape, false);
+        model.decode(tape, &vars, v[0])
+    });
+}

@@ -1,0 +1,179 @@
+//! Training: a small model overfits a few windows; seeds reproduce bit for bit; a resumed run
+//! equals an uninterrupted one; checkpoints keep everything.
+
+use mocap_nn::{
+    AdamConfig, Checkpoint, FeatureStats, LossWeights, Model, ModelConfig, Rng, Trainer, Windows,
+    evaluate,
+};
+use ndarray::{Array2, Array3};
+use std::ops::ControlFlow;
+
+fn small() -> ModelConfig {
+    ModelConfig {
+        frames: 32,
+        channels: 9,
+        ratios: 5,
+        widths: [12, 16, 16],
+        kernel: 5,
+    }
+}
+
+/// Smooth random windows (sums of a few sines per channel), as standardized features look.
+fn windows(count: usize, seed: u64) -> (Array3<f32>, Array3<f32>, Array2<f32>) {
+    let c = small();
+    let mut rng = Rng::new(seed);
+    let mut x = Array3::<f32>::zeros((count, c.frames, c.channels));
+    let mut y = x.clone();
+    let mut z = Array2::<f32>::zeros((count, c.ratios));
+    for w in 0..count {
+        let ratio = rng.uniform_in(0.8, 1.8);
+        z.row_mut(w).fill(ratio as f32);
+        for ch in 0..c.channels {
+            let (f, p, a) = (
+                rng.uniform_in(0.05, 0.3),
+                rng.uniform_in(0.0, 6.3),
+                rng.uniform_in(0.5, 1.5),
+            );
+            for t in 0..c.frames {
+                let v = a * (f * t as f64 + p).sin();
+                x[(w, t, ch)] = v as f32;
+                y[(w, t, ch)] = (v * ratio + 0.1 * ch as f64) as f32;
+            }
+        }
+    }
+    (x, y, z)
+}
+
+fn trainer(seed: u64, learning_rate: f64, batch: usize) -> Trainer {
+    let adam = AdamConfig {
+        learning_rate,
+        ..AdamConfig::default()
+    };
+    Trainer::new(
+        Model::new(small(), seed),
+        adam,
+        seed,
+        batch,
+        LossWeights::default(),
+    )
+}
+
+fn run(trainer: &mut Trainer, data: &Windows<'_>, epochs: usize) {
+    for _ in 0..epochs {
+        trainer.train_epoch(data, |_| ControlFlow::Continue(()));
+    }
+}
+
+#[test]
+fn a_small_model_overfits_a_handful_of_windows() {
+    let (x, y, z) = windows(4, 1);
+    let data = Windows {
+        x: x.view(),
+        y: y.view(),
+        z: z.view(),
+    };
+    let mut trainer = trainer(3, 3e-3, 4);
+    let before = evaluate(&trainer.model, &data, 4, LossWeights::default());
+    run(&mut trainer, &data, 400);
+    let after = evaluate(&trainer.model, &data, 4, LossWeights::default());
+    assert!(
+        after.reconstruction < before.reconstruction / 100.0,
+        "reconstruction loss {} -> {}: not 100 times lower",
+        before.reconstruction,
+        after.reconstruction
+    );
+}
+
+#[test]
+fn the_same_seed_gives_the_same_weights_bit_for_bit() {
+    let (x, y, z) = windows(10, 2);
+    let data = Windows {
+        x: x.view(),
+        y: y.view(),
+        z: z.view(),
+    };
+    let mut a = trainer(5, 1e-3, 3);
+    let mut b = trainer(5, 1e-3, 3);
+    run(&mut a, &data, 3);
+    run(&mut b, &data, 3);
+    assert_eq!(a.model, b.model);
+    let mut c = trainer(6, 1e-3, 3);
+    run(&mut c, &data, 3);
+    assert_ne!(a.model, c.model, "another seed gives other weights");
+}
+
+#[test]
+fn a_run_resumed_from_a_checkpoint_equals_an_uninterrupted_one() {
+    let (x, y, z) = windows(10, 3);
+    let data = Windows {
+        x: x.view(),
+        y: y.view(),
+        z: z.view(),
+    };
+    let mut whole = trainer(7, 1e-3, 3);
+    run(&mut whole, &data, 3);
+
+    // Stop in the middle of the second epoch, save, load, go on.
+    let mut first = trainer(7, 1e-3, 3);
+    run(&mut first, &data, 1);
+    let mut steps = 0;
+    let (_, finished) = first.train_epoch(&data, |_| {
+        steps += 1;
+        if steps == 2 {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    });
+    assert!(!finished);
+    let folder = std::env::temp_dir().join(format!("mocap-nn-resume-{}", std::process::id()));
+    let path = folder.join("run.safetensors");
+    let stats = FeatureStats {
+        x_mean: vec![0.5; 9],
+        x_std: vec![2.0; 9],
+        y_mean: vec![-1.0; 9],
+        y_std: vec![3.0; 9],
+    };
+    Checkpoint::of_trainer(&first, Some(stats.clone()))
+        .save(&path)
+        .unwrap();
+    let (mut resumed, loaded_stats) = Checkpoint::load(&path).unwrap().into_trainer().unwrap();
+    assert_eq!(loaded_stats, Some(stats));
+    assert_eq!(resumed.model, first.model);
+    assert_eq!(resumed.adam, first.adam);
+    assert_eq!(resumed.state, first.state);
+    run(&mut resumed, &data, 2);
+    assert_eq!(
+        resumed.model, whole.model,
+        "the resumed run differs from the uninterrupted one"
+    );
+    assert_eq!(resumed.adam, whole.adam);
+    std::fs::remove_dir_all(folder).unwrap();
+}
+
+#[test]
+fn a_weights_only_checkpoint_loads_but_cannot_resume() {
+    let model = Model::<f32>::new(small(), 1);
+    let folder = std::env::temp_dir().join(format!("mocap-nn-weights-{}", std::process::id()));
+    let path = folder.join("w.safetensors");
+    Checkpoint {
+        model: model.clone(),
+        stats: None,
+        training: None,
+    }
+    .save(&path)
+    .unwrap();
+    let loaded = Checkpoint::load(&path).unwrap();
+    assert_eq!(loaded.model, model);
+    assert!(loaded.into_trainer().is_err());
+    // A file of other tensors is refused with the name of what is missing.
+    let other = folder.join("other.safetensors");
+    let t = ndarray::ArrayD::<f32>::zeros(ndarray::IxDyn(&[2]));
+    let mut meta = std::collections::BTreeMap::new();
+    meta.insert("format".into(), "mocap-nn checkpoint 1".into());
+    meta.insert("config".into(), serde_json::to_string(&small()).unwrap());
+    mocap_nn::safetensors::write(&other, &[("x", &t)], &meta).unwrap();
+    let error = Checkpoint::load(&other).unwrap_err().to_string();
+    assert!(error.contains("encoder.conv1.weight"), "{error}");
+    std::fs::remove_dir_all(folder).unwrap();
+}
