@@ -62,14 +62,7 @@ impl Checkpoint {
         let (adam, state) = self
             .training
             .ok_or("the checkpoint holds weights only, no optimizer state to resume")?;
-        Ok((
-            Trainer {
-                model: self.model,
-                adam,
-                state,
-            },
-            self.stats,
-        ))
+        Ok((Trainer::resume(self.model, adam, state), self.stats))
     }
 
     /// Writes the checkpoint atomically (a failed save leaves an older file at `path` whole).

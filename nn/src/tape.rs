@@ -77,12 +77,25 @@ pub struct Tape<'p, T: Scalar> {
 }
 
 /// Gradients from one reverse pass, by [`Var`]; values that need none have none.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct Gradients<T> {
     grads: Vec<Option<ArrayD<T>>>,
 }
 
 impl<T: Scalar> Gradients<T> {
+    /// No gradients; a pool for [`Tape::backward_reusing`].
+    pub fn empty() -> Gradients<T> {
+        Gradients { grads: Vec::new() }
+    }
+
+    /// Puts a gradient (or a spare buffer) at `var`.
+    pub fn put(&mut self, var: Var, gradient: ArrayD<T>) {
+        if self.grads.len() <= var.0 {
+            self.grads.resize_with(var.0 + 1, || None);
+        }
+        self.grads[var.0] = Some(gradient);
+    }
+
     /// The gradient of `var`, if the output depended on it and it asked for one.
     pub fn get(&self, var: Var) -> Option<&ArrayD<T>> {
         self.grads.get(var.0).and_then(Option::as_ref)
@@ -377,8 +390,27 @@ impl<'p, T: Scalar> Tape<'p, T> {
         self.backward_with(output, seed)
     }
 
+    /// [`Tape::backward`] writing the dense layers' weight gradients into the buffers of
+    /// `spare` (the gradients of an earlier pass over the same graph, as [`Gradients::put`]
+    /// left them). The paper's dense gradient is 236 MB: a fresh one every step costs page
+    /// faults and TLB shootdowns that took a fifth of a training step.
+    pub fn backward_reusing(&self, output: Var, spare: Gradients<T>) -> Gradients<T> {
+        assert_eq!(self.v(output).len(), 1, "backward: the output is a scalar");
+        let seed = ArrayD::from_elem(self.v(output).raw_dim(), T::one());
+        self.reverse(output, seed, spare.grads)
+    }
+
     /// The vector-Jacobian product: the gradient of `sum(seed * output)`.
     pub fn backward_with(&self, output: Var, seed: ArrayD<T>) -> Gradients<T> {
+        self.reverse(output, seed, Vec::new())
+    }
+
+    fn reverse(
+        &self,
+        output: Var,
+        seed: ArrayD<T>,
+        mut spare: Vec<Option<ArrayD<T>>>,
+    ) -> Gradients<T> {
         assert_eq!(
             seed.shape(),
             self.v(output).shape(),
@@ -399,7 +431,7 @@ impl<'p, T: Scalar> Tape<'p, T> {
                 grads[index] = Some(grad);
                 continue;
             }
-            self.propagate(&node.op, &node.value, grad, &mut grads);
+            self.propagate(&node.op, &node.value, grad, &mut grads, &mut spare);
         }
         Gradients { grads }
     }
@@ -414,6 +446,7 @@ impl<'p, T: Scalar> Tape<'p, T> {
         value: &CowArray<'p, T, IxDyn>,
         grad: ArrayD<T>,
         grads: &mut [Option<ArrayD<T>>],
+        spare: &mut [Option<ArrayD<T>>],
     ) {
         let mut give = |var: Var, g: ArrayD<T>| {
             if !self.wants(var) {
@@ -455,7 +488,19 @@ impl<'p, T: Scalar> Tape<'p, T> {
                     give(x, gx.as_standard_layout().into_owned().into_dyn());
                 }
                 if self.wants(w) {
-                    give(w, g.t().dot(&self.matrix(x)).into_dyn());
+                    // Written straight into row-major order: `dot` would return this
+                    // 59 M-value matrix column-major, and reordering it costs more than the product.
+                    let xv = self.matrix(x);
+                    let shape = (g.ncols(), xv.ncols());
+                    let mut gw = spare
+                        .get_mut(w.0)
+                        .and_then(Option::take)
+                        .and_then(|a| a.into_dimensionality::<Ix2>().ok())
+                        .filter(|a| a.dim() == shape && a.is_standard_layout())
+                        .unwrap_or_else(|| Array2::<T>::zeros(shape));
+                    // beta = 0: the product overwrites whatever the buffer held.
+                    ndarray::linalg::general_mat_mul(T::one(), &g.t(), &xv, T::zero(), &mut gw);
+                    give(w, gw.into_dyn());
                 }
                 if self.wants(b) {
                     give(b, g.sum_axis(Axis(0)).into_dyn());

@@ -3,7 +3,7 @@
 use crate::adam::{Adam, AdamConfig};
 use crate::model::{LossWeights, Model, training_loss};
 use crate::rng::Rng;
-use crate::tape::Tape;
+use crate::tape::{Gradients, Tape};
 use ndarray::{ArrayD, ArrayView2, ArrayView3, Axis};
 use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
@@ -90,6 +90,8 @@ pub struct Trainer {
     pub adam: Adam<f32>,
     /// Epoch, batch and step counts, seed.
     pub state: TrainingState,
+    /// The last step's gradient buffers, reused by the next (see [`Tape::backward_reusing`]).
+    spare: Option<Gradients<f32>>,
 }
 
 impl Trainer {
@@ -114,12 +116,24 @@ impl Trainer {
                 batch_size,
                 loss_weights,
             },
+            spare: None,
+        }
+    }
+
+    /// A run continuing from saved parts (a checkpoint).
+    pub fn resume(model: Model<f32>, adam: Adam<f32>, state: TrainingState) -> Trainer {
+        Trainer {
+            model,
+            adam,
+            state,
+            spare: None,
         }
     }
 
     /// One Adam step on one batch; returns the batch's loss before the step.
     pub fn step(&mut self, x: ArrayD<f32>, y: ArrayD<f32>, z: ArrayD<f32>) -> Losses {
-        let (losses, grads) = {
+        let spare = self.spare.take().unwrap_or_else(Gradients::empty);
+        let (losses, grads, vars) = {
             let mut tape = Tape::new();
             let vars = self.model.record(&mut tape, true);
             let (x, y, z) = (
@@ -135,7 +149,7 @@ impl Trainer {
                 reconstruction: scalar(&tape, reconstruction),
                 smoothness: scalar(&tape, smoothness),
             };
-            let mut gradients = tape.backward(total);
+            let mut gradients = tape.backward_reusing(total, spare);
             let grads: Vec<ArrayD<f32>> = vars
                 .params
                 .iter()
@@ -146,9 +160,14 @@ impl Trainer {
                         .unwrap_or_else(|| ArrayD::zeros(t.raw_dim()))
                 })
                 .collect();
-            (losses, grads)
+            (losses, grads, vars.params)
         };
         self.adam.update(&mut self.model.params, &grads);
+        let mut spare = Gradients::empty();
+        for (var, grad) in vars.into_iter().zip(grads) {
+            spare.put(var, grad);
+        }
+        self.spare = Some(spare);
         self.state.global_step += 1;
         losses
     }

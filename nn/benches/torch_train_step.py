@@ -1,0 +1,80 @@
+"""PyTorch on the same network, batch and thread count as `cargo bench -p mocap-nn --bench
+train_step`: one training step (forward, backward, Adam), forward + backward alone, forward at
+batch 1 and 32, peak memory.
+
+    pip install torch safetensors numpy
+    python3 nn/benches/torch_train_step.py [--steps N] [--threads 2] [--compare target/nn-bench]
+
+With --compare FOLDER (written by the Rust bench's --out), it also loads mocap-nn's checkpoint
+into the module and checks that PyTorch computes the same output for the same input.
+"""
+import argparse, json, resource, statistics, sys, time, os
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import torch
+from torch_model import Retargeter, training_loss
+
+
+def timed(fn, steps):
+    fn()  # warm-up
+    times = []
+    for _ in range(steps):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times) * 1e3
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("--steps", type=int, default=10)
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--compare")
+    a = p.parse_args()
+    torch.set_num_threads(a.threads)
+    torch.manual_seed(0)
+    model = Retargeter()
+    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, "
+          f"{sum(t.numel() for t in model.parameters())} parameters")
+
+    if a.compare:
+        from safetensors.torch import load_file
+        state = {k: v for k, v in load_file(os.path.join(a.compare, "initial.safetensors")).items()
+                 if not k.startswith("optimizer.")}
+        model.load_state_dict(state)
+        sample = load_file(os.path.join(a.compare, "sample.safetensors"))
+        with torch.no_grad():
+            out = model(sample["x"], sample["z"])
+        diff = (out - sample["output"]).abs().max().item()
+        scale = sample["output"].abs().max().item()
+        print(f"mocap-nn checkpoint loaded; output differs from mocap-nn's by at most {diff:.3g} "
+              f"(largest value {scale:.3g})")
+        assert diff <= 1e-4 * max(scale, 1.0), "outputs differ"
+
+    b = 32
+    x, y = torch.randn(b, 240, 69), torch.randn(b, 240, 69)
+    z = torch.rand(b, 5) + 0.8
+    optimizer = torch.optim.Adam(model.parameters(), lr=1e-4, betas=(0.9, 0.999))
+
+    for fb in (1, 32):
+        with torch.no_grad():
+            ms = timed(lambda: model(x[:fb], z[:fb]), a.steps)
+        print(f"forward, batch {fb:>2}: {ms:8.1f} ms (median of {a.steps})")
+
+    def forward_backward():
+        model.zero_grad(set_to_none=True)
+        training_loss(model(x, z), y).backward()
+
+    print(f"forward + backward, batch 32: {timed(forward_backward, a.steps):8.1f} ms")
+
+    def step():
+        optimizer.zero_grad(set_to_none=True)
+        training_loss(model(x, z), y).backward()
+        optimizer.step()
+
+    print(f"training step (forward, backward, Adam), batch 32: {timed(step, a.steps):8.1f} ms")
+    print(f"peak memory: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
+
+
+if __name__ == "__main__":
+    main()
