@@ -10,6 +10,7 @@ mod output;
 mod prepare;
 mod retarget;
 mod sheet;
+mod train;
 
 use std::process::ExitCode;
 
@@ -36,6 +37,8 @@ enum Command {
     Prepare(prepare::PrepareArgs),
     /// Fit a clip to a body of other proportions (BVH in, BVH out; the IK baseline for now).
     Retarget(retarget::RetargetArgs),
+    /// Train the paper's network on a dataset from `prepare`; a checkpoint after every epoch.
+    Train(train::TrainArgs),
 }
 
 fn run() -> anyhow::Result<ExitCode> {
@@ -44,6 +47,7 @@ fn run() -> anyhow::Result<ExitCode> {
         Command::Inspect(args) => inspect::run(&args),
         Command::Prepare(args) => prepare::run(&args),
         Command::Retarget(args) => retarget::run(&args),
+        Command::Train(args) => train::run(&args),
     }
 }
 

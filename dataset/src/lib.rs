@@ -7,7 +7,8 @@
 //!   rotations copied, root scaled by the leg ratio, leg IK keeping contact feet planted and
 //!   above the floor. [`retarget_baseline`] chains both for any rig: the baseline retargeter.
 //! - [`prepare_clip`] and [`DatasetWriter`]: windows of the 69 features (X source, Y per body,
-//!   Z ratios, F contacts) written as `.npy` files with their statistics and a manifest.
+//!   Z ratios, F contacts) written as `.npy` files with their statistics and a manifest;
+//!   [`Dataset::read`] reads such a folder back.
 //!
 //! Units: centimetres, Y up, floor at y = 0, 60 fps.
 //!
@@ -38,6 +39,7 @@ mod error;
 mod normalize;
 pub mod npy;
 mod prepare;
+mod read;
 
 pub use augment::{
     Augmented, Baseline, CONTACT_BLEND_FRAMES, REPLANT_DISTANCE_CM, augment, copy_to_body, leg_ik,
@@ -45,6 +47,7 @@ pub use augment::{
 };
 pub use error::DatasetError;
 pub use normalize::{Normalized, normalize};
+pub use read::Dataset;
 pub use prepare::{
     ClipWindows, DatasetConfig, DatasetSummary, DatasetWriter, FootSummary, IkSummary,
     is_validation, prepare_clip, training_ratios,
