@@ -125,7 +125,10 @@ fn default_csv(out: &Path) -> PathBuf {
 pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     let resuming_in_place = args.resume.as_deref() == Some(args.out.as_path());
     if args.out.exists() && !args.force && !resuming_in_place {
-        bail!("{} exists; pass --force to replace it (or --resume it)", args.out.display());
+        bail!(
+            "{} exists; pass --force to replace it (or --resume it)",
+            args.out.display()
+        );
     }
     if args.widths.len() != 3 {
         bail!("--widths takes three channel counts, as 64,128,256");
@@ -146,7 +149,11 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         Some(path) => {
             let checkpoint = Checkpoint::load(path)?;
             if checkpoint.stats.as_ref() != Some(&stats) {
-                bail!("{} was trained on other data (its feature statistics differ from {})", path.display(), args.dataset.display());
+                bail!(
+                    "{} was trained on other data (its feature statistics differ from {})",
+                    path.display(),
+                    args.dataset.display()
+                );
             }
             let (mut trainer, _) = checkpoint.into_trainer().map_err(anyhow::Error::msg)?;
             trainer.adam.config.learning_rate = args.lr;
@@ -166,7 +173,10 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
                 learning_rate: args.lr,
                 ..AdamConfig::default()
             };
-            (Trainer::new(model, adam, args.seed, args.batch, LossWeights::default()), false)
+            (
+                Trainer::new(model, adam, args.seed, args.batch, LossWeights::default()),
+                false,
+            )
         }
     };
     let training = split(&data, false, args.max_windows);
@@ -175,7 +185,10 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     if training.x.is_empty() {
         bail!("{} has no training windows", args.dataset.display());
     }
-    let csv_path = args.loss_csv.clone().unwrap_or_else(|| default_csv(&args.out));
+    let csv_path = args
+        .loss_csv
+        .clone()
+        .unwrap_or_else(|| default_csv(&args.out));
     let mut csv = match std::fs::read_to_string(&csv_path) {
         Ok(text) if resumed => text,
         _ => CSV_HEADER.to_string(),
@@ -209,20 +222,34 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
             windows += report.windows;
             let rate = windows as f64 / epoch_start.elapsed().as_secs_f64();
             bar.set_position(report.batch as u64);
-            bar.set_message(format!("loss {:.4}, {rate:.0} windows/s", report.losses.total));
+            bar.set_message(format!(
+                "loss {:.4}, {rate:.0} windows/s",
+                report.losses.total
+            ));
             ControlFlow::Continue(())
         });
         bar.finish_and_clear();
         let validation_loss = if validation.x.is_empty() {
             Losses::default()
         } else {
-            evaluate(&trainer.model, &validation.windows(), trainer.state.batch_size, trainer.state.loss_weights)
+            evaluate(
+                &trainer.model,
+                &validation.windows(),
+                trainer.state.batch_size,
+                trainer.state.loss_weights,
+            )
         };
         Checkpoint::of_trainer(&trainer, Some(stats.clone()))
             .save(&args.out)
             .with_context(|| format!("saving the checkpoint {}", args.out.display()))?;
         let seconds = start.elapsed().as_secs_f64();
-        csv.push_str(&csv_line(epoch, trainer.state.global_step, &train_loss, &validation_loss, seconds));
+        csv.push_str(&csv_line(
+            epoch,
+            trainer.state.global_step,
+            &train_loss,
+            &validation_loss,
+            seconds,
+        ));
         write_output(&csv_path, csv.as_bytes(), true)?;
         eprintln!(
             "epoch {epoch}: training loss {:.5}, validation loss {:.5}, {:.0} windows/s; saved {}",

@@ -47,8 +47,8 @@ pub use augment::{
 };
 pub use error::DatasetError;
 pub use normalize::{Normalized, normalize};
-pub use read::Dataset;
 pub use prepare::{
     ClipWindows, DatasetConfig, DatasetSummary, DatasetWriter, FootSummary, IkSummary,
     is_validation, prepare_clip, training_ratios,
 };
+pub use read::Dataset;

@@ -48,15 +48,24 @@ fn bad(path: &Path, what: String) -> DatasetError {
 fn floats(path: &Path, expected: &[usize]) -> Result<Vec<f32>, DatasetError> {
     let (dtype, shape, bytes) = npy::read(path)?;
     if dtype != Dtype::F32 || shape != expected {
-        return Err(bad(path, format!("expected float32 {expected:?}, found {dtype:?} {shape:?}")));
+        return Err(bad(
+            path,
+            format!("expected float32 {expected:?}, found {dtype:?} {shape:?}"),
+        ));
     }
-    Ok(bytes.chunks_exact(4).map(|b| f32::from_le_bytes(b.try_into().expect("4 bytes"))).collect())
+    Ok(bytes
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes(b.try_into().expect("4 bytes")))
+        .collect())
 }
 
 fn bytes(path: &Path, expected: &[usize]) -> Result<Vec<u8>, DatasetError> {
     let (dtype, shape, bytes) = npy::read(path)?;
     if dtype != Dtype::U8 || shape != expected {
-        return Err(bad(path, format!("expected uint8 {expected:?}, found {dtype:?} {shape:?}")));
+        return Err(bad(
+            path,
+            format!("expected uint8 {expected:?}, found {dtype:?} {shape:?}"),
+        ));
     }
     Ok(bytes)
 }
@@ -73,13 +82,19 @@ impl Dataset {
             .map_err(|e| bad(&manifest_path, format!("not JSON: {e}")))?;
         let (_, x_shape, _) = npy::read(&folder.join("X.npy"))?;
         let [rows, window, channels] = x_shape[..] else {
-            return Err(bad(&folder.join("X.npy"), format!("expected 3 dimensions, found {x_shape:?}")));
+            return Err(bad(
+                &folder.join("X.npy"),
+                format!("expected 3 dimensions, found {x_shape:?}"),
+            ));
         };
         let x = floats(&folder.join("X.npy"), &[rows, window, channels])?;
         let y = floats(&folder.join("Y.npy"), &[rows, window, channels])?;
         let z = floats(&folder.join("Z.npy"), &[rows, 5])?;
         let f = bytes(&folder.join("F.npy"), &[rows, window, 4])?;
-        let validation = bytes(&folder.join("split.npy"), &[rows])?.into_iter().map(|b| b == 1).collect();
+        let validation = bytes(&folder.join("split.npy"), &[rows])?
+            .into_iter()
+            .map(|b| b == 1)
+            .collect();
         Ok(Dataset {
             folder: folder.to_path_buf(),
             rows,

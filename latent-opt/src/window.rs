@@ -1,0 +1,201 @@
+//! The whole prediction for one window, and for clips of any length by overlapping windows.
+
+use mocap_nn::{FeatureStats, Model, Scalar, Tape};
+use mocap_skeleton::{
+    Body, FEATURE_COUNT, FeatureFrame, Ratios, VELOCITY_X, VELOCITY_Z, YAW_VELOCITY,
+};
+use ndarray::{ArrayD, IxDyn};
+use rayon::prelude::*;
+
+use crate::objective::KinematicObjective;
+use crate::optimize::{LatentInit, OptimizeError, OptimizeOptions, Report, optimize_latent};
+use crate::problem::LatentProblem;
+
+/// One window's prediction.
+#[derive(Debug, Clone)]
+pub struct WindowResult {
+    /// The network's first answer Ỹ (de-standardized features).
+    pub first: Vec<FeatureFrame>,
+    /// After the kinematic optimization.
+    pub optimized: Vec<FeatureFrame>,
+    /// What the optimizer did.
+    pub report: Report,
+}
+
+fn standardized<T: Scalar>(frames: &[FeatureFrame], mean: &[f32], std: &[f32]) -> ArrayD<T> {
+    let values = frames
+        .iter()
+        .flat_map(|f| {
+            (0..FEATURE_COUNT)
+                .map(move |c| T::from_f64((f[c] - f64::from(mean[c])) / f64::from(std[c])))
+        })
+        .collect();
+    ArrayD::from_shape_vec(IxDyn(&[1, frames.len(), FEATURE_COUNT]), values).expect("size")
+}
+
+/// Retargets one window: `source` holds the source's features on the reference body (as the
+/// dataset's X, not standardized), `contacts` its foot contacts, `ratios` the target body.
+pub fn retarget_window<T: Scalar>(
+    model: &Model<T>,
+    stats: &FeatureStats,
+    source: &[FeatureFrame],
+    contacts: &[[bool; 4]],
+    ratios: &Ratios,
+    options: &OptimizeOptions,
+) -> Result<WindowResult, OptimizeError> {
+    let frames = model.config.frames;
+    if source.len() != frames || contacts.len() != frames {
+        return Err(OptimizeError(format!(
+            "a window is {frames} frames; got {} frames and {} contact rows",
+            source.len(),
+            contacts.len()
+        )));
+    }
+    let z = ArrayD::from_shape_vec(
+        IxDyn(&[1, 5]),
+        ratios.iter().map(|&r| T::from_f64(r)).collect(),
+    )
+    .expect("5 ratios");
+    let encode = |x: ArrayD<T>| {
+        let mut tape = Tape::new();
+        let vars = model.record(&mut tape, false);
+        let (xv, zv) = (tape.input(x, false), tape.input(z.clone(), false));
+        let latent = model.encode(&mut tape, &vars, xv, zv);
+        tape.value(latent)
+            .iter()
+            .map(|&v| Scalar::to_f64(v))
+            .collect::<Vec<f64>>()
+    };
+    let forward_latent = encode(standardized(source, &stats.x_mean, &stats.x_std));
+    let objective = KinematicObjective {
+        bone_lengths: *Body::reference().scaled(ratios).lengths(),
+        contacts: contacts.to_vec(),
+        reference_velocities: Vec::new(),
+        weights: options.weights,
+    };
+    let mut problem = LatentProblem::new(model, objective, &stats.y_mean, &stats.y_std);
+    let first = problem.decode(&forward_latent);
+    let initial = match options.init {
+        LatentInit::Forward => forward_latent,
+        LatentInit::ProjectBack => encode(standardized(&first, &stats.x_mean, &stats.x_std)),
+    };
+    let reference_velocities = first
+        .iter()
+        .map(|f| [f[VELOCITY_X], f[VELOCITY_Z], f[YAW_VELOCITY]])
+        .collect();
+    problem.set_reference_velocities(reference_velocities);
+    let (best, report) = optimize_latent(&problem, initial, options)?;
+    Ok(WindowResult {
+        optimized: problem.decode(&best),
+        first,
+        report,
+    })
+}
+
+/// A clip's prediction, windows blended.
+#[derive(Debug, Clone)]
+pub struct ClipResult {
+    /// The network's first answer over the clip.
+    pub first: Vec<FeatureFrame>,
+    /// After optimization, over the clip.
+    pub optimized: Vec<FeatureFrame>,
+    /// The windows' first frames.
+    pub window_starts: Vec<usize>,
+    /// One report per window.
+    pub reports: Vec<Report>,
+}
+
+/// Window starts covering `frames` frames: every half window, the last aligned to the end.
+pub fn window_starts(frames: usize, window: usize) -> Vec<usize> {
+    if frames <= window {
+        return vec![0];
+    }
+    let stride = (window / 2).max(1);
+    let mut starts: Vec<usize> = (0..)
+        .map(|k| k * stride)
+        .take_while(|&s| s + window < frames)
+        .collect();
+    starts.push(frames - window);
+    starts.dedup();
+    starts
+}
+
+/// The blending weight of a window's frame `t`: sin², so that windows half a window apart
+/// add up to one and each fades in and out smoothly; never exactly zero.
+fn blend_weight(t: usize, window: usize) -> f64 {
+    (std::f64::consts::PI * (t as f64 + 0.5) / window as f64)
+        .sin()
+        .powi(2)
+}
+
+/// Retargets a clip of any length: overlapping windows (every half window) retargeted and
+/// optimized in parallel, then cross-faded in feature space (positions relative to the root
+/// and velocities), so that the motion rebuilt from the result has no seam. A clip shorter
+/// than a window is padded with its last pose, standing still, and cut back.
+pub fn retarget_clip<T: Scalar>(
+    model: &Model<T>,
+    stats: &FeatureStats,
+    source: &[FeatureFrame],
+    contacts: &[[bool; 4]],
+    ratios: &Ratios,
+    options: &OptimizeOptions,
+    on_window_done: &(dyn Fn() + Sync),
+) -> Result<ClipResult, OptimizeError> {
+    let (frames, window) = (source.len(), model.config.frames);
+    if frames == 0 || contacts.len() != frames {
+        return Err(OptimizeError(format!(
+            "{frames} frames and {} contact rows",
+            contacts.len()
+        )));
+    }
+    let mut padded = source.to_vec();
+    let mut padded_contacts = contacts.to_vec();
+    while padded.len() < window {
+        let mut still = *source.last().expect("not empty");
+        still[VELOCITY_X] = 0.0;
+        still[VELOCITY_Z] = 0.0;
+        still[YAW_VELOCITY] = 0.0;
+        padded.push(still);
+        padded_contacts.push(*contacts.last().expect("not empty"));
+    }
+    let starts = window_starts(padded.len(), window);
+    let results: Vec<WindowResult> = starts
+        .par_iter()
+        .map(|&s| {
+            let result = retarget_window(
+                model,
+                stats,
+                &padded[s..s + window],
+                &padded_contacts[s..s + window],
+                ratios,
+                options,
+            );
+            on_window_done();
+            result
+        })
+        .collect::<Result<_, _>>()?;
+    let blend = |pick: fn(&WindowResult) -> &Vec<FeatureFrame>| {
+        let mut sum = vec![[0.0; FEATURE_COUNT]; padded.len()];
+        let mut weight = vec![0.0; padded.len()];
+        for (&s, result) in starts.iter().zip(&results) {
+            for (t, f) in pick(result).iter().enumerate() {
+                let w = blend_weight(t, window);
+                weight[s + t] += w;
+                for c in 0..FEATURE_COUNT {
+                    sum[s + t][c] += w * f[c];
+                }
+            }
+        }
+        sum.into_iter()
+            .zip(weight)
+            .take(frames)
+            .map(|(f, w)| f.map(|v| v / w))
+            .collect::<Vec<FeatureFrame>>()
+    };
+    Ok(ClipResult {
+        first: blend(|r| &r.first),
+        optimized: blend(|r| &r.optimized),
+        window_starts: starts,
+        reports: results.into_iter().map(|r| r.report).collect(),
+    })
+}
