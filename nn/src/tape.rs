@@ -246,9 +246,8 @@ impl<'p, T: Scalar> Tape<'p, T> {
             "conv1d: bias length differs from outputs"
         );
         let columns = conv::im2col(xv, wv.dim().2);
-        let weights = conv::weight_matrix(wv);
         let (batch, frames, _) = xv.dim();
-        let mut out = columns.dot(&weights);
+        let mut out = columns.dot(&conv::weight_rows(wv).t());
         out += &bv
             .view()
             .into_dimensionality::<ndarray::Ix1>()
@@ -534,17 +533,26 @@ impl<'p, T: Scalar> Tape<'p, T> {
                     .expect("standard layout");
                 let wv = self.v(w).view().into_dimensionality::<Ix3>().expect("3-d");
                 if self.wants(w) {
-                    let weight_grad = columns.t().dot(&g);
-                    give(
-                        w,
-                        conv::weight_from_matrix(weight_grad.view(), wv.dim()).into_dyn(),
+                    // gᵀ · columns is (out, in * k): PyTorch's layout, written row-major.
+                    let mut weight_grad = Array2::<T>::zeros((out_channels, columns.ncols()));
+                    let gt = g.t();
+                    ndarray::linalg::general_mat_mul(
+                        T::one(),
+                        &gt,
+                        columns,
+                        T::zero(),
+                        &mut weight_grad,
                     );
+                    let weight_grad = weight_grad
+                        .into_shape_with_order(wv.dim())
+                        .expect("same size");
+                    give(w, weight_grad.into_dyn());
                 }
                 if self.wants(b) {
                     give(b, g.sum_axis(Axis(0)).into_dyn());
                 }
                 if self.wants(x) {
-                    let column_grad = g.dot(&conv::weight_matrix(wv).t());
+                    let column_grad = g.dot(&conv::weight_rows(wv));
                     let in_channels = wv.dim().1;
                     give(
                         x,
