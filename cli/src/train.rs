@@ -77,13 +77,19 @@ impl Split {
     }
 }
 
-fn split(data: &Dataset, validation: bool, limit: Option<usize>) -> Split {
-    let rows: Vec<usize> = (0..data.rows)
-        .filter(|&r| data.validation[r] == validation)
-        .take(limit.unwrap_or(usize::MAX))
-        .collect();
+/// The training and validation rows, standardized; consumes the dataset so that each raw
+/// array is freed as soon as its standardized copies exist (Bandai's X and Y are 4.3 GB each).
+fn split(data: Dataset, limit: Option<usize>) -> (Split, Split) {
+    let rows = |validation: bool, limit: Option<usize>| -> Vec<usize> {
+        (0..data.rows)
+            .filter(|&r| data.validation[r] == validation)
+            .take(limit.unwrap_or(usize::MAX))
+            .collect()
+    };
+    let training_rows = rows(false, limit);
+    let validation_rows = rows(true, limit.map(|n| n.div_ceil(9)));
     let (frames, channels) = (data.window, data.channels);
-    let standardize = |source: &[f32], mean: &[f32], std: &[f32]| {
+    let standardize = |source: &[f32], rows: &[usize], mean: &[f32], std: &[f32]| {
         let mut out = Array3::<f32>::zeros((rows.len(), frames, channels));
         for (i, &r) in rows.iter().enumerate() {
             let block = &source[r * frames * channels..(r + 1) * frames * channels];
@@ -95,11 +101,22 @@ fn split(data: &Dataset, validation: bool, limit: Option<usize>) -> Split {
         }
         out
     };
-    Split {
-        x: standardize(&data.x, &data.x_mean, &data.x_std),
-        y: standardize(&data.y, &data.y_mean, &data.y_std),
-        z: Array2::from_shape_fn((rows.len(), 5), |(i, k)| data.z[rows[i] * 5 + k]),
-    }
+    let ratios = |rows: &[usize]| Array2::from_shape_fn((rows.len(), 5), |(i, k)| data.z[rows[i] * 5 + k]);
+    let (train_z, validation_z) = (ratios(&training_rows), ratios(&validation_rows));
+    let Dataset { x, y, x_mean, x_std, y_mean, y_std, .. } = data;
+    let (train_x, validation_x) = (
+        standardize(&x, &training_rows, &x_mean, &x_std),
+        standardize(&x, &validation_rows, &x_mean, &x_std),
+    );
+    drop(x);
+    let (train_y, validation_y) = (
+        standardize(&y, &training_rows, &y_mean, &y_std),
+        standardize(&y, &validation_rows, &y_mean, &y_std),
+    );
+    (
+        Split { x: train_x, y: train_y, z: train_z },
+        Split { x: validation_x, y: validation_y, z: validation_z },
+    )
 }
 
 fn csv_line(epoch: usize, step: u64, train: &Losses, validation: &Losses, seconds: f64) -> String {
@@ -179,9 +196,7 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
             )
         }
     };
-    let training = split(&data, false, args.max_windows);
-    let validation = split(&data, true, args.max_windows.map(|n| n.div_ceil(9)));
-    drop(data);
+    let (training, validation) = split(data, args.max_windows);
     if training.x.is_empty() {
         bail!("{} has no training windows", args.dataset.display());
     }

@@ -175,25 +175,34 @@ pub fn read(path: &Path) -> Result<(Dtype, Vec<usize>, Vec<u8>), DatasetError> {
             .ok_or_else(|| bad("short header"))?,
     )
     .map_err(|_| bad("header is not text"))?;
+    let (dtype, shape) = parse_header(text).map_err(|what| bad(&what))?;
+    Ok((dtype, shape, bytes[10 + length..].to_vec()))
+}
+
+/// The dtype and shape a `.npy` header text names (the dtypes of [`Dtype`] only).
+pub fn parse_header(text: &str) -> Result<(Dtype, Vec<usize>), String> {
     let dtype = if text.contains("'<f4'") {
         Dtype::F32
     } else if text.contains("'|u1'") {
         Dtype::U8
     } else {
-        return Err(bad("unknown dtype"));
+        return Err("unknown dtype (float32 and uint8 are read)".into());
     };
+    if text.contains("'fortran_order': True") {
+        return Err("Fortran-ordered arrays are not read".into());
+    }
     let shape_text = text
         .split("'shape': (")
         .nth(1)
         .and_then(|rest| rest.split(')').next())
-        .ok_or_else(|| bad("no shape"))?;
-    let shape: Vec<usize> = shape_text
+        .ok_or("no shape")?;
+    let shape = shape_text
         .split(',')
         .map(str::trim)
         .filter(|s| !s.is_empty())
-        .map(|s| s.parse().map_err(|_| bad("shape is not numbers")))
+        .map(|s| s.parse().map_err(|_| "shape is not numbers".to_string()))
         .collect::<Result<_, _>>()?;
-    Ok((dtype, shape, bytes[10 + length..].to_vec()))
+    Ok((dtype, shape))
 }
 
 #[cfg(test)]

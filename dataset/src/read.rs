@@ -45,29 +45,55 @@ fn bad(path: &Path, what: String) -> DatasetError {
     }
 }
 
-fn floats(path: &Path, expected: &[usize]) -> Result<Vec<f32>, DatasetError> {
-    let (dtype, shape, bytes) = npy::read(path)?;
-    if dtype != Dtype::F32 || shape != expected {
-        return Err(bad(
-            path,
-            format!("expected float32 {expected:?}, found {dtype:?} {shape:?}"),
-        ));
+/// Reads a `.npy` file's header: (dtype, shape) and the reader at the first data byte.
+fn open(path: &Path) -> Result<(Dtype, Vec<usize>, std::io::BufReader<std::fs::File>), DatasetError> {
+    use std::io::Read as _;
+    let io = |source| DatasetError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut reader = std::io::BufReader::with_capacity(1 << 20, std::fs::File::open(path).map_err(io)?);
+    let mut start = [0u8; 10];
+    reader.read_exact(&mut start).map_err(io)?;
+    if &start[..8] != b"\x93NUMPY\x01\x00" {
+        return Err(bad(path, "not a version 1.0 .npy file".into()));
     }
-    Ok(bytes
-        .chunks_exact(4)
-        .map(|b| f32::from_le_bytes(b.try_into().expect("4 bytes")))
-        .collect())
+    let mut header = vec![0u8; u16::from_le_bytes([start[8], start[9]]) as usize];
+    reader.read_exact(&mut header).map_err(io)?;
+    let text = String::from_utf8(header).map_err(|_| bad(path, "header is not text".into()))?;
+    let (dtype, shape) = npy::parse_header(&text).map_err(|what| bad(path, what))?;
+    Ok((dtype, shape, reader))
+}
+
+/// Streams the data into `out`, converting as it goes: no second copy of a large file.
+fn read_values<T>(path: &Path, mut reader: impl std::io::Read, count: usize, size: usize, convert: impl Fn(&[u8]) -> T) -> Result<Vec<T>, DatasetError> {
+    let mut out = Vec::with_capacity(count);
+    let mut buffer = vec![0u8; (1 << 20) / size * size];
+    while out.len() < count {
+        let want = ((count - out.len()) * size).min(buffer.len());
+        reader.read_exact(&mut buffer[..want]).map_err(|source| DatasetError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        out.extend(buffer[..want].chunks_exact(size).map(&convert));
+    }
+    Ok(out)
+}
+
+fn floats(path: &Path, expected: &[usize]) -> Result<Vec<f32>, DatasetError> {
+    let (dtype, shape, reader) = open(path)?;
+    if dtype != Dtype::F32 || shape != expected {
+        return Err(bad(path, format!("expected float32 {expected:?}, found {dtype:?} {shape:?}")));
+    }
+    read_values(path, reader, shape.iter().product(), 4, |b| f32::from_le_bytes(b.try_into().expect("4 bytes")))
 }
 
 fn bytes(path: &Path, expected: &[usize]) -> Result<Vec<u8>, DatasetError> {
-    let (dtype, shape, bytes) = npy::read(path)?;
+    let (dtype, shape, reader) = open(path)?;
     if dtype != Dtype::U8 || shape != expected {
-        return Err(bad(
-            path,
-            format!("expected uint8 {expected:?}, found {dtype:?} {shape:?}"),
-        ));
+        return Err(bad(path, format!("expected uint8 {expected:?}, found {dtype:?} {shape:?}")));
     }
-    Ok(bytes)
+    read_values(path, reader, shape.iter().product(), 1, |b| b[0])
 }
 
 impl Dataset {
@@ -80,7 +106,7 @@ impl Dataset {
         })?;
         let manifest: serde_json::Value = serde_json::from_str(&text)
             .map_err(|e| bad(&manifest_path, format!("not JSON: {e}")))?;
-        let (_, x_shape, _) = npy::read(&folder.join("X.npy"))?;
+        let (_, x_shape, _) = open(&folder.join("X.npy"))?;
         let [rows, window, channels] = x_shape[..] else {
             return Err(bad(
                 &folder.join("X.npy"),
