@@ -5,7 +5,9 @@
 //! stderr. Exit codes: 0 success, 1 failure, 2 usage error.
 
 mod clip;
+mod eval;
 mod inspect;
+mod model;
 mod output;
 mod prepare;
 mod retarget;
@@ -35,8 +37,12 @@ enum Command {
     Inspect(inspect::InspectArgs),
     /// Make a training dataset: normalize clips, retarget them to 27 bodies, cut windows.
     Prepare(prepare::PrepareArgs),
-    /// Fit a clip to a body of other proportions (BVH in, BVH out; the IK baseline for now).
+    /// Fit a clip to a body of other proportions (BVH in, BVH out): the IK baseline, or a
+    /// trained network with the kinematic optimizer (`--model`).
     Retarget(retarget::RetargetArgs),
+    /// Measure retargeting quality (bone lengths, foot skating, floor, trajectory, jerk) for
+    /// the baseline and, with `--model`, the network: per clip and overall.
+    Eval(eval::EvalArgs),
     /// Train the paper's network on a dataset from `prepare`; a checkpoint after every epoch.
     Train(train::TrainArgs),
 }
@@ -48,6 +54,7 @@ fn run() -> anyhow::Result<ExitCode> {
         Command::Prepare(args) => prepare::run(&args),
         Command::Retarget(args) => retarget::run(&args),
         Command::Train(args) => train::run(&args),
+        Command::Eval(args) => eval::run(&args),
     }
 }
 

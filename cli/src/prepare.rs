@@ -53,7 +53,7 @@ pub(crate) struct PrepareArgs {
 }
 
 /// Every `.bvh` below the inputs, sorted and without repeats, so a rerun sees the same list.
-fn collect_clips(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
+pub(crate) fn collect_clips(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for input in inputs {
         if input.is_dir() {

@@ -10,6 +10,7 @@ use mocap_skeleton::{Body, BoneGroup, MappedClip, Ratios, body_positions};
 use serde_json::json;
 
 use crate::clip::{Clip, choose_map};
+use crate::model::{OptimizerArgs, TrainedModel, retarget_with_model};
 use crate::output::{print_result, write_output};
 
 /// Arguments of `retarget`.
@@ -23,6 +24,25 @@ pub(crate) struct RetargetArgs {
     /// Joint map of the source: a built-in name, a TOML file, or `guess`.
     #[arg(long, default_value = "guess")]
     map: String,
+    #[command(flatten)]
+    body: BodyArgs,
+    /// A trained network (`train`'s checkpoint): retarget with it and the kinematic
+    /// optimizer instead of the IK baseline.
+    #[arg(long, value_name = "CHECKPOINT")]
+    model: Option<PathBuf>,
+    #[command(flatten)]
+    optimizer: OptimizerArgs,
+    /// Replace the output if it exists.
+    #[arg(long)]
+    force: bool,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// The target body: ratios relative to the reference body, or a rig to measure.
+#[derive(Debug, Clone, clap::Args)]
+pub(crate) struct BodyArgs {
     /// Both arms' length, relative to the reference body.
     #[arg(long, conflicts_with_all = ["right_arm", "left_arm", "target"])]
     arms: Option<f64>,
@@ -47,16 +67,16 @@ pub(crate) struct RetargetArgs {
     /// A rig (BVH) whose bone lengths give the ratios; its joint map is guessed.
     #[arg(long, value_name = "RIG_BVH")]
     target: Option<PathBuf>,
-    /// Replace the output if it exists.
-    #[arg(long)]
-    force: bool,
-    /// Print the summary as JSON.
-    #[arg(long)]
-    json: bool,
 }
 
-/// The five ratios from the flags: a group left out keeps the reference's length (1).
-fn ratios_from(args: &RetargetArgs) -> anyhow::Result<Ratios> {
+impl BodyArgs {
+    /// The five ratios from the flags: a group left out keeps the reference's length (1).
+    pub(crate) fn ratios(&self) -> anyhow::Result<Ratios> {
+        ratios_from(self)
+    }
+}
+
+fn ratios_from(args: &BodyArgs) -> anyhow::Result<Ratios> {
     if let Some(rig) = &args.target {
         let target =
             MappedClip::read(rig, None).with_context(|| format!("target rig {}", rig.display()))?;
@@ -86,30 +106,65 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
     if args.out.exists() && !args.force {
         bail!("{} exists; pass --force to replace it", args.out.display());
     }
-    let ratios = ratios_from(args)?;
+    let ratios = args.body.ratios()?;
     choose_map(&args.map)?;
+    let trained = args.model.as_deref().map(TrainedModel::load).transpose()?;
     let start = Instant::now();
     let clip = Clip::load(&args.clip, &args.map)?;
     let baseline = retarget_baseline(&clip.mapped.motion, &clip.mapped.map, &ratios)
         .with_context(|| format!("retargeting {}", args.clip.display()))?;
     let fps = clip.mapped.motion.fps();
+    let (motion, positions, method, optimizer) = match &trained {
+        None => (
+            baseline.retargeted.motion.clone(),
+            baseline.retargeted.positions.clone(),
+            "IK baseline (no model)".to_string(),
+            serde_json::Value::Null,
+        ),
+        Some(trained) => {
+            let result =
+                retarget_with_model(trained, &baseline, &ratios, &args.optimizer, !args.json)?;
+            let reports = &result.windows.reports;
+            let sum = |f: fn(&mocap_latent_opt::Report) -> f64| {
+                reports.iter().map(f).sum::<f64>() / reports.len() as f64
+            };
+            let summary = json!({
+                "windows": reports.len(),
+                "iterations": reports.iter().map(|r| r.iterations).sum::<u64>(),
+                "decoder_passes": reports.iter().map(|r| r.decoder_passes).sum::<u64>(),
+                "objective_before": sum(|r| r.before.total),
+                "objective_after": sum(|r| r.after.total),
+                "bone_term_before_cm2": sum(|r| r.before.bones),
+                "bone_term_after_cm2": sum(|r| r.after.bones),
+                "contact_term_before_cm2": sum(|r| r.before.contacts),
+                "contact_term_after_cm2": sum(|r| r.after.contacts),
+                "stopped": reports.iter().map(|r| r.stopped.clone()).collect::<Vec<_>>(),
+                "ik_fit_worst_cm": result.fit.iter().map(|r| r.max_error).fold(0.0, f64::max),
+                "seconds_per_window": reports.iter().map(|r| r.seconds).sum::<f64>() / reports.len() as f64,
+            });
+            let method = format!(
+                "network {} + kinematic optimizer ({} iterations per window, {:?})",
+                args.model.as_ref().expect("a model").display(),
+                args.optimizer.iterations,
+                args.optimizer.solver
+            );
+            (result.motion, result.positions, method, summary)
+        }
+    };
     // The source's own rate and frame count.
-    let output = baseline
-        .retargeted
-        .motion
-        .resample_frames(fps, clip.mapped.motion.frame_count());
+    let output = motion.resample_frames(fps, clip.mapped.motion.frame_count());
     let bvh = output.to_bvh(1.0);
     write_output(&args.out, bvh.to_text().as_bytes(), args.force)?;
     let seconds = start.elapsed().as_secs_f64();
 
-    let feet = FootSummary::measure(&baseline.retargeted.positions, &baseline.contacts);
+    let feet = FootSummary::measure(&positions, &baseline.contacts);
     let (_, copy) = copy_to_body(&baseline.normalized.motion, &Body::reference(), &ratios);
     let copied = FootSummary::measure(&body_positions(&copy), &baseline.contacts);
     let body = &baseline.retargeted.body;
     let report = json!({
         "source": args.clip.display().to_string(),
         "out": args.out.display().to_string(),
-        "method": "IK baseline (no model)",
+        "method": method,
         "map": clip.mapped.map.name,
         "ratios": BoneGroup::ALL.iter().map(|g| (g.name().to_string(), json!(ratios[*g as usize]))).collect::<serde_json::Map<_, _>>(),
         "frames": bvh.frame_count(),
@@ -122,13 +177,14 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
         "plain_copy_contact_steps_over_0.5_cm": copied.steps_over_half_cm,
         "plain_copy_worst_contact_step_cm": copied.worst_step,
         "deepest_under_floor_cm": feet.deepest,
+        "optimizer": optimizer,
         "seconds": seconds,
     });
     let text = if args.json {
         serde_json::to_string_pretty(&report)? + "\n"
     } else {
         format!(
-            "{}: {} frames at {fps} fps, body ratios (right arm, left arm, right leg, left leg, spine) {:?}, hips {:.1} cm high, in {seconds:.2} s\n  \
+            "{}: {} frames at {fps} fps, body ratios (right arm, left arm, right leg, left leg, spine) {:?}, hips {:.1} cm high, in {seconds:.2} s\n  method: {method}\n  \
              planted feet: {} of {} contact steps over 0.5 cm (worst {:.2} cm; a plain scaled copy: {}, worst {:.2} cm), deepest under the floor {:.4} cm\n",
             args.out.display(),
             bvh.frame_count(),

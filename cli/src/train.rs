@@ -101,9 +101,18 @@ fn split(data: Dataset, limit: Option<usize>) -> (Split, Split) {
         }
         out
     };
-    let ratios = |rows: &[usize]| Array2::from_shape_fn((rows.len(), 5), |(i, k)| data.z[rows[i] * 5 + k]);
+    let ratios =
+        |rows: &[usize]| Array2::from_shape_fn((rows.len(), 5), |(i, k)| data.z[rows[i] * 5 + k]);
     let (train_z, validation_z) = (ratios(&training_rows), ratios(&validation_rows));
-    let Dataset { x, y, x_mean, x_std, y_mean, y_std, .. } = data;
+    let Dataset {
+        x,
+        y,
+        x_mean,
+        x_std,
+        y_mean,
+        y_std,
+        ..
+    } = data;
     let (train_x, validation_x) = (
         standardize(&x, &training_rows, &x_mean, &x_std),
         standardize(&x, &validation_rows, &x_mean, &x_std),
@@ -114,8 +123,16 @@ fn split(data: Dataset, limit: Option<usize>) -> (Split, Split) {
         standardize(&y, &validation_rows, &y_mean, &y_std),
     );
     (
-        Split { x: train_x, y: train_y, z: train_z },
-        Split { x: validation_x, y: validation_y, z: validation_z },
+        Split {
+            x: train_x,
+            y: train_y,
+            z: train_z,
+        },
+        Split {
+            x: validation_x,
+            y: validation_y,
+            z: validation_z,
+        },
     )
 }
 

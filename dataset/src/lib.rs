@@ -36,6 +36,7 @@
 
 mod augment;
 mod error;
+pub mod measures;
 mod normalize;
 pub mod npy;
 mod prepare;

@@ -46,13 +46,16 @@ fn bad(path: &Path, what: String) -> DatasetError {
 }
 
 /// Reads a `.npy` file's header: (dtype, shape) and the reader at the first data byte.
-fn open(path: &Path) -> Result<(Dtype, Vec<usize>, std::io::BufReader<std::fs::File>), DatasetError> {
+fn open(
+    path: &Path,
+) -> Result<(Dtype, Vec<usize>, std::io::BufReader<std::fs::File>), DatasetError> {
     use std::io::Read as _;
     let io = |source| DatasetError::Io {
         path: path.to_path_buf(),
         source,
     };
-    let mut reader = std::io::BufReader::with_capacity(1 << 20, std::fs::File::open(path).map_err(io)?);
+    let mut reader =
+        std::io::BufReader::with_capacity(1 << 20, std::fs::File::open(path).map_err(io)?);
     let mut start = [0u8; 10];
     reader.read_exact(&mut start).map_err(io)?;
     if &start[..8] != b"\x93NUMPY\x01\x00" {
@@ -66,15 +69,23 @@ fn open(path: &Path) -> Result<(Dtype, Vec<usize>, std::io::BufReader<std::fs::F
 }
 
 /// Streams the data into `out`, converting as it goes: no second copy of a large file.
-fn read_values<T>(path: &Path, mut reader: impl std::io::Read, count: usize, size: usize, convert: impl Fn(&[u8]) -> T) -> Result<Vec<T>, DatasetError> {
+fn read_values<T>(
+    path: &Path,
+    mut reader: impl std::io::Read,
+    count: usize,
+    size: usize,
+    convert: impl Fn(&[u8]) -> T,
+) -> Result<Vec<T>, DatasetError> {
     let mut out = Vec::with_capacity(count);
     let mut buffer = vec![0u8; (1 << 20) / size * size];
     while out.len() < count {
         let want = ((count - out.len()) * size).min(buffer.len());
-        reader.read_exact(&mut buffer[..want]).map_err(|source| DatasetError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        reader
+            .read_exact(&mut buffer[..want])
+            .map_err(|source| DatasetError::Io {
+                path: path.to_path_buf(),
+                source,
+            })?;
         out.extend(buffer[..want].chunks_exact(size).map(&convert));
     }
     Ok(out)
@@ -83,15 +94,23 @@ fn read_values<T>(path: &Path, mut reader: impl std::io::Read, count: usize, siz
 fn floats(path: &Path, expected: &[usize]) -> Result<Vec<f32>, DatasetError> {
     let (dtype, shape, reader) = open(path)?;
     if dtype != Dtype::F32 || shape != expected {
-        return Err(bad(path, format!("expected float32 {expected:?}, found {dtype:?} {shape:?}")));
+        return Err(bad(
+            path,
+            format!("expected float32 {expected:?}, found {dtype:?} {shape:?}"),
+        ));
     }
-    read_values(path, reader, shape.iter().product(), 4, |b| f32::from_le_bytes(b.try_into().expect("4 bytes")))
+    read_values(path, reader, shape.iter().product(), 4, |b| {
+        f32::from_le_bytes(b.try_into().expect("4 bytes"))
+    })
 }
 
 fn bytes(path: &Path, expected: &[usize]) -> Result<Vec<u8>, DatasetError> {
     let (dtype, shape, reader) = open(path)?;
     if dtype != Dtype::U8 || shape != expected {
-        return Err(bad(path, format!("expected uint8 {expected:?}, found {dtype:?} {shape:?}")));
+        return Err(bad(
+            path,
+            format!("expected uint8 {expected:?}, found {dtype:?} {shape:?}"),
+        ));
     }
     read_values(path, reader, shape.iter().product(), 1, |b| b[0])
 }

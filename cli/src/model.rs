@@ -1,0 +1,210 @@
+//! Retargeting with the network: the baseline's normalized clip through the trained model and
+//! the kinematic optimizer, then IK of the target body onto the result.
+
+use std::path::Path;
+
+use anyhow::{Context, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use mocap_dataset::Baseline;
+use mocap_ik::{IkReport, fit_body, fitting_ik};
+use mocap_latent_opt::{ClipResult, LatentInit, OptimizeOptions, Solver, retarget_clip};
+use mocap_nn::{Checkpoint, FeatureStats, Model};
+use mocap_skeleton::nalgebra::{Rotation3, Vector3};
+use mocap_skeleton::{
+    Body, FEATURE_COUNT, FeatureFrame, JOINT_COUNT, Motion, Positions, Ratios, body_positions,
+    features, positions_from_features, trajectory,
+};
+
+/// A trained network with the statistics of its data.
+#[derive(Debug)]
+pub(crate) struct TrainedModel {
+    pub(crate) model: Model<f32>,
+    pub(crate) stats: FeatureStats,
+}
+
+impl TrainedModel {
+    pub(crate) fn load(path: &Path) -> anyhow::Result<TrainedModel> {
+        let checkpoint = Checkpoint::load(path)
+            .with_context(|| format!("reading the model {}", path.display()))?;
+        let Some(stats) = checkpoint.stats else {
+            bail!(
+                "{} has no feature statistics: it was not written by `train`",
+                path.display()
+            );
+        };
+        let config = &checkpoint.model.config;
+        if config.channels != FEATURE_COUNT || config.ratios != 5 {
+            bail!(
+                "{} predicts {} values from {} ratios; retargeting needs {FEATURE_COUNT} from 5",
+                path.display(),
+                config.channels,
+                config.ratios
+            );
+        }
+        Ok(TrainedModel {
+            model: checkpoint.model,
+            stats,
+        })
+    }
+}
+
+/// `--solver`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum SolverChoice {
+    /// argmin's L-BFGS, More-Thuente line search (the paper's).
+    Lbfgs,
+    /// Plain Adam, learning rate 0.01.
+    Adam,
+    /// argmin's nonlinear conjugate gradient (Polak-Ribière).
+    Cg,
+    /// argmin's steepest descent.
+    SteepestDescent,
+}
+
+/// How the model's answer is refined: the optimizer flags shared by `retarget`, `eval`, `demo`.
+#[derive(Debug, Clone, clap::Args)]
+pub(crate) struct OptimizerArgs {
+    /// Iterations of the kinematic optimizer per window (0: the network's answer as it is).
+    #[arg(long, default_value_t = 100)]
+    pub(crate) iterations: u64,
+    /// The optimizer's minimizer.
+    #[arg(long, value_enum, default_value_t = SolverChoice::Lbfgs)]
+    pub(crate) solver: SolverChoice,
+    /// Start the latent code from re-encoding the first prediction (the paper's "project
+    /// back") instead of from the network's own latent code.
+    #[arg(long)]
+    pub(crate) project_back: bool,
+}
+
+impl OptimizerArgs {
+    pub(crate) fn options(&self) -> OptimizeOptions {
+        OptimizeOptions {
+            solver: match self.solver {
+                SolverChoice::Lbfgs => Solver::Lbfgs { memory: 10 },
+                SolverChoice::Adam => Solver::Adam {
+                    learning_rate: 0.01,
+                },
+                SolverChoice::Cg => Solver::ConjugateGradient,
+                SolverChoice::SteepestDescent => Solver::SteepestDescent,
+            },
+            max_iterations: self.iterations,
+            init: if self.project_back {
+                LatentInit::ProjectBack
+            } else {
+                LatentInit::Forward
+            },
+            ..OptimizeOptions::default()
+        }
+    }
+}
+
+/// The network's retargeting of one clip.
+#[derive(Debug)]
+pub(crate) struct ModelRetarget {
+    /// The target body's motion (its skeleton, 60 fps), fitted to the optimized positions.
+    pub(crate) motion: Motion,
+    /// Its canonical joint positions.
+    pub(crate) positions: Vec<Positions>,
+    /// The network's first answer, as positions placed like the result (not fitted).
+    pub(crate) first_positions: Vec<Positions>,
+    /// The optimized features, placed as world positions (before the IK fit).
+    pub(crate) optimized_positions: Vec<Positions>,
+    /// The optimizer's windows.
+    pub(crate) windows: ClipResult,
+    /// The IK fit of every frame.
+    pub(crate) fit: Vec<IkReport>,
+}
+
+/// Positions rebuilt from features start at the origin facing +Z; this puts them where the
+/// baseline's motion starts, so that both can be compared and drawn together.
+fn place(frames: &[FeatureFrame], start: &[Positions]) -> Vec<Positions> {
+    let (positions, _) = positions_from_features(frames);
+    let origin = trajectory(start);
+    let (point, facing) = (origin.points[0], origin.facing[0]);
+    let turn = Rotation3::from_axis_angle(&Vector3::y_axis(), facing);
+    positions
+        .iter()
+        .map(|frame| frame.map(|p| turn * p + Vector3::new(point.x, 0.0, point.z)))
+        .collect()
+}
+
+/// Runs the network and the optimizer over the baseline's normalized clip.
+pub(crate) fn retarget_with_model(
+    trained: &TrainedModel,
+    baseline: &Baseline,
+    ratios: &Ratios,
+    optimizer: &OptimizerArgs,
+    show_progress: bool,
+) -> anyhow::Result<ModelRetarget> {
+    let source = features(&baseline.normalized.positions);
+    let frames = source.len();
+    let window = trained.model.config.frames;
+    let windows = mocap_latent_opt::window_starts(frames.max(window), window).len();
+    let bar = if show_progress {
+        ProgressBar::new(windows as u64)
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "optimizing [{bar:30}] {pos}/{len} windows, {elapsed_precise}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    let tick = || bar.inc(1);
+    let result = retarget_clip(
+        &trained.model,
+        &trained.stats,
+        &source,
+        &baseline.contacts,
+        ratios,
+        &optimizer.options(),
+        &tick,
+    )?;
+    bar.finish_and_clear();
+    let start = &baseline.retargeted.positions;
+    let optimized_positions = place(&result.optimized, start);
+    let first_positions = place(&result.first, start);
+    let body = Body::reference().scaled(ratios);
+    let (motion, fit) = fit_body(
+        &body,
+        &optimized_positions,
+        &[1.0; JOINT_COUNT],
+        fitting_ik(),
+    );
+    Ok(ModelRetarget {
+        positions: body_positions(&motion),
+        motion,
+        first_positions,
+        optimized_positions,
+        windows: result,
+        fit,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn placed_features_land_on_the_motion_they_came_from() {
+        // Walking a curve: the rebuilt positions must start where the motion starts and follow it.
+        let pose = Body::reference().tpose();
+        let motion: Vec<Positions> = (0..200)
+            .map(|t| {
+                let a = 0.01 * t as f64;
+                let turn = Rotation3::from_axis_angle(&Vector3::y_axis(), 0.7 + a);
+                let at = Vector3::new(30.0 + 100.0 * a.sin(), 0.0, -20.0 + 100.0 * (1.0 - a.cos()));
+                pose.map(|p| turn * p + at)
+            })
+            .collect();
+        let placed = place(&features(&motion), &motion);
+        let worst = motion
+            .iter()
+            .zip(&placed)
+            .flat_map(|(a, b)| a.iter().zip(b).map(|(p, q)| (p - q).norm()))
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-6, "placed {worst} cm away");
+    }
+}
