@@ -4,12 +4,14 @@
 //! Results go to stdout (`--json` where a program reads them), messages and progress to
 //! stderr. Exit codes: 0 success, 1 failure, 2 usage error.
 
+mod canvas;
 mod clip;
 mod eval;
 mod inspect;
 mod model;
 mod output;
 mod prepare;
+mod render;
 mod retarget;
 mod sheet;
 mod train;
@@ -43,6 +45,8 @@ enum Command {
     /// Measure retargeting quality (bone lengths, foot skating, floor, trajectory, jerk) for
     /// the baseline and, with `--model`, the network: per clip and overall.
     Eval(eval::EvalArgs),
+    /// Draw clips side by side: an animated GIF, or an HTML page that plays them.
+    Render(render::RenderArgs),
     /// Train the paper's network on a dataset from `prepare`; a checkpoint after every epoch.
     Train(train::TrainArgs),
 }
@@ -55,6 +59,7 @@ fn run() -> anyhow::Result<ExitCode> {
         Command::Retarget(args) => retarget::run(&args),
         Command::Train(args) => train::run(&args),
         Command::Eval(args) => eval::run(&args),
+        Command::Render(args) => render::run(&args),
     }
 }
 
