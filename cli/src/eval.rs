@@ -38,7 +38,7 @@ pub(crate) struct EvalArgs {
 }
 
 /// The methods compared, in the order of the table.
-const METHODS: [(&str, &str); 4] = [
+pub(crate) const METHODS: [(&str, &str); 4] = [
     (
         "baseline",
         "IK baseline: normalized rotations copied, legs by IK (its output)",
@@ -57,18 +57,20 @@ const METHODS: [(&str, &str); 4] = [
     ),
 ];
 
-struct ClipEval {
-    name: String,
-    rows: Vec<(&'static str, Measures)>,
+pub(crate) struct ClipEval {
+    pub(crate) name: String,
+    pub(crate) rows: Vec<(&'static str, Measures)>,
 }
 
-fn evaluate_clip(
-    args: &EvalArgs,
+/// The measures of one clip for the baseline and, with a model, the network's stages.
+pub(crate) fn evaluate_clip(
     path: &std::path::Path,
+    map: &str,
     ratios: &Ratios,
     trained: Option<&TrainedModel>,
+    optimizer: &OptimizerArgs,
 ) -> anyhow::Result<ClipEval> {
-    let clip = Clip::load(path, &args.map)?;
+    let clip = Clip::load(path, map)?;
     let baseline = retarget_baseline(&clip.mapped.motion, &clip.mapped.map, ratios)
         .with_context(|| format!("{}", path.display()))?;
     let body = Body::reference().scaled(ratios);
@@ -86,7 +88,7 @@ fn evaluate_clip(
     let row = |positions: &[Positions]| measure(positions, &context, Some(reference));
     let mut rows = vec![(METHODS[0].0, row(reference))];
     if let Some(trained) = trained {
-        let result = retarget_with_model(trained, &baseline, ratios, &args.optimizer, false)?;
+        let result = retarget_with_model(trained, &baseline, ratios, optimizer, false)?;
         rows.push((METHODS[1].0, row(&result.first_positions)));
         rows.push((METHODS[2].0, row(&result.optimized_positions)));
         rows.push((METHODS[3].0, row(&result.positions)));
@@ -131,7 +133,7 @@ fn overall(clips: &[ClipEval]) -> Vec<(&'static str, Measures)> {
         .collect()
 }
 
-fn table(title: &str, rows: &[(&'static str, Measures)]) -> String {
+pub(crate) fn table(title: &str, rows: &[(&'static str, Measures)]) -> String {
     let mut out = format!(
         "{title}\n  {:<12} {:>7} {:>16} {:>13} {:>9} {:>11} {:>13} {:>9} {:>12}\n",
         "method",
@@ -185,7 +187,7 @@ pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
     let mut clips = Vec::new();
     let mut failures = Vec::new();
     for path in &paths {
-        match evaluate_clip(args, path, &ratios, trained.as_ref()) {
+        match evaluate_clip(path, &args.map, &ratios, trained.as_ref(), &args.optimizer) {
             Ok(clip) => clips.push(clip),
             Err(error) => failures.push((path.display().to_string(), format!("{error:#}"))),
         }

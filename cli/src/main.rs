@@ -6,6 +6,7 @@
 
 mod canvas;
 mod clip;
+mod demo;
 mod eval;
 mod inspect;
 mod model;
@@ -14,6 +15,7 @@ mod prepare;
 mod render;
 mod retarget;
 mod sheet;
+mod synthetic;
 mod train;
 
 use std::process::ExitCode;
@@ -35,6 +37,9 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The whole pipeline in under a minute on a synthetic walk: dataset, a small network,
+    /// three bodies, pictures and the eval table. Run this first.
+    Demo(demo::DemoArgs),
     /// Show a clip: skeleton, frame rate, duration, joint map, foot contacts.
     Inspect(inspect::InspectArgs),
     /// Make a training dataset: normalize clips, retarget them to 27 bodies, cut windows.
@@ -54,6 +59,7 @@ enum Command {
 fn run() -> anyhow::Result<ExitCode> {
     let cli = Cli::parse();
     match cli.command {
+        Command::Demo(args) => demo::run(&args),
         Command::Inspect(args) => inspect::run(&args),
         Command::Prepare(args) => prepare::run(&args),
         Command::Retarget(args) => retarget::run(&args),

@@ -239,8 +239,29 @@ fn html_page(tracks: &[Track], frames: &[usize], fps: usize) -> String {
 const HTML_TEMPLATE: &str = include_str!("render.html");
 
 pub(crate) fn run(args: &RenderArgs) -> anyhow::Result<ExitCode> {
-    choose_map(&args.map)?;
-    for out in &args.out {
+    let said = render_files(
+        &args.clips,
+        &args.out,
+        &args.map,
+        args.fps,
+        args.seconds,
+        args.force,
+    )?;
+    print_result(&said)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Reads `clips` and writes each of `outs` (`.gif` or `.html`); returns what was written.
+pub(crate) fn render_files(
+    clips: &[PathBuf],
+    outs: &[PathBuf],
+    map: &str,
+    fps: usize,
+    seconds: f64,
+    force: bool,
+) -> anyhow::Result<String> {
+    choose_map(map)?;
+    for out in outs {
         match out
             .extension()
             .and_then(|e| e.to_str())
@@ -253,48 +274,41 @@ pub(crate) fn run(args: &RenderArgs) -> anyhow::Result<ExitCode> {
                 out.display()
             ),
         }
-        if out.exists() && !args.force {
+        if out.exists() && !force {
             bail!("{} exists; pass --force to replace it", out.display());
         }
     }
-    if args.fps == 0 || args.fps > 60 {
+    if fps == 0 || fps > 60 {
         bail!("--fps must be between 1 and 60, the clips' rate");
     }
-    let tracks: Vec<Track> = args
-        .clips
+    let tracks: Vec<Track> = clips
         .iter()
-        .map(|p| Track::read(p, &args.map))
+        .map(|p| Track::read(p, map))
         .collect::<anyhow::Result<_>>()?;
     let longest = tracks.iter().map(|t| t.positions.len()).max().unwrap_or(0);
-    let shown = longest.min((args.seconds * 60.0).round() as usize).max(1);
+    let shown = longest.min((seconds * 60.0).round() as usize).max(1);
     // Frames of the 60 fps clips nearest to each drawn instant.
     let frames: Vec<usize> = (0..)
-        .map(|k: usize| (k as f64 * 60.0 / args.fps as f64).round() as usize)
+        .map(|k: usize| (k as f64 * 60.0 / fps as f64).round() as usize)
         .take_while(|&f| f < shown)
         .collect();
     let mut written = Vec::new();
-    for out in &args.out {
+    for out in outs {
         if out
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("gif"))
         {
-            write_gif(out, &tracks, &frames, args.fps, args.force)?;
+            write_gif(out, &tracks, &frames, fps, force)?;
         } else {
-            write_output(
-                out,
-                html_page(&tracks, &frames, args.fps).as_bytes(),
-                args.force,
-            )?;
+            write_output(out, html_page(&tracks, &frames, fps).as_bytes(), force)?;
         }
         written.push(format!("{}", out.display()));
     }
-    print_result(&format!(
-        "{}: {} clips, {} frames at {} fps ({:.1} s)\n",
+    Ok(format!(
+        "{}: {} clips, {} frames at {fps} fps ({:.1} s)\n",
         written.join(", "),
         tracks.len(),
         frames.len(),
-        args.fps,
-        frames.len() as f64 / args.fps as f64
-    ))?;
-    Ok(ExitCode::SUCCESS)
+        frames.len() as f64 / fps as f64
+    ))
 }

@@ -61,14 +61,14 @@ pub(crate) struct TrainArgs {
 }
 
 /// Rows of one split, standardized by the dataset's statistics.
-struct Split {
-    x: Array3<f32>,
-    y: Array3<f32>,
-    z: Array2<f32>,
+pub(crate) struct Split {
+    pub(crate) x: Array3<f32>,
+    pub(crate) y: Array3<f32>,
+    pub(crate) z: Array2<f32>,
 }
 
 impl Split {
-    fn windows(&self) -> Windows<'_> {
+    pub(crate) fn windows(&self) -> Windows<'_> {
         Windows {
             x: self.x.view(),
             y: self.y.view(),
@@ -79,7 +79,7 @@ impl Split {
 
 /// The training and validation rows, standardized; consumes the dataset so that each raw
 /// array is freed as soon as its standardized copies exist (Bandai's X and Y are 4.3 GB each).
-fn split(data: Dataset, limit: Option<usize>) -> (Split, Split) {
+pub(crate) fn split(data: Dataset, limit: Option<usize>) -> (Split, Split) {
     let rows = |validation: bool, limit: Option<usize>| -> Vec<usize> {
         (0..data.rows)
             .filter(|&r| data.validation[r] == validation)

@@ -1,0 +1,264 @@
+//! `demo`: the whole pipeline on a motion the project makes itself, in under a minute.
+//!
+//! A synthetic walk of the reference body (labelled so) -> a dataset of its windows on the 27
+//! training bodies -> a small network trained on it for a few seconds (or a model you give)
+//! -> the walk retargeted to three bodies by the baseline and by the network with the
+//! kinematic optimizer -> a GIF, an HTML page and the eval table.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use mocap_dataset::{Dataset, DatasetConfig, DatasetWriter, prepare_clip, retarget_baseline};
+use mocap_ik::{fit_body, fitting_ik};
+use mocap_nn::{
+    AdamConfig, Checkpoint, FeatureStats, LossWeights, Model, ModelConfig, Trainer, evaluate,
+};
+use mocap_skeleton::{Body, JOINT_COUNT, JointMap, Ratios, symmetric_ratios};
+use serde_json::json;
+
+use crate::eval::{METHODS, evaluate_clip, table};
+use crate::model::{OptimizerArgs, TrainedModel, retarget_with_model};
+use crate::output::{print_result, write_output};
+use crate::render::render_files;
+use crate::synthetic::synthetic_walk;
+use crate::train::split;
+
+/// Arguments of `demo`.
+#[derive(Debug, clap::Args)]
+pub(crate) struct DemoArgs {
+    /// Folder for everything the demo writes.
+    #[arg(long, default_value = "target/demo")]
+    out: PathBuf,
+    /// A trained network to use instead of training a small one on the synthetic walk.
+    #[arg(long, value_name = "CHECKPOINT")]
+    model: Option<PathBuf>,
+    /// Seconds of synthetic walk.
+    #[arg(long, default_value_t = 8.0)]
+    seconds: f64,
+    /// Training epochs of the small network.
+    #[arg(long, default_value_t = 60)]
+    epochs: usize,
+    #[command(flatten)]
+    optimizer: OptimizerArgs,
+    /// Replace what an earlier demo wrote.
+    #[arg(long)]
+    force: bool,
+}
+
+/// The three bodies: long legs and short arms, short legs and long arms, a long spine.
+const BODIES: [(&str, [f64; 3]); 3] = [
+    ("long-legs-short-arms", [0.8, 1.3, 1.0]),
+    ("short-legs-long-arms", [1.3, 0.8, 1.0]),
+    ("long-spine", [1.0, 1.0, 1.5]),
+];
+
+fn step(what: &str, start: &Instant) {
+    eprintln!("[{:5.1} s] {what}", start.elapsed().as_secs_f64());
+}
+
+/// Trains a small network on the dataset for a few seconds: a toy, enough to show the path.
+fn train_small(
+    dataset: &std::path::Path,
+    epochs: usize,
+    out: &std::path::Path,
+) -> anyhow::Result<TrainedModel> {
+    let data = Dataset::read(dataset)?;
+    let stats = FeatureStats {
+        x_mean: data.x_mean.clone(),
+        x_std: data.x_std.clone(),
+        y_mean: data.y_mean.clone(),
+        y_std: data.y_std.clone(),
+    };
+    let config = ModelConfig {
+        frames: data.window,
+        channels: data.channels,
+        ratios: 5,
+        widths: [16, 32, 64],
+        kernel: 7,
+    };
+    let (training, _) = split(data, None);
+    let adam = AdamConfig {
+        learning_rate: 1e-3,
+        ..AdamConfig::default()
+    };
+    let mut trainer = Trainer::new(Model::new(config, 0), adam, 0, 8, LossWeights::default());
+    let bar = ProgressBar::new(epochs as u64);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "training [{bar:30}] {pos}/{len} epochs, {msg}, {elapsed_precise}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    for _ in 0..epochs {
+        let (loss, _) =
+            trainer.train_epoch(&training.windows(), |_| std::ops::ControlFlow::Continue(()));
+        bar.set_message(format!("loss {:.4}", loss.total));
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let loss = evaluate(
+        &trainer.model,
+        &training.windows(),
+        16,
+        LossWeights::default(),
+    );
+    eprintln!(
+        "  small network ({} parameters) trained {epochs} epochs on {} windows: loss {:.4}",
+        trainer.model.params.count(),
+        training.x.dim().0,
+        loss.total
+    );
+    Checkpoint::of_trainer(&trainer, Some(stats.clone())).save(out)?;
+    Ok(TrainedModel {
+        model: trainer.model,
+        stats,
+    })
+}
+
+pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
+    let start = Instant::now();
+    let out = &args.out;
+    if out.join("synthetic-walk.bvh").exists() && !args.force {
+        bail!(
+            "{} holds an earlier demo; pass --force to replace it",
+            out.display()
+        );
+    }
+    if args.seconds < 4.0 {
+        bail!("--seconds must be at least 4, one training window");
+    }
+    // 1. The motion.
+    let positions = synthetic_walk(args.seconds);
+    let (motion, _) = fit_body(
+        &Body::reference(),
+        &positions,
+        &[1.0; JOINT_COUNT],
+        fitting_ik(),
+    );
+    let source = out.join("synthetic-walk.bvh");
+    write_output(&source, motion.to_bvh(1.0).to_text().as_bytes(), true)?;
+    step(
+        &format!(
+            "synthetic walk (procedurally generated, not captured): {} frames at 60 fps -> {}",
+            motion.frame_count(),
+            source.display()
+        ),
+        &start,
+    );
+    let map = JointMap::builtin("canonical").context("the canonical map is built in")?;
+
+    // 2. The model: given, or trained on the walk's windows.
+    let trained = match &args.model {
+        Some(path) => {
+            step(&format!("using the network {}", path.display()), &start);
+            TrainedModel::load(path)?
+        }
+        None => {
+            let dataset = out.join("dataset");
+            let config = DatasetConfig {
+                validation_fraction: 0.0,
+                ..DatasetConfig::paper()
+            };
+            let windows = prepare_clip(&motion, &map, &config)?;
+            let mut writer = DatasetWriter::create(&dataset, &config)?;
+            writer.add("synthetic-walk", &windows)?;
+            let summary = writer.finish(json!({"demo": "synthetic walk"}))?;
+            step(
+                &format!(
+                    "dataset: {} windows (the walk on the 27 training bodies) -> {}",
+                    summary.rows,
+                    dataset.display()
+                ),
+                &start,
+            );
+            let model = train_small(&dataset, args.epochs, &out.join("small-model.safetensors"))?;
+            step(
+                "trained a small network on the synthetic walk alone (a toy: real models come from `prepare` and `train` on real clips)",
+                &start,
+            );
+            model
+        }
+    };
+
+    // 3. Retarget to three bodies, baseline and network.
+    let mut outputs = vec![source.clone()];
+    let mut evaluations = Vec::new();
+    for (name, [arms, legs, spine]) in BODIES {
+        let ratios: Ratios = symmetric_ratios(arms, legs, spine);
+        let baseline = retarget_baseline(&motion, &map, &ratios)?;
+        let base_path = out.join(format!("{name}-baseline.bvh"));
+        write_output(
+            &base_path,
+            baseline.retargeted.motion.to_bvh(1.0).to_text().as_bytes(),
+            true,
+        )?;
+        let result = retarget_with_model(&trained, &baseline, &ratios, &args.optimizer, true)?;
+        let model_path = out.join(format!("{name}.bvh"));
+        write_output(
+            &model_path,
+            result.motion.to_bvh(1.0).to_text().as_bytes(),
+            true,
+        )?;
+        step(
+            &format!(
+                "{name} (arms {arms}, legs {legs}, spine {spine}): {} (network + optimizer), {} (baseline)",
+                model_path.display(),
+                base_path.display()
+            ),
+            &start,
+        );
+        outputs.push(model_path);
+        evaluations.push((
+            name,
+            ratios,
+            evaluate_clip(
+                &source,
+                "canonical",
+                &ratios,
+                Some(&trained),
+                &args.optimizer,
+            )?,
+        ));
+    }
+
+    // 4. Pictures.
+    let (gif, html) = (out.join("demo.gif"), out.join("demo.html"));
+    render_files(
+        &outputs,
+        &[gif.clone(), html.clone()],
+        "guess",
+        30,
+        args.seconds,
+        true,
+    )?;
+    step(
+        &format!(
+            "rendered the walk and the three bodies: {} and {}",
+            gif.display(),
+            html.display()
+        ),
+        &start,
+    );
+
+    // 5. The table.
+    let mut text =
+        String::from("synthetic walk (procedurally generated), retargeted to three bodies:\n");
+    for (name, ratios, evaluation) in &evaluations {
+        text.push_str(&table(&format!("{name} {ratios:?}"), &evaluation.rows));
+    }
+    for (method, what) in METHODS {
+        text.push_str(&format!("  {method}: {what}\n"));
+    }
+    text.push_str(&format!(
+        "open {} in a browser (drag to orbit), or look at {}; the BVH files open in Blender. {:.1} s in all.\n",
+        html.display(),
+        gif.display(),
+        start.elapsed().as_secs_f64()
+    ));
+    print_result(&text)?;
+    Ok(ExitCode::SUCCESS)
+}
