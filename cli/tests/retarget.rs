@@ -1,12 +1,13 @@
 //! `cli retarget` as an animator runs it: real clips onto other bodies, read back and checked.
 
+mod common;
 #[path = "../../tests/src/mocap_data.rs"]
 mod mocap_data;
 
-use std::path::Path;
 use std::process::Command;
 
-use mocap_skeleton::{Body, JOINT_COUNT, MappedClip, PARENTS, Ratios};
+use common::check_output;
+use mocap_skeleton::{Body, MappedClip, Ratios};
 
 fn retarget(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_cli"))
@@ -14,34 +15,6 @@ fn retarget(args: &[&str]) -> std::process::Output {
         .args(args)
         .output()
         .unwrap()
-}
-
-/// Reads the output back and checks its frames, rate and every bone against `ratios`.
-fn check_output(source: &Path, out: &Path, ratios: &Ratios) {
-    let source = MappedClip::read(source, None).unwrap();
-    let result = MappedClip::read(out, None).unwrap();
-    assert_eq!(
-        result.map.name, "canonical",
-        "our output maps as our own body"
-    );
-    assert_eq!(result.motion.frame_count(), source.motion.frame_count());
-    assert!((result.motion.fps() - source.motion.fps()).abs() < 1e-9);
-    let body = Body::reference().scaled(ratios);
-    for (f, p) in result
-        .resolved
-        .motion_positions(&result.motion)
-        .iter()
-        .enumerate()
-    {
-        for child in 1..JOINT_COUNT {
-            let length = (p[child] - p[PARENTS[child].unwrap()]).norm();
-            let want = body.length(child);
-            assert!(
-                (length - want).abs() <= 1e-4 * want,
-                "frame {f} bone {child}: {length} vs {want}"
-            );
-        }
-    }
 }
 
 #[test]

@@ -171,6 +171,14 @@ impl KinematicObjective {
             [p[0] + points[t][0], p[1], p[2] + points[t][2]]
         };
         let foot_count = (frames * CONTACT_JOINTS.len()) as f64;
+        // Steps are averaged over the contacts the source has, so that a clip with few
+        // contacts still plants them as firmly as a walk does.
+        let contact_count = self.contacts[..frames - 1]
+            .iter()
+            .flatten()
+            .filter(|&&c| c)
+            .count()
+            .max(1) as f64;
         // Gradient of the total with respect to each world foot position.
         let mut world_grad = vec![[[0.0; 3]; 4]; frames];
         for t in 0..frames {
@@ -182,8 +190,8 @@ impl KinematicObjective {
                 if t + 1 < frames && self.contacts[t][k] {
                     let q = world(t + 1, joint);
                     let (dx, dz) = (q[0] - p[0], q[2] - p[2]);
-                    terms.contacts += (dx * dx + dz * dz) / foot_count;
-                    let s = w.contacts * 2.0 / foot_count;
+                    terms.contacts += (dx * dx + dz * dz) / contact_count;
+                    let s = w.contacts * 2.0 / contact_count;
                     world_grad[t + 1][k][0] += s * dx;
                     world_grad[t + 1][k][2] += s * dz;
                     world_grad[t][k][0] -= s * dx;

@@ -6,7 +6,7 @@ use std::path::Path;
 use std::process::Command;
 
 use mocap_io::Bvh;
-use mocap_skeleton::Motion;
+use mocap_skeleton::{Body, JOINT_COUNT, MappedClip, Motion, PARENTS, Ratios};
 
 /// One row of a `frame,joint,x,y,z` CSV.
 pub(crate) type PositionRow = (usize, String, [f64; 3]);
@@ -60,4 +60,32 @@ pub(crate) fn cli_ok(args: &[&str]) -> Vec<u8> {
         String::from_utf8_lossy(&out.stderr)
     );
     out.stdout
+}
+
+/// Reads the output back and checks its frames, rate and every bone against `ratios`.
+pub(crate) fn check_output(source: &Path, out: &Path, ratios: &Ratios) {
+    let source = MappedClip::read(source, None).unwrap();
+    let result = MappedClip::read(out, None).unwrap();
+    assert_eq!(
+        result.map.name, "canonical",
+        "our output maps as our own body"
+    );
+    assert_eq!(result.motion.frame_count(), source.motion.frame_count());
+    assert!((result.motion.fps() - source.motion.fps()).abs() < 1e-9);
+    let body = Body::reference().scaled(ratios);
+    for (f, p) in result
+        .resolved
+        .motion_positions(&result.motion)
+        .iter()
+        .enumerate()
+    {
+        for child in 1..JOINT_COUNT {
+            let length = (p[child] - p[PARENTS[child].unwrap()]).norm();
+            let want = body.length(child);
+            assert!(
+                (length - want).abs() <= 1e-4 * want,
+                "frame {f} bone {child}: {length} vs {want}"
+            );
+        }
+    }
 }
