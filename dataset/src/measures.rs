@@ -170,10 +170,10 @@ mod tests {
         };
         let m = measure(&still, &context, Some(&still));
         assert!(m.bone_error_max_percent < 1e-9, "{m:?}");
-        assert_eq!(m.foot_skating_cm_per_s, 0.0);
-        assert_eq!(m.floor_penetration_cm, 0.0);
-        assert_eq!(m.trajectory_error_cm_per_frame, 0.0);
-        assert_eq!(m.position_error_cm, Some(0.0));
+        assert!(m.foot_skating_cm_per_s.abs() < 1e-12);
+        assert!(m.floor_penetration_cm.abs() < 1e-12);
+        assert!(m.trajectory_error_cm_per_frame.abs() < 1e-12);
+        assert!(m.position_error_cm.is_some_and(|e| e.abs() < 1e-12));
         // Rounding of p - 3p + 3p - p, times 60³.
         assert!(m.jerk_cm_per_s3 < 1e-6, "{}", m.jerk_cm_per_s3);
         // Sliding 1 cm a frame with the feet 5 cm under the floor: the measures say so.
