@@ -24,7 +24,7 @@ pub(crate) struct TrainedModel {
 
 impl TrainedModel {
     pub(crate) fn load(path: &Path) -> anyhow::Result<TrainedModel> {
-        let checkpoint = Checkpoint::load(path)
+        let checkpoint = Checkpoint::load_weights(path)
             .with_context(|| format!("reading the model {}", path.display()))?;
         let Some(stats) = checkpoint.stats else {
             bail!(

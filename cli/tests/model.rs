@@ -146,6 +146,9 @@ fn prepare_train_retarget_and_eval_with_a_small_network() {
         measure("output", "bone_error_max_percent") < 0.01,
         "the output BVH keeps the target bones"
     );
-    assert!(measure("baseline", "position_error_cm").abs() < 1e-12, "the baseline is the comparison");
+    assert!(
+        measure("baseline", "position_error_cm").abs() < 1e-12,
+        "the baseline is the comparison"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

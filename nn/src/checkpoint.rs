@@ -99,11 +99,23 @@ impl Checkpoint {
 
     /// Reads a checkpoint written by [`Checkpoint::save`], checking names and shapes.
     pub fn load(path: &Path) -> Result<Checkpoint, SafetensorsError> {
+        Checkpoint::load_inner(path, true)
+    }
+
+    /// Reads the weights and statistics only (`training` is `None`): what prediction needs,
+    /// a third of the paper's checkpoint.
+    pub fn load_weights(path: &Path) -> Result<Checkpoint, SafetensorsError> {
+        Checkpoint::load_inner(path, false)
+    }
+
+    fn load_inner(path: &Path, with_optimizer: bool) -> Result<Checkpoint, SafetensorsError> {
         let bad = |what: String| SafetensorsError::Format {
             path: path.to_path_buf(),
             what,
         };
-        let mut file = safetensors::read::<f32>(path)?;
+        let mut file = safetensors::read_some::<f32>(path, |name| {
+            with_optimizer || !name.starts_with("optimizer.")
+        })?;
         let meta = |key: &str| file.metadata.get(key).cloned();
         if meta("format").as_deref() != Some(FORMAT) {
             return Err(bad(format!(
@@ -134,7 +146,7 @@ impl Checkpoint {
         let model = Model::from_params(config, Parameters::new(layer_names.clone(), tensors))
             .map_err(bad)?;
         let training = match (training_meta, adam_meta) {
-            (Some(state), Some(adam)) => {
+            (Some(state), Some(adam)) if with_optimizer => {
                 let state: TrainingState =
                     parse(&state).map_err(|e| bad(format!("training: {e}")))?;
                 let adam_meta: AdamMeta = parse(&adam).map_err(|e| bad(format!("adam: {e}")))?;

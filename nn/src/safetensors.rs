@@ -125,6 +125,15 @@ pub fn write<T: Scalar>(
 
 /// Reads every tensor of `path`; all must have the dtype `T` names.
 pub fn read<T: Scalar>(path: &Path) -> Result<TensorFile<T>, SafetensorsError> {
+    read_some(path, |_| true)
+}
+
+/// Reads the tensors of `path` whose names `wanted` accepts (the others are checked but not
+/// converted: a model's weights without its optimizer state).
+pub fn read_some<T: Scalar>(
+    path: &Path,
+    wanted: impl Fn(&str) -> bool,
+) -> Result<TensorFile<T>, SafetensorsError> {
     let bad = |what: String| SafetensorsError::Format {
         path: path.to_path_buf(),
         what,
@@ -174,7 +183,9 @@ pub fn read<T: Scalar>(path: &Path) -> Result<TensorFile<T>, SafetensorsError> {
                 data.len()
             )));
         }
-        entries.push((begin, name, shape, end));
+        if wanted(&name) {
+            entries.push((begin, name, shape, end));
+        }
     }
     entries.sort();
     let tensors = entries

@@ -166,6 +166,21 @@ fn a_weights_only_checkpoint_loads_but_cannot_resume() {
     let loaded = Checkpoint::load(&path).unwrap();
     assert_eq!(loaded.model, model);
     assert!(loaded.into_trainer().is_err());
+    // A full checkpoint read for its weights alone has no optimizer state.
+    let mut trainer = Trainer::new(
+        model.clone(),
+        AdamConfig::default(),
+        0,
+        2,
+        LossWeights::default(),
+    );
+    let (x, y, z) = windows(2, 4);
+    trainer.step(x.into_dyn(), y.into_dyn(), z.into_dyn());
+    let full = folder.join("full.safetensors");
+    Checkpoint::of_trainer(&trainer, None).save(&full).unwrap();
+    let weights = Checkpoint::load_weights(&full).unwrap();
+    assert_eq!(weights.model, trainer.model);
+    assert!(weights.training.is_none());
     // A file of other tensors is refused with the name of what is missing.
     let other = folder.join("other.safetensors");
     let t = ndarray::ArrayD::<f32>::zeros(ndarray::IxDyn(&[2]));
