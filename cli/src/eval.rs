@@ -11,7 +11,7 @@ use mocap_skeleton::{Body, Positions, Ratios};
 use serde_json::json;
 
 use crate::clip::{Clip, choose_map};
-use crate::model::{OptimizerArgs, TrainedModel, retarget_with_model};
+use crate::model::{NetworkArgs, OptimizerArgs, TrainedModel, retarget_with_model};
 use crate::output::print_result;
 use crate::prepare::collect_clips;
 use crate::retarget::BodyArgs;
@@ -27,11 +27,8 @@ pub(crate) struct EvalArgs {
     map: String,
     #[command(flatten)]
     body: BodyArgs,
-    /// A trained network to evaluate beside the baseline.
-    #[arg(long, value_name = "CHECKPOINT")]
-    model: Option<PathBuf>,
     #[command(flatten)]
-    optimizer: OptimizerArgs,
+    network: NetworkArgs,
     /// Print the results as JSON.
     #[arg(long)]
     json: bool,
@@ -167,7 +164,7 @@ pub(crate) fn table(title: &str, rows: &[(&'static str, Measures)]) -> String {
 pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
     let ratios = args.body.ratios()?;
     choose_map(&args.map)?;
-    let trained = args.model.as_deref().map(TrainedModel::load).transpose()?;
+    let trained = args.network.load()?;
     let paths = collect_clips(&args.inputs)?;
     if paths.is_empty() {
         bail!("no .bvh files in {:?}", args.inputs);
@@ -187,7 +184,13 @@ pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
     let mut clips = Vec::new();
     let mut failures = Vec::new();
     for path in &paths {
-        match evaluate_clip(path, &args.map, &ratios, trained.as_ref(), &args.optimizer) {
+        match evaluate_clip(
+            path,
+            &args.map,
+            &ratios,
+            trained.as_ref(),
+            &args.network.optimizer,
+        ) {
             Ok(clip) => clips.push(clip),
             Err(error) => failures.push((path.display().to_string(), format!("{error:#}"))),
         }
@@ -215,7 +218,7 @@ pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
         };
         serde_json::to_string_pretty(&json!({
             "ratios": ratios,
-            "model": args.model.as_ref().map(|p| p.display().to_string()),
+            "model": args.network.model.as_ref().map(|p| p.display().to_string()),
             "methods": described,
             "measured_on": "canonical joint positions at 60 fps, cm; contacts of the normalized source; trajectory against the source's root velocity scaled by the mean leg ratio; position error against the baseline's output",
             "clips": clips.iter().map(|c| json!({"clip": c.name, "measures": rows(&c.rows)})).collect::<Vec<_>>(),

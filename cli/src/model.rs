@@ -98,6 +98,24 @@ impl OptimizerArgs {
     }
 }
 
+/// `--model` and the optimizer's flags, as `retarget` and `eval` take them.
+#[derive(Debug, Clone, clap::Args)]
+pub(crate) struct NetworkArgs {
+    /// A trained network (`train`'s checkpoint): use it and the kinematic optimizer beside or
+    /// instead of the IK baseline.
+    #[arg(long, value_name = "CHECKPOINT")]
+    pub(crate) model: Option<std::path::PathBuf>,
+    #[command(flatten)]
+    pub(crate) optimizer: OptimizerArgs,
+}
+
+impl NetworkArgs {
+    /// The network, when one is named.
+    pub(crate) fn load(&self) -> anyhow::Result<Option<TrainedModel>> {
+        self.model.as_deref().map(TrainedModel::load).transpose()
+    }
+}
+
 /// The network's retargeting of one clip.
 #[derive(Debug)]
 pub(crate) struct ModelRetarget {

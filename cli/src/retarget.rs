@@ -10,7 +10,7 @@ use mocap_skeleton::{Body, BoneGroup, MappedClip, Ratios, body_positions};
 use serde_json::json;
 
 use crate::clip::{Clip, choose_map};
-use crate::model::{OptimizerArgs, TrainedModel, retarget_with_model};
+use crate::model::{NetworkArgs, retarget_with_model};
 use crate::output::{print_result, write_output};
 
 /// Arguments of `retarget`.
@@ -26,12 +26,8 @@ pub(crate) struct RetargetArgs {
     map: String,
     #[command(flatten)]
     body: BodyArgs,
-    /// A trained network (`train`'s checkpoint): retarget with it and the kinematic
-    /// optimizer instead of the IK baseline.
-    #[arg(long, value_name = "CHECKPOINT")]
-    model: Option<PathBuf>,
     #[command(flatten)]
-    optimizer: OptimizerArgs,
+    network: NetworkArgs,
     /// Replace the output if it exists.
     #[arg(long)]
     force: bool,
@@ -108,7 +104,7 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
     }
     let ratios = args.body.ratios()?;
     choose_map(&args.map)?;
-    let trained = args.model.as_deref().map(TrainedModel::load).transpose()?;
+    let trained = args.network.load()?;
     let start = Instant::now();
     let clip = Clip::load(&args.clip, &args.map)?;
     let baseline = retarget_baseline(&clip.mapped.motion, &clip.mapped.map, &ratios)
@@ -122,8 +118,13 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
             serde_json::Value::Null,
         ),
         Some(trained) => {
-            let result =
-                retarget_with_model(trained, &baseline, &ratios, &args.optimizer, !args.json)?;
+            let result = retarget_with_model(
+                trained,
+                &baseline,
+                &ratios,
+                &args.network.optimizer,
+                !args.json,
+            )?;
             let reports = &result.windows.reports;
             let sum = |f: fn(&mocap_latent_opt::Report) -> f64| {
                 reports.iter().map(f).sum::<f64>() / reports.len() as f64
@@ -144,9 +145,9 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
             });
             let method = format!(
                 "network {} + kinematic optimizer ({} iterations per window, {:?})",
-                args.model.as_ref().expect("a model").display(),
-                args.optimizer.iterations,
-                args.optimizer.solver
+                args.network.model.as_ref().expect("a model").display(),
+                args.network.optimizer.iterations,
+                args.network.optimizer.solver
             );
             (result.motion, result.positions, method, summary)
         }

@@ -2,7 +2,7 @@
 
 use std::time::Instant;
 
-use argmin::core::{Executor, State, TerminationReason};
+use argmin::core::{Executor, IterState, State, TerminationReason};
 use argmin::solver::conjugategradient::NonlinearConjugateGradient;
 use argmin::solver::conjugategradient::beta::PolakRibiere;
 use argmin::solver::gradientdescent::SteepestDescent;
@@ -132,29 +132,19 @@ pub fn optimize_latent<T: Scalar>(
                 .with_tolerance_grad(options.gradient_tolerance)
                 .and_then(|s| s.with_tolerance_cost(options.cost_tolerance))
                 .map_err(failed)?;
-            let result = Executor::new(problem, solver)
-                .configure(|s| s.param(initial.clone()).max_iters(options.max_iterations))
-                .run()
-                .map_err(failed)?;
-            summarize(result.state(), initial)
+            run_argmin(problem, solver, initial, options.max_iterations)?
         }
         Solver::ConjugateGradient => {
             let solver = NonlinearConjugateGradient::new(line_search(), PolakRibiere::new())
                 .restart_orthogonality(0.1);
-            let result = Executor::new(problem, solver)
-                .configure(|s| s.param(initial.clone()).max_iters(options.max_iterations))
-                .run()
-                .map_err(failed)?;
-            summarize(result.state(), initial)
+            run_argmin(problem, solver, initial, options.max_iterations)?
         }
-        Solver::SteepestDescent => {
-            let solver = SteepestDescent::new(line_search());
-            let result = Executor::new(problem, solver)
-                .configure(|s| s.param(initial.clone()).max_iters(options.max_iterations))
-                .run()
-                .map_err(failed)?;
-            summarize(result.state(), initial)
-        }
+        Solver::SteepestDescent => run_argmin(
+            problem,
+            SteepestDescent::new(line_search()),
+            initial,
+            options.max_iterations,
+        )?,
     };
     let (after, _) = problem.evaluate(&best);
     let report = Report {
@@ -171,6 +161,26 @@ pub fn optimize_latent<T: Scalar>(
 }
 
 type Summary = (Vec<f64>, u64, (u64, u64), String);
+
+/// The state argmin's first-order solvers keep for this problem.
+type LatentState = IterState<Vec<f64>, Vec<f64>, (), (), (), f64>;
+
+/// Runs one of argmin's solvers from `initial` for at most `max_iterations`.
+fn run_argmin<'p, 'm, T: Scalar, S>(
+    problem: &'p LatentProblem<'m, T>,
+    solver: S,
+    initial: Vec<f64>,
+    max_iterations: u64,
+) -> Result<Summary, OptimizeError>
+where
+    S: argmin::core::Solver<&'p LatentProblem<'m, T>, LatentState>,
+{
+    let result = Executor::new(problem, solver)
+        .configure(|s| s.param(initial.clone()).max_iters(max_iterations))
+        .run()
+        .map_err(|e| OptimizeError(e.to_string()))?;
+    Ok(summarize(result.state(), initial))
+}
 
 fn summarize<S: State<Param = Vec<f64>>>(state: &S, initial: Vec<f64>) -> Summary {
     let counts = state.get_func_counts();
