@@ -7,7 +7,9 @@ use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use mocap_dataset::Baseline;
 use mocap_ik::{IkReport, fit_body, fitting_ik};
-use mocap_latent_opt::{ClipResult, LatentInit, OptimizeOptions, Solver, retarget_clip};
+use mocap_latent_opt::{
+    ClipResult, LatentInit, OptimizeOptions, Solver, TrajectoryReference, retarget_clip,
+};
 use mocap_nn::{Checkpoint, FeatureStats, Model};
 use mocap_skeleton::nalgebra::{Rotation3, Vector3};
 use mocap_skeleton::{
@@ -74,6 +76,10 @@ pub(crate) struct OptimizerArgs {
     /// back") instead of from the network's own latent code.
     #[arg(long)]
     pub(crate) project_back: bool,
+    /// Hold the root's velocities to the source's (scaled by the legs, as the baseline does)
+    /// instead of to the network's first answer (the paper's choice).
+    #[arg(long)]
+    pub(crate) source_trajectory: bool,
 }
 
 impl OptimizerArgs {
@@ -92,6 +98,11 @@ impl OptimizerArgs {
                 LatentInit::ProjectBack
             } else {
                 LatentInit::Forward
+            },
+            trajectory: if self.source_trajectory {
+                TrajectoryReference::Source
+            } else {
+                TrajectoryReference::Prediction
             },
             ..OptimizeOptions::default()
         }

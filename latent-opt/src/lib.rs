@@ -39,6 +39,9 @@ mod problem;
 mod window;
 
 pub use objective::{KinematicObjective, ObjectiveWeights, Terms};
-pub use optimize::{LatentInit, OptimizeError, OptimizeOptions, Report, Solver, optimize_latent};
+pub use optimize::{
+    LatentInit, OptimizeError, OptimizeOptions, Report, Solver, TrajectoryReference,
+    optimize_latent,
+};
 pub use problem::LatentProblem;
 pub use window::{ClipResult, WindowResult, retarget_clip, retarget_window, window_starts};

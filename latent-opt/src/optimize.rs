@@ -49,6 +49,17 @@ pub enum LatentInit {
     ProjectBack,
 }
 
+/// What the trajectory term holds the root's velocities to.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum TrajectoryReference {
+    /// The network's first answer Ỹ (the paper).
+    #[default]
+    Prediction,
+    /// The source's root velocities with the horizontal ones scaled by the mean leg ratio
+    /// (the baseline's trajectory).
+    Source,
+}
+
 /// How to optimize.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OptimizeOptions {
@@ -64,6 +75,8 @@ pub struct OptimizeOptions {
     pub weights: ObjectiveWeights,
     /// Start of the latent code.
     pub init: LatentInit,
+    /// What the trajectory term follows.
+    pub trajectory: TrajectoryReference,
 }
 
 impl Default for OptimizeOptions {
@@ -75,6 +88,7 @@ impl Default for OptimizeOptions {
             cost_tolerance: 1e-10,
             weights: ObjectiveWeights::default(),
             init: LatentInit::default(),
+            trajectory: TrajectoryReference::default(),
         }
     }
 }

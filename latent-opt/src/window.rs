@@ -8,7 +8,9 @@ use ndarray::{ArrayD, IxDyn};
 use rayon::prelude::*;
 
 use crate::objective::KinematicObjective;
-use crate::optimize::{LatentInit, OptimizeError, OptimizeOptions, Report, optimize_latent};
+use crate::optimize::{
+    LatentInit, OptimizeError, OptimizeOptions, Report, TrajectoryReference, optimize_latent,
+};
 use crate::problem::LatentProblem;
 
 /// One window's prediction.
@@ -79,10 +81,19 @@ pub fn retarget_window<T: Scalar>(
         LatentInit::Forward => forward_latent,
         LatentInit::ProjectBack => encode(standardized(&first, &stats.x_mean, &stats.x_std)),
     };
-    let reference_velocities = first
-        .iter()
-        .map(|f| [f[VELOCITY_X], f[VELOCITY_Z], f[YAW_VELOCITY]])
-        .collect();
+    let reference_velocities = match options.trajectory {
+        TrajectoryReference::Prediction => first
+            .iter()
+            .map(|f| [f[VELOCITY_X], f[VELOCITY_Z], f[YAW_VELOCITY]])
+            .collect(),
+        TrajectoryReference::Source => {
+            let legs = 0.5 * (ratios[2] + ratios[3]);
+            source
+                .iter()
+                .map(|f| [legs * f[VELOCITY_X], legs * f[VELOCITY_Z], f[YAW_VELOCITY]])
+                .collect()
+        }
+    };
     problem.set_reference_velocities(reference_velocities);
     let (best, report) = optimize_latent(&problem, initial, options)?;
     Ok(WindowResult {

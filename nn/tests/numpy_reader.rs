@@ -14,7 +14,10 @@ fn numpy_available() -> bool {
         .output()
         .is_ok_and(|o| o.status.success());
     if !found {
-        assert!(std::env::var("CI").as_deref() != Ok("true"), "CI must have python3 with numpy (see .ci/run)");
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "CI must have python3 with numpy (see .ci/run)"
+        );
         eprintln!("skipped: needs python3 with numpy");
     }
     found
@@ -43,12 +46,35 @@ fn numpy_computes_our_output_from_our_checkpoint() {
     let output = tape.value(out).to_owned();
 
     let folder = std::env::temp_dir().join(format!("mocap-nn-numpy-{}", std::process::id()));
-    let (checkpoint, sample) = (folder.join("model.safetensors"), folder.join("sample.safetensors"));
-    Checkpoint { model, stats: None, training: None }.save(&checkpoint).unwrap();
-    safetensors::write(&sample, &[("x", &x), ("z", &z), ("output", &output)], &Default::default()).unwrap();
+    let (checkpoint, sample) = (
+        folder.join("model.safetensors"),
+        folder.join("sample.safetensors"),
+    );
+    Checkpoint {
+        model,
+        stats: None,
+        training: None,
+    }
+    .save(&checkpoint)
+    .unwrap();
+    safetensors::write(
+        &sample,
+        &[("x", &x), ("z", &z), ("output", &output)],
+        &Default::default(),
+    )
+    .unwrap();
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tools/python/forward_numpy.py");
-    let run = Command::new("python3").arg(script).arg(&checkpoint).arg(&sample).output().unwrap();
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let run = Command::new("python3")
+        .arg(script)
+        .arg(&checkpoint)
+        .arg(&sample)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
     let text = String::from_utf8(run.stdout).unwrap();
     let [difference, largest]: [f64; 2] = text
         .split_whitespace()
@@ -57,6 +83,9 @@ fn numpy_computes_our_output_from_our_checkpoint() {
         .try_into()
         .unwrap();
     assert!(largest > 0.1, "the output is not trivially zero: {text}");
-    assert!(difference < 1e-5 * largest.max(1.0), "NumPy differs from us by {difference} (largest value {largest})");
+    assert!(
+        difference < 1e-5 * largest.max(1.0),
+        "NumPy differs from us by {difference} (largest value {largest})"
+    );
     std::fs::remove_dir_all(folder).unwrap();
 }
