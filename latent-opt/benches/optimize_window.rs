@@ -1,7 +1,8 @@
 //! One 240-frame window through the paper's network and 100 iterations of each solver:
 //! seconds per window and decoder passes per second, on this machine.
 //!
-//! `cargo bench -p mocap-latent-opt --bench optimize_window [-- CHECKPOINT]`
+//! `cargo bench -p mocap-latent-opt --bench optimize_window [-- CHECKPOINT]` (an absolute path:
+//! cargo runs benchmarks in the crate's folder)
 //! Without a checkpoint the paper's model is freshly initialized (the timing is the same; the
 //! loss figures then mean little). The source is a synthetic walk-like motion of the
 //! reference body, so the benchmark needs no data.
@@ -15,7 +16,7 @@ fn main() {
     let path = std::env::args().skip(1).find(|a| !a.starts_with("--"));
     let (model, stats) = match &path {
         Some(p) => {
-            let c = Checkpoint::load(std::path::Path::new(p)).expect("read the checkpoint");
+            let c = Checkpoint::load_weights(std::path::Path::new(p)).expect("read the checkpoint");
             let stats = c.stats.expect("the checkpoint has feature statistics");
             (c.model, stats)
         }
