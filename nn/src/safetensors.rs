@@ -152,7 +152,12 @@ pub fn read_some<T: Scalar>(
     let data_start = 8usize
         .checked_add(header_length)
         .filter(|&end| end <= bytes.len())
-        .ok_or_else(|| bad(format!("header length {header_length} runs past the end")))?;
+        .ok_or_else(|| {
+            bad(format!(
+                "not a .safetensors file: its first 8 bytes give a {header_length}-byte header, the file has {} bytes",
+                bytes.len()
+            ))
+        })?;
     let header: serde_json::Map<String, serde_json::Value> =
         serde_json::from_slice(&bytes[8..data_start])
             .map_err(|e| bad(format!("header is not a JSON object: {e}")))?;
