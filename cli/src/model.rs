@@ -5,7 +5,7 @@ use std::path::Path;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use mocap_dataset::Baseline;
+use mocap_dataset::{Baseline, leg_ik, plant_feet};
 use mocap_ik::{IkReport, fit_body, fitting_ik};
 use mocap_latent_opt::{
     ClipResult, LatentInit, OptimizeOptions, Solver, TrajectoryReference, retarget_clip,
@@ -80,6 +80,10 @@ pub(crate) struct OptimizerArgs {
     /// instead of to the network's first answer (the paper's choice).
     #[arg(long)]
     pub(crate) source_trajectory: bool,
+    /// After the IK fit, hold the feet the source has in contact where they land and keep
+    /// them above the floor, by the baseline's leg IK (not in the paper).
+    #[arg(long)]
+    pub(crate) plant_feet: bool,
 }
 
 impl OptimizerArgs {
@@ -196,12 +200,15 @@ pub(crate) fn retarget_with_model(
     let optimized_positions = place(&result.optimized, start);
     let first_positions = place(&result.first, start);
     let body = Body::reference().scaled(ratios);
-    let (motion, fit) = fit_body(
+    let (mut motion, fit) = fit_body(
         &body,
         &optimized_positions,
         &[1.0; JOINT_COUNT],
         fitting_ik(),
     );
+    if optimizer.plant_feet {
+        motion = plant_feet(body, ratios, motion, &baseline.contacts, leg_ik()).motion;
+    }
     Ok(ModelRetarget {
         positions: body_positions(&motion),
         motion,

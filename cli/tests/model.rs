@@ -106,6 +106,43 @@ fn prepare_train_retarget_and_eval_with_a_small_network() {
         &symmetric_ratios(0.8, 1.3, 1.0),
     );
 
+    // Planting the feet after the fit: fewer slides than the fit alone, nothing under the
+    // floor. (This toy network's feet are too far off for the holds to beat a plain scaled
+    // copy, 339 slides against 52; the 3-epoch paper model on the README's CMU walk does:
+    // 277 against 371.)
+    let planted = cli_ok(&[
+        "retarget",
+        &held_out,
+        "--out",
+        &path("old-planted.bvh"),
+        "--legs",
+        "1.3",
+        "--arms",
+        "0.8",
+        "--model",
+        &path("model.safetensors"),
+        "--iterations",
+        "50",
+        "--plant-feet",
+        "--json",
+    ]);
+    let planted: serde_json::Value = serde_json::from_slice(&planted).unwrap();
+    let slides = |r: &serde_json::Value, key: &str| r[key].as_u64().unwrap();
+    assert!(
+        slides(&planted, "contact_steps_over_0.5_cm")
+            < slides(&report, "contact_steps_over_0.5_cm"),
+        "{planted}"
+    );
+    assert!(
+        planted["deepest_under_floor_cm"].as_f64().unwrap() < 0.1,
+        "{planted}"
+    );
+    check_output(
+        &style.join("OLD-1.bvh"),
+        &dir.join("old-planted.bvh"),
+        &symmetric_ratios(0.8, 1.3, 1.0),
+    );
+
     // The optimizer's effect on the network's answer, measured by eval.
     let out = cli_ok(&[
         "eval",

@@ -222,7 +222,7 @@ pub fn copy_to_body(normalized: &Motion, reference: &Body, ratios: &Ratios) -> (
 /// and the baseline retargeter): local rotations copied, the root's horizontal travel scaled
 /// by the leg ratio (the mean of the two) and its height by the ratio of T-pose hip heights,
 /// then leg IK so that heels and toes in contact (`contacts`, of the normalized motion) stay
-/// planted and none goes under the floor.
+/// planted and none goes under the floor ([`plant_feet`]).
 pub fn augment(
     normalized: &Motion,
     contacts: &[[bool; 4]],
@@ -230,7 +230,21 @@ pub fn augment(
     ratios: &Ratios,
     ik: IkConfig,
 ) -> Augmented {
-    let (body, mut motion) = copy_to_body(normalized, reference, ratios);
+    let (body, motion) = copy_to_body(normalized, reference, ratios);
+    plant_feet(body, ratios, motion, contacts, ik)
+}
+
+/// Leg IK on a motion of `body`'s skeleton: each heel and toe the source has in contact is
+/// held horizontally where this motion puts it during the contact (see `plants`), and none
+/// goes under the floor. Only the legs move (UpLeg, Leg, Foot); frames that need nothing are
+/// left as they are.
+pub fn plant_feet(
+    body: Body,
+    ratios: &Ratios,
+    mut motion: Motion,
+    contacts: &[[bool; 4]],
+    ik: IkConfig,
+) -> Augmented {
     let skeleton = motion.skeleton().clone();
     let frames = motion.frame_count();
     let copied = body_positions(&motion);

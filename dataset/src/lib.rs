@@ -44,7 +44,7 @@ mod read;
 
 pub use augment::{
     Augmented, Baseline, CONTACT_BLEND_FRAMES, REPLANT_DISTANCE_CM, augment, copy_to_body, leg_ik,
-    retarget_baseline,
+    plant_feet, retarget_baseline,
 };
 pub use error::DatasetError;
 pub use normalize::{Normalized, normalize};
