@@ -75,22 +75,21 @@ fn prepare_train_retarget_and_eval_with_a_small_network() {
 
     // Retarget a clip the network never saw: the target body's bones, the source's frames.
     let held_out = clip("OLD-1.bvh");
-    let out = cli_ok(&[
-        "retarget",
-        &held_out,
-        "--out",
-        &path("old.bvh"),
-        "--legs",
-        "1.3",
-        "--arms",
-        "0.8",
-        "--model",
-        &path("model.safetensors"),
-        "--iterations",
-        "50",
-        "--json",
-    ]);
-    let report: serde_json::Value = serde_json::from_slice(&out).unwrap();
+    // `retarget --model` of the held-out clip into `out`, with `extra` flags; its report.
+    let retarget = |out: &str, extra: &[&str]| -> serde_json::Value {
+        let common = [
+            "retarget", &held_out, "--out", out, "--legs", "1.3", "--arms", "0.8",
+        ];
+        let model = [
+            "--model",
+            &path("model.safetensors"),
+            "--iterations",
+            "50",
+            "--json",
+        ];
+        serde_json::from_slice(&cli_ok(&[&common[..], &model[..], extra].concat())).unwrap()
+    };
+    let report = retarget(&path("old.bvh"), &[]);
     assert!(
         report["method"].as_str().unwrap().starts_with("network"),
         "{report}"
@@ -110,23 +109,7 @@ fn prepare_train_retarget_and_eval_with_a_small_network() {
     // floor. (This toy network's feet are too far off for the holds to beat a plain scaled
     // copy, 339 slides against 52; the 3-epoch paper model on the README's CMU walk does:
     // 277 against 371.)
-    let planted = cli_ok(&[
-        "retarget",
-        &held_out,
-        "--out",
-        &path("old-planted.bvh"),
-        "--legs",
-        "1.3",
-        "--arms",
-        "0.8",
-        "--model",
-        &path("model.safetensors"),
-        "--iterations",
-        "50",
-        "--plant-feet",
-        "--json",
-    ]);
-    let planted: serde_json::Value = serde_json::from_slice(&planted).unwrap();
+    let planted = retarget(&path("old-planted.bvh"), &["--plant-feet"]);
     let slides = |r: &serde_json::Value, key: &str| r[key].as_u64().unwrap();
     assert!(
         slides(&planted, "contact_steps_over_0.5_cm")
