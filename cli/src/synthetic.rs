@@ -52,21 +52,7 @@ pub(crate) fn synthetic_walk(seconds: f64) -> Vec<Positions> {
             let mut pose = tpose.map(|p| p - tpose[joint::HIPS] + hips);
             // Legs: the left starts its cycle at 0, the right half a cycle later.
             for (side, offset) in [(0usize, 0.0), (1usize, 0.5)] {
-                let (up, leg, foot, toe) = if side == 0 {
-                    (
-                        joint::LEFT_UP_LEG,
-                        joint::LEFT_LEG,
-                        joint::LEFT_FOOT,
-                        joint::LEFT_TOE,
-                    )
-                } else {
-                    (
-                        joint::RIGHT_UP_LEG,
-                        joint::RIGHT_LEG,
-                        joint::RIGHT_FOOT,
-                        joint::RIGHT_TOE,
-                    )
-                };
+                let [up, leg, foot, toe] = joint::LEGS[side];
                 let cycles = t / CYCLE_SECONDS + offset;
                 let (k, phase) = (cycles.floor(), cycles.fract());
                 // The foot lands for cycle k under mid-stance hips.

@@ -82,6 +82,12 @@ pub mod joint {
     pub const RIGHT_FORE_ARM: usize = 18;
     pub const RIGHT_HAND: usize = 19;
     pub const RIGHT_HAND_END: usize = 20;
+
+    /// Each leg's chain, hip to toe: `LEGS[0]` left, `LEGS[1]` right.
+    pub const LEGS: [[usize; 4]; 2] = [
+        [LEFT_UP_LEG, LEFT_LEG, LEFT_FOOT, LEFT_TOE],
+        [RIGHT_UP_LEG, RIGHT_LEG, RIGHT_FOOT, RIGHT_TOE],
+    ];
 }
 
 /// The index of a canonical joint name.

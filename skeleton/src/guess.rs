@@ -167,21 +167,7 @@ fn guess_from_names(skeleton: &Skeleton) -> Result<JointMap, SkeletonError> {
     let mut arms = [None; 2];
     let sides = [(Side::Left, 0usize), (Side::Right, 1usize)];
     for (side_wanted, s) in sides {
-        let (up_leg, leg, foot, toe) = if s == 0 {
-            (
-                joint::LEFT_UP_LEG,
-                joint::LEFT_LEG,
-                joint::LEFT_FOOT,
-                joint::LEFT_TOE,
-            )
-        } else {
-            (
-                joint::RIGHT_UP_LEG,
-                joint::RIGHT_LEG,
-                joint::RIGHT_FOOT,
-                joint::RIGHT_TOE,
-            )
-        };
+        let [up_leg, leg, foot, toe] = joint::LEGS[s];
         match rig.find(side_wanted, is_foot) {
             Some(f) => {
                 let knee = rig.parent(f);
