@@ -112,7 +112,7 @@ fn train_small(
         training.x.dim().0,
         loss.total
     );
-    Checkpoint::of_trainer(&trainer, Some(stats.clone())).save(out)?;
+    Checkpoint::save_trainer(&trainer, Some(&stats), out)?;
     Ok(TrainedModel {
         model: trainer.model,
         stats,

@@ -271,8 +271,7 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
                 trainer.state.loss_weights,
             )
         };
-        Checkpoint::of_trainer(&trainer, Some(stats.clone()))
-            .save(&args.out)
+        Checkpoint::save_trainer(&trainer, Some(&stats), &args.out)
             .with_context(|| format!("saving the checkpoint {}", args.out.display()))?;
         let seconds = start.elapsed().as_secs_f64();
         csv.push_str(&csv_line(

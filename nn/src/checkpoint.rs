@@ -48,13 +48,19 @@ struct AdamMeta {
 const FORMAT: &str = "mocap-nn checkpoint 1";
 
 impl Checkpoint {
-    /// A checkpoint of a training run.
-    pub fn of_trainer(trainer: &Trainer, stats: Option<FeatureStats>) -> Checkpoint {
-        Checkpoint {
-            model: trainer.model.clone(),
+    /// Writes a training run's checkpoint straight from the trainer, atomically: no copy of
+    /// its weights and moments (721 MB for the paper's model) is made to save them.
+    pub fn save_trainer(
+        trainer: &Trainer,
+        stats: Option<&FeatureStats>,
+        path: &Path,
+    ) -> Result<(), SafetensorsError> {
+        write(
+            path,
+            &trainer.model,
             stats,
-            training: Some((trainer.adam.clone(), trainer.state.clone())),
-        }
+            Some((&trainer.adam, &trainer.state)),
+        )
     }
 
     /// Back to a trainer that continues exactly where the checkpoint was taken.
@@ -67,34 +73,8 @@ impl Checkpoint {
 
     /// Writes the checkpoint atomically (a failed save leaves an older file at `path` whole).
     pub fn save(&self, path: &Path) -> Result<(), SafetensorsError> {
-        let params = &self.model.params;
-        let mut names: Vec<String> = params.names().to_vec();
-        let mut tensors: Vec<&ndarray::ArrayD<f32>> = params.tensors().iter().collect();
-        let mut metadata = BTreeMap::new();
-        metadata.insert("format".to_string(), FORMAT.to_string());
-        metadata.insert("config".to_string(), json(&self.model.config));
-        if let Some(stats) = &self.stats {
-            metadata.insert("stats".to_string(), json(stats));
-        }
-        if let Some((adam, state)) = &self.training {
-            for (kind, moments) in [("exp_avg", &adam.exp_avg), ("exp_avg_sq", &adam.exp_avg_sq)] {
-                for (name, moment) in params.names().iter().zip(moments) {
-                    names.push(format!("optimizer.{kind}.{name}"));
-                    tensors.push(moment);
-                }
-            }
-            metadata.insert("training".to_string(), json(state));
-            metadata.insert(
-                "adam".to_string(),
-                json(&AdamMeta {
-                    config: adam.config,
-                    step: adam.step,
-                }),
-            );
-        }
-        let pairs: Vec<(&str, &ndarray::ArrayD<f32>)> =
-            names.iter().map(String::as_str).zip(tensors).collect();
-        safetensors::write(path, &pairs, &metadata)
+        let training = self.training.as_ref().map(|(adam, state)| (adam, state));
+        write(path, &self.model, self.stats.as_ref(), training)
     }
 
     /// Reads a checkpoint written by [`Checkpoint::save`], checking names and shapes.
@@ -176,6 +156,43 @@ impl Checkpoint {
             training,
         })
     }
+}
+
+/// The one writer of checkpoints, from borrowed parts.
+fn write(
+    path: &Path,
+    model: &Model<f32>,
+    stats: Option<&FeatureStats>,
+    training: Option<(&Adam<f32>, &TrainingState)>,
+) -> Result<(), SafetensorsError> {
+    let params = &model.params;
+    let mut names: Vec<String> = params.names().to_vec();
+    let mut tensors: Vec<&ndarray::ArrayD<f32>> = params.tensors().iter().collect();
+    let mut metadata = BTreeMap::new();
+    metadata.insert("format".to_string(), FORMAT.to_string());
+    metadata.insert("config".to_string(), json(&model.config));
+    if let Some(stats) = stats {
+        metadata.insert("stats".to_string(), json(stats));
+    }
+    if let Some((adam, state)) = training {
+        for (kind, moments) in [("exp_avg", &adam.exp_avg), ("exp_avg_sq", &adam.exp_avg_sq)] {
+            for (name, moment) in params.names().iter().zip(moments) {
+                names.push(format!("optimizer.{kind}.{name}"));
+                tensors.push(moment);
+            }
+        }
+        metadata.insert("training".to_string(), json(state));
+        metadata.insert(
+            "adam".to_string(),
+            json(&AdamMeta {
+                config: adam.config,
+                step: adam.step,
+            }),
+        );
+    }
+    let pairs: Vec<(&str, &ndarray::ArrayD<f32>)> =
+        names.iter().map(String::as_str).zip(tensors).collect();
+    safetensors::write(path, &pairs, &metadata)
 }
 
 fn json<T: Serialize>(value: &T) -> String {

@@ -134,9 +134,7 @@ fn a_run_resumed_from_a_checkpoint_equals_an_uninterrupted_one() {
         y_mean: vec![-1.0; 9],
         y_std: vec![3.0; 9],
     };
-    Checkpoint::of_trainer(&first, Some(stats.clone()))
-        .save(&path)
-        .unwrap();
+    Checkpoint::save_trainer(&first, Some(&stats), &path).unwrap();
     let (mut resumed, loaded_stats) = Checkpoint::load(&path).unwrap().into_trainer().unwrap();
     assert_eq!(loaded_stats, Some(stats));
     assert_eq!(resumed.model, first.model);
@@ -177,7 +175,7 @@ fn a_weights_only_checkpoint_loads_but_cannot_resume() {
     let (x, y, z) = windows(2, 4);
     trainer.step(x.into_dyn(), y.into_dyn(), z.into_dyn());
     let full = folder.join("full.safetensors");
-    Checkpoint::of_trainer(&trainer, None).save(&full).unwrap();
+    Checkpoint::save_trainer(&trainer, None, &full).unwrap();
     let weights = Checkpoint::load_weights(&full).unwrap();
     assert_eq!(weights.model, trainer.model);
     assert!(weights.training.is_none());
