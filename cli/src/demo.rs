@@ -19,7 +19,7 @@ use mocap_nn::{
 use mocap_skeleton::{Body, JOINT_COUNT, JointMap, Ratios, symmetric_ratios};
 use serde_json::json;
 
-use crate::eval::{METHODS, evaluate_clip, table};
+use crate::eval::{METHODS, measure_stages, table};
 use crate::model::{OptimizerArgs, TrainedModel, retarget_with_model};
 use crate::output::{print_result, write_output};
 use crate::render::render_files;
@@ -215,13 +215,7 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
         evaluations.push((
             name,
             ratios,
-            evaluate_clip(
-                &source,
-                "canonical",
-                &ratios,
-                Some(&trained),
-                &args.optimizer,
-            )?,
+            measure_stages(&baseline, &ratios, Some(&result)),
         ));
     }
 
@@ -248,7 +242,7 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
     let mut text =
         String::from("synthetic walk (procedurally generated), retargeted to three bodies:\n");
     for (name, ratios, evaluation) in &evaluations {
-        text.push_str(&table(&format!("{name} {ratios:?}"), &evaluation.rows));
+        text.push_str(&table(&format!("{name} {ratios:?}"), evaluation));
     }
     for (method, what) in METHODS {
         text.push_str(&format!("  {method}: {what}\n"));

@@ -6,12 +6,12 @@ use std::process::ExitCode;
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use mocap_dataset::measures::{MeasureContext, Measures, measure, root_velocity};
-use mocap_dataset::retarget_baseline;
+use mocap_dataset::{Baseline, retarget_baseline};
 use mocap_skeleton::{Body, Positions, Ratios};
 use serde_json::json;
 
 use crate::clip::{Clip, choose_map};
-use crate::model::{NetworkArgs, OptimizerArgs, TrainedModel, retarget_with_model};
+use crate::model::{ModelRetarget, NetworkArgs, OptimizerArgs, TrainedModel, retarget_with_model};
 use crate::output::print_result;
 use crate::prepare::collect_clips;
 use crate::retarget::BodyArgs;
@@ -70,6 +70,23 @@ pub(crate) fn evaluate_clip(
     let clip = Clip::load(path, map)?;
     let baseline = retarget_baseline(&clip.mapped.motion, &clip.mapped.map, ratios)
         .with_context(|| format!("{}", path.display()))?;
+    let result = trained
+        .map(|trained| retarget_with_model(trained, &baseline, ratios, optimizer, false))
+        .transpose()?;
+    let rows = measure_stages(&baseline, ratios, result.as_ref());
+    Ok(ClipEval {
+        name: path.display().to_string(),
+        rows,
+    })
+}
+
+/// The measures of the baseline's output and, given the network's result on the same clip,
+/// of its three stages, in the order of [`METHODS`].
+pub(crate) fn measure_stages(
+    baseline: &Baseline,
+    ratios: &Ratios,
+    network: Option<&ModelRetarget>,
+) -> Vec<(&'static str, Measures)> {
     let body = Body::reference().scaled(ratios);
     let velocity = root_velocity(
         &baseline.normalized.positions,
@@ -84,16 +101,12 @@ pub(crate) fn evaluate_clip(
     let reference = &baseline.retargeted.positions;
     let row = |positions: &[Positions]| measure(positions, &context, Some(reference));
     let mut rows = vec![(METHODS[0].0, row(reference))];
-    if let Some(trained) = trained {
-        let result = retarget_with_model(trained, &baseline, ratios, optimizer, false)?;
+    if let Some(result) = network {
         rows.push((METHODS[1].0, row(&result.first_positions)));
         rows.push((METHODS[2].0, row(&result.optimized_positions)));
         rows.push((METHODS[3].0, row(&result.positions)));
     }
-    Ok(ClipEval {
-        name: path.display().to_string(),
-        rows,
-    })
+    rows
 }
 
 /// Frame-weighted means of the clips' measures, per method (the largest error is the largest).
