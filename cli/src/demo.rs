@@ -13,9 +13,7 @@ use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use mocap_dataset::{Dataset, DatasetConfig, DatasetWriter, prepare_clip, retarget_baseline};
 use mocap_ik::{fit_body, fitting_ik};
-use mocap_nn::{
-    AdamConfig, Checkpoint, FeatureStats, LossWeights, Model, ModelConfig, Trainer, evaluate,
-};
+use mocap_nn::{AdamConfig, Checkpoint, LossWeights, Model, Trainer, evaluate};
 use mocap_skeleton::{Body, JOINT_COUNT, JointMap, Ratios, symmetric_ratios};
 use serde_json::json;
 
@@ -24,7 +22,7 @@ use crate::model::{OptimizerArgs, TrainedModel, retarget_with_model};
 use crate::output::{print_result, write_output};
 use crate::render::render_files;
 use crate::synthetic::synthetic_walk;
-use crate::train::split;
+use crate::train::{feature_stats, model_config, split};
 
 /// Arguments of `demo`.
 #[derive(Debug, clap::Args)]
@@ -66,19 +64,8 @@ fn train_small(
     out: &std::path::Path,
 ) -> anyhow::Result<TrainedModel> {
     let data = Dataset::read(dataset)?;
-    let stats = FeatureStats {
-        x_mean: data.x_mean.clone(),
-        x_std: data.x_std.clone(),
-        y_mean: data.y_mean.clone(),
-        y_std: data.y_std.clone(),
-    };
-    let config = ModelConfig {
-        frames: data.window,
-        channels: data.channels,
-        ratios: 5,
-        widths: [16, 32, 64],
-        kernel: 7,
-    };
+    let stats = feature_stats(&data);
+    let config = model_config(&data, [16, 32, 64], 7);
     let (training, _) = split(data, None);
     let adam = AdamConfig {
         learning_rate: 1e-3,

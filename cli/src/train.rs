@@ -136,6 +136,27 @@ pub(crate) fn split(data: Dataset, limit: Option<usize>) -> (Split, Split) {
     )
 }
 
+/// The statistics a model trained on `data` keeps: its standardization.
+pub(crate) fn feature_stats(data: &Dataset) -> FeatureStats {
+    FeatureStats {
+        x_mean: data.x_mean.clone(),
+        x_std: data.x_std.clone(),
+        y_mean: data.y_mean.clone(),
+        y_std: data.y_std.clone(),
+    }
+}
+
+/// The paper's architecture at these widths for `data`'s windows (5 ratios).
+pub(crate) fn model_config(data: &Dataset, widths: [usize; 3], kernel: usize) -> ModelConfig {
+    ModelConfig {
+        frames: data.window,
+        channels: data.channels,
+        ratios: 5,
+        widths,
+        kernel,
+    }
+}
+
 fn csv_line(epoch: usize, step: u64, train: &Losses, validation: &Losses, seconds: f64) -> String {
     format!(
         "{epoch},{step},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{seconds:.1}\n",
@@ -173,12 +194,7 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     let start = Instant::now();
     let data = Dataset::read(&args.dataset)
         .with_context(|| format!("reading the dataset {}", args.dataset.display()))?;
-    let stats = FeatureStats {
-        x_mean: data.x_mean.clone(),
-        x_std: data.x_std.clone(),
-        y_mean: data.y_mean.clone(),
-        y_std: data.y_std.clone(),
-    };
+    let stats = feature_stats(&data);
     let (mut trainer, resumed) = match &args.resume {
         Some(path) => {
             let checkpoint = Checkpoint::load(path)?;
@@ -194,13 +210,11 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
             (trainer, true)
         }
         None => {
-            let config = ModelConfig {
-                frames: data.window,
-                channels: data.channels,
-                ratios: 5,
-                widths: [args.widths[0], args.widths[1], args.widths[2]],
-                kernel: args.kernel,
-            };
+            let config = model_config(
+                &data,
+                [args.widths[0], args.widths[1], args.widths[2]],
+                args.kernel,
+            );
             config.check().map_err(anyhow::Error::msg)?;
             let model = Model::new(config, args.seed);
             let adam = AdamConfig {
