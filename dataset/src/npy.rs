@@ -155,28 +155,40 @@ pub fn write_f32(path: &Path, shape: &[usize], values: &[f32]) -> Result<(), Dat
     Ok(())
 }
 
-/// Reads a `.npy` file written by this module: (shape, raw little-endian bytes of the data).
-pub fn read(path: &Path) -> Result<(Dtype, Vec<usize>, Vec<u8>), DatasetError> {
-    let bad = |what: &str| DatasetError::Io {
-        path: path.to_path_buf(),
-        source: std::io::Error::new(std::io::ErrorKind::InvalidData, what.to_string()),
-    };
-    let bytes = std::fs::read(path).map_err(|source| DatasetError::Io {
+/// Opens a `.npy` file (format 1.0, the dtypes of [`Dtype`]) and reads its header: (dtype,
+/// shape, the reader at the first data byte), for streaming the data.
+pub fn open(path: &Path) -> Result<(Dtype, Vec<usize>, std::io::BufReader<File>), DatasetError> {
+    use std::io::Read as _;
+    let io = |source| DatasetError::Io {
         path: path.to_path_buf(),
         source,
-    })?;
-    if bytes.len() < 10 || &bytes[..8] != b"\x93NUMPY\x01\x00" {
-        return Err(bad("not a version 1.0 .npy file"));
+    };
+    let bad = |what: String| io(std::io::Error::new(std::io::ErrorKind::InvalidData, what));
+    let mut reader = std::io::BufReader::with_capacity(1 << 20, File::open(path).map_err(io)?);
+    let mut start = [0u8; 10];
+    reader.read_exact(&mut start).map_err(io)?;
+    if &start[..8] != b"\x93NUMPY\x01\x00" {
+        return Err(bad("not a version 1.0 .npy file".into()));
     }
-    let length = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
-    let text = std::str::from_utf8(
-        bytes
-            .get(10..10 + length)
-            .ok_or_else(|| bad("short header"))?,
-    )
-    .map_err(|_| bad("header is not text"))?;
-    let (dtype, shape) = parse_header(text).map_err(|what| bad(&what))?;
-    Ok((dtype, shape, bytes[10 + length..].to_vec()))
+    let mut header = vec![0u8; u16::from_le_bytes([start[8], start[9]]) as usize];
+    reader.read_exact(&mut header).map_err(io)?;
+    let text = String::from_utf8(header).map_err(|_| bad("header is not text".into()))?;
+    let (dtype, shape) = parse_header(&text).map_err(bad)?;
+    Ok((dtype, shape, reader))
+}
+
+/// Reads a `.npy` file whole: (dtype, shape, raw little-endian bytes of the data).
+pub fn read(path: &Path) -> Result<(Dtype, Vec<usize>, Vec<u8>), DatasetError> {
+    use std::io::Read as _;
+    let (dtype, shape, mut reader) = open(path)?;
+    let mut bytes = Vec::new();
+    reader
+        .read_to_end(&mut bytes)
+        .map_err(|source| DatasetError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    Ok((dtype, shape, bytes))
 }
 
 /// The dtype and shape a `.npy` header text names (the dtypes of [`Dtype`] only).

@@ -45,29 +45,6 @@ fn bad(path: &Path, what: String) -> DatasetError {
     }
 }
 
-/// Reads a `.npy` file's header: (dtype, shape) and the reader at the first data byte.
-fn open(
-    path: &Path,
-) -> Result<(Dtype, Vec<usize>, std::io::BufReader<std::fs::File>), DatasetError> {
-    use std::io::Read as _;
-    let io = |source| DatasetError::Io {
-        path: path.to_path_buf(),
-        source,
-    };
-    let mut reader =
-        std::io::BufReader::with_capacity(1 << 20, std::fs::File::open(path).map_err(io)?);
-    let mut start = [0u8; 10];
-    reader.read_exact(&mut start).map_err(io)?;
-    if &start[..8] != b"\x93NUMPY\x01\x00" {
-        return Err(bad(path, "not a version 1.0 .npy file".into()));
-    }
-    let mut header = vec![0u8; u16::from_le_bytes([start[8], start[9]]) as usize];
-    reader.read_exact(&mut header).map_err(io)?;
-    let text = String::from_utf8(header).map_err(|_| bad(path, "header is not text".into()))?;
-    let (dtype, shape) = npy::parse_header(&text).map_err(|what| bad(path, what))?;
-    Ok((dtype, shape, reader))
-}
-
 /// Streams the data into `out`, converting as it goes: no second copy of a large file.
 fn read_values<T>(
     path: &Path,
@@ -92,7 +69,7 @@ fn read_values<T>(
 }
 
 fn floats(path: &Path, expected: &[usize]) -> Result<Vec<f32>, DatasetError> {
-    let (dtype, shape, reader) = open(path)?;
+    let (dtype, shape, reader) = npy::open(path)?;
     if dtype != Dtype::F32 || shape != expected {
         return Err(bad(
             path,
@@ -105,7 +82,7 @@ fn floats(path: &Path, expected: &[usize]) -> Result<Vec<f32>, DatasetError> {
 }
 
 fn bytes(path: &Path, expected: &[usize]) -> Result<Vec<u8>, DatasetError> {
-    let (dtype, shape, reader) = open(path)?;
+    let (dtype, shape, reader) = npy::open(path)?;
     if dtype != Dtype::U8 || shape != expected {
         return Err(bad(
             path,
@@ -125,7 +102,7 @@ impl Dataset {
         })?;
         let manifest: serde_json::Value = serde_json::from_str(&text)
             .map_err(|e| bad(&manifest_path, format!("not JSON: {e}")))?;
-        let (_, x_shape, _) = open(&folder.join("X.npy"))?;
+        let (_, x_shape, _) = npy::open(&folder.join("X.npy"))?;
         let [rows, window, channels] = x_shape[..] else {
             return Err(bad(
                 &folder.join("X.npy"),
