@@ -74,15 +74,14 @@ pub(crate) fn synthetic_walk(seconds: f64) -> Vec<Positions> {
             }
             // Arms hang and swing against the legs, elbows a little bent.
             let swing = 0.35 * (std::f64::consts::TAU * t / CYCLE_SECONDS).sin();
-            for (arm, sign) in [(joint::LEFT_ARM, 1.0), (joint::RIGHT_ARM, -1.0)] {
+            for (side, sign) in [(0, 1.0), (1, -1.0)] {
+                let [arm, fore_arm, hand, hand_end] = joint::ARMS[side];
                 let angle = -sign * swing;
                 let out = sign * tpose[arm].x.signum() * 0.12;
                 let direction = |a: f64| Vector3::new(out, -a.cos(), a.sin()).normalize();
-                let elbow = pose[arm] + lengths[arm + 1] * direction(angle);
-                let hand = elbow + lengths[arm + 2] * direction(angle + 0.35);
-                pose[arm + 1] = elbow;
-                pose[arm + 2] = hand;
-                pose[arm + 3] = hand + lengths[arm + 3] * direction(angle + 0.35);
+                pose[fore_arm] = pose[arm] + lengths[fore_arm] * direction(angle);
+                pose[hand] = pose[fore_arm] + lengths[hand] * direction(angle + 0.35);
+                pose[hand_end] = pose[hand] + lengths[hand_end] * direction(angle + 0.35);
             }
             pose
         })

@@ -88,6 +88,12 @@ pub mod joint {
         [LEFT_UP_LEG, LEFT_LEG, LEFT_FOOT, LEFT_TOE],
         [RIGHT_UP_LEG, RIGHT_LEG, RIGHT_FOOT, RIGHT_TOE],
     ];
+
+    /// Each arm's chain, shoulder to hand end: `ARMS[0]` left, `ARMS[1]` right.
+    pub const ARMS: [[usize; 4]; 2] = [
+        [LEFT_ARM, LEFT_FORE_ARM, LEFT_HAND, LEFT_HAND_END],
+        [RIGHT_ARM, RIGHT_FORE_ARM, RIGHT_HAND, RIGHT_HAND_END],
+    ];
 }
 
 /// The index of a canonical joint name.

@@ -187,21 +187,7 @@ fn guess_from_names(skeleton: &Skeleton) -> Result<JointMap, SkeletonError> {
             }
             None => problems.push(format!("no {side_wanted:?} foot or ankle")),
         }
-        let (arm, fore_arm, hand, hand_end) = if s == 0 {
-            (
-                joint::LEFT_ARM,
-                joint::LEFT_FORE_ARM,
-                joint::LEFT_HAND,
-                joint::LEFT_HAND_END,
-            )
-        } else {
-            (
-                joint::RIGHT_ARM,
-                joint::RIGHT_FORE_ARM,
-                joint::RIGHT_HAND,
-                joint::RIGHT_HAND_END,
-            )
-        };
+        let [arm, fore_arm, hand, hand_end] = joint::ARMS[s];
         match rig.find(side_wanted, is_hand) {
             Some(h) => {
                 let elbow = rig.parent(h);
