@@ -384,15 +384,14 @@ impl<'p, T: Scalar> Tape<'p, T> {
 
     /// The gradient of the scalar `output` with respect to every value that needs one.
     pub fn backward(&self, output: Var) -> Gradients<T> {
-        assert_eq!(self.v(output).len(), 1, "backward: the output is a scalar");
-        let seed = ArrayD::from_elem(self.v(output).raw_dim(), T::one());
-        self.backward_with(output, seed)
+        self.backward_reusing(output, Gradients::empty())
     }
 
     /// [`Tape::backward`] writing the dense layers' weight gradients into the buffers of
     /// `spare` (the gradients of an earlier pass over the same graph, as [`Gradients::put`]
-    /// left them). The paper's dense gradient is 236 MB: a fresh one every step costs page
-    /// faults and TLB shootdowns that took a fifth of a training step.
+    /// left them). The paper's dense gradient is 236 MB: a fresh one every step is 57,000
+    /// pages to fault in (perf showed a quarter of a step spent in the kernel on page faults
+    /// and TLB shootdowns; the step's time with reuse was within the benchmark's noise).
     pub fn backward_reusing(&self, output: Var, spare: Gradients<T>) -> Gradients<T> {
         assert_eq!(self.v(output).len(), 1, "backward: the output is a scalar");
         let seed = ArrayD::from_elem(self.v(output).raw_dim(), T::one());

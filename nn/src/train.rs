@@ -1,9 +1,9 @@
 //! Training: shuffled mini-batches, the paper's loss, Adam; evaluation without gradients.
 
 use crate::adam::{Adam, AdamConfig};
-use crate::model::{LossWeights, Model, training_loss};
+use crate::model::{LossWeights, Model, ModelVars, training_loss};
 use crate::rng::Rng;
-use crate::tape::{Gradients, Tape};
+use crate::tape::{Gradients, Tape, Var};
 use ndarray::{ArrayD, ArrayView2, ArrayView3, Axis};
 use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
@@ -136,19 +136,13 @@ impl Trainer {
         let (losses, grads, vars) = {
             let mut tape = Tape::new();
             let vars = self.model.record(&mut tape, true);
-            let (x, y, z) = (
-                tape.input(x, false),
-                tape.input(y, false),
-                tape.input(z, false),
+            let (total, losses) = batch_loss(
+                &self.model,
+                &mut tape,
+                &vars,
+                (x, y, z),
+                self.state.loss_weights,
             );
-            let (_, output) = self.model.forward(&mut tape, &vars, x, z);
-            let (total, reconstruction, smoothness) =
-                training_loss(&mut tape, output, y, self.state.loss_weights);
-            let losses = Losses {
-                total: scalar(&tape, total),
-                reconstruction: scalar(&tape, reconstruction),
-                smoothness: scalar(&tape, smoothness),
-            };
             let mut gradients = tape.backward_reusing(total, spare);
             let grads: Vec<ArrayD<f32>> = vars
                 .params
@@ -224,27 +218,39 @@ pub fn evaluate(
     let mut sum = Losses::default();
     let indices: Vec<usize> = (0..data.len()).collect();
     for chunk in indices.chunks(batch_size.max(1)) {
-        let (x, y, z) = data.batch(chunk);
         let mut tape = Tape::new();
         let vars = model.record(&mut tape, false);
-        let (x, y, z) = (
-            tape.input(x, false),
-            tape.input(y, false),
-            tape.input(z, false),
-        );
-        let (_, output) = model.forward(&mut tape, &vars, x, z);
-        let (total, reconstruction, smoothness) = training_loss(&mut tape, output, y, weights);
-        let losses = Losses {
-            total: scalar(&tape, total),
-            reconstruction: scalar(&tape, reconstruction),
-            smoothness: scalar(&tape, smoothness),
-        };
+        let (_, losses) = batch_loss(model, &mut tape, &vars, data.batch(chunk), weights);
         add_weighted(&mut sum, &losses, chunk.len());
     }
     mean(sum, data.len())
 }
 
-fn scalar(tape: &Tape<'_, f32>, var: crate::Var) -> f64 {
+/// Records the network and the training loss of one batch `(x, y, z)` on `tape`: the loss to
+/// differentiate, and the values of its terms.
+fn batch_loss<'p>(
+    model: &Model<f32>,
+    tape: &mut Tape<'p, f32>,
+    vars: &ModelVars,
+    (x, y, z): (ArrayD<f32>, ArrayD<f32>, ArrayD<f32>),
+    weights: LossWeights,
+) -> (Var, Losses) {
+    let (x, y, z) = (
+        tape.input(x, false),
+        tape.input(y, false),
+        tape.input(z, false),
+    );
+    let (_, output) = model.forward(tape, vars, x, z);
+    let (total, reconstruction, smoothness) = training_loss(tape, output, y, weights);
+    let losses = Losses {
+        total: scalar(tape, total),
+        reconstruction: scalar(tape, reconstruction),
+        smoothness: scalar(tape, smoothness),
+    };
+    (total, losses)
+}
+
+fn scalar(tape: &Tape<'_, f32>, var: Var) -> f64 {
     f64::from(tape.value(var).first().copied().expect("a scalar"))
 }
 
