@@ -126,22 +126,23 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
                 !args.json,
             )?;
             let reports = &result.windows.reports;
-            let sum = |f: fn(&mocap_latent_opt::Report) -> f64| {
+            // Over the windows: the report's objective terms are each a window's mean.
+            let mean = |f: fn(&mocap_latent_opt::Report) -> f64| {
                 reports.iter().map(f).sum::<f64>() / reports.len() as f64
             };
             let summary = json!({
                 "windows": reports.len(),
                 "iterations": reports.iter().map(|r| r.iterations).sum::<u64>(),
                 "decoder_passes": reports.iter().map(|r| r.decoder_passes).sum::<u64>(),
-                "objective_before": sum(|r| r.before.total),
-                "objective_after": sum(|r| r.after.total),
-                "bone_term_before_cm2": sum(|r| r.before.bones),
-                "bone_term_after_cm2": sum(|r| r.after.bones),
-                "contact_term_before_cm2": sum(|r| r.before.contacts),
-                "contact_term_after_cm2": sum(|r| r.after.contacts),
+                "objective_before": mean(|r| r.before.total),
+                "objective_after": mean(|r| r.after.total),
+                "bone_term_before_cm2": mean(|r| r.before.bones),
+                "bone_term_after_cm2": mean(|r| r.after.bones),
+                "contact_term_before_cm2": mean(|r| r.before.contacts),
+                "contact_term_after_cm2": mean(|r| r.after.contacts),
                 "stopped": reports.iter().map(|r| r.stopped.clone()).collect::<Vec<_>>(),
                 "ik_fit_worst_cm": result.fit.iter().map(|r| r.max_error).fold(0.0, f64::max),
-                "seconds_per_window": reports.iter().map(|r| r.seconds).sum::<f64>() / reports.len() as f64,
+                "seconds_per_window": mean(|r| r.seconds),
             });
             let method = format!(
                 "network {} + kinematic optimizer ({} iterations per window, {:?})",
