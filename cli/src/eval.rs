@@ -50,7 +50,7 @@ pub(crate) const METHODS: [(&str, &str); 4] = [
     ),
     (
         "output",
-        "network + optimizer, the target body fitted by IK (what `retarget --model` writes)",
+        "network + optimizer, the target body fitted by IK, its feet planted with --plant-feet: what `retarget --model` writes",
     ),
 ];
 
