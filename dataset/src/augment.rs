@@ -1,35 +1,15 @@
 //! Step 2 of the paper's data processing, and the retargeting baseline of its Figure 3: a
 //! normalized motion on a body with other bone lengths.
 
-use mocap_ik::{Damping, IkConfig, IkReport, IkSolver, Target, fitting_ik};
+use mocap_ik::{IkConfig, IkReport, fitting_ik};
 use mocap_skeleton::nalgebra::Vector3;
 use mocap_skeleton::{
-    Body, BoneGroup, CONTACT_JOINTS, JOINT_COUNT, JointMap, Motion, Positions, Ratios,
-    SKELETON_INDEX, body_positions, foot_contacts, joint,
+    Body, BoneGroup, JOINT_COUNT, JointMap, Motion, Positions, Ratios, foot_contacts,
 };
 
 use crate::DatasetError;
 use crate::normalize::{Normalized, normalize};
-
-/// Frames over which a planted foot blends back into the copied motion before and after each
-/// contact, so that lifting a foot does not pop.
-pub const CONTACT_BLEND_FRAMES: usize = 10;
-
-/// The IK that plants feet: legs only, 1e-3 cm. Its damping never falls below 0.5 (cm per
-/// radian): planting holds points only horizontally, and an undamped step along the freedom
-/// left would swing a leg through a straight knee.
-pub fn leg_ik() -> IkConfig {
-    IkConfig {
-        damping: Damping::Adaptive {
-            initial: 1.0,
-            min: 0.5,
-            max: 1e8,
-        },
-        max_iterations: 30,
-        tolerance: 1e-3,
-        move_root: false,
-    }
-}
+use crate::plant::{leg_ik, plant_feet};
 
 /// A motion on a body of other proportions.
 #[derive(Clone, Debug)]
@@ -44,147 +24,6 @@ pub struct Augmented {
     pub positions: Vec<Positions>,
     /// The leg IK report of each frame that needed it (frame, report).
     pub leg_reports: Vec<(usize, IkReport)>,
-}
-
-/// Start and end (exclusive) of each run of `true`.
-fn runs(flags: impl Iterator<Item = bool>) -> Vec<(usize, usize)> {
-    let mut out = Vec::new();
-    let mut start = None;
-    let mut length = 0;
-    for (t, on) in flags.enumerate() {
-        match (on, start) {
-            (true, None) => start = Some(t),
-            (false, Some(s)) => {
-                out.push((s, t));
-                start = None;
-            }
-            _ => {}
-        }
-        length = t + 1;
-    }
-    if let Some(s) = start {
-        out.push((s, length));
-    }
-    out
-}
-
-/// Where each contact point is planted and how strongly, per frame: while in contact, where
-/// the run holds it ([`held_positions`]) with weight 1 (only the horizontal part is used: see
-/// [`frame_targets`]); over [`CONTACT_BLEND_FRAMES`]
-/// around the run, falling linearly to 0, so that lifting a foot does not pop.
-fn plants(positions: &[Positions], contacts: &[[bool; 4]]) -> Vec<[(f64, Vector3<f64>); 4]> {
-    let n = positions.len();
-    let mut out = vec![[(0.0, Vector3::zeros()); 4]; n];
-    for (k, &j) in CONTACT_JOINTS.iter().enumerate() {
-        for (start, end) in runs(contacts.iter().map(|c| c[k])) {
-            // Frames of the run where the other point of the same foot touches too.
-            let partner = k ^ 1;
-            let flat: Vec<bool> = contacts[start..end].iter().map(|c| c[partner]).collect();
-            let held = held_positions(&positions[start..end], j, &flat);
-            let lo = start.saturating_sub(CONTACT_BLEND_FRAMES);
-            let hi = (end + CONTACT_BLEND_FRAMES).min(n);
-            for (t, slot) in out.iter_mut().enumerate().take(hi).skip(lo) {
-                let (distance, at) = if t < start {
-                    (start - t, held[0])
-                } else if t >= end {
-                    (t + 1 - end, held[end - start - 1])
-                } else {
-                    (0, held[t - start])
-                };
-                let mut weight = 1.0 - distance as f64 / (CONTACT_BLEND_FRAMES + 1) as f64;
-                // A blend pulls less the further the point is from where it will be held,
-                // and not at all past BLEND_REACH_CM: a swinging foot is not yanked down
-                // early, and a clip that cuts to another pose does not drag a foot across the
-                // cut. Fading with the distance keeps the pull continuous.
-                if distance > 0 {
-                    let free = positions[t][j];
-                    let apart = (free.x - at.x).hypot(free.z - at.z);
-                    weight *= (1.0 - apart / BLEND_REACH_CM).max(0.0);
-                }
-                // The nearest run wins where two blends overlap.
-                if weight > slot[k].0 {
-                    slot[k] = (weight, at);
-                }
-            }
-        }
-    }
-    out
-}
-
-/// How far (cm, horizontally) a blend may pull a point towards where a contact holds it.
-const BLEND_REACH_CM: f64 = 20.0;
-
-/// A contact point that drifts further than this (cm, horizontally) within one run is planted
-/// anew: Holden's rule calls a foot in contact while it creeps up to 1.26 cm a frame, and over
-/// a long run (a turn on the spot) one fixed point would be out of the leg's reach.
-pub const REPLANT_DISTANCE_CM: f64 = 20.0;
-
-/// Where one run of contact holds point `joint`, frame by frame: the mean of each stretch
-/// that stays within [`REPLANT_DISTANCE_CM`] of its start, with the steps between stretches
-/// spread over [`CONTACT_BLEND_FRAMES`] frames each way (a moving average within the run).
-fn held_positions(run: &[Positions], joint: usize, flat: &[bool]) -> Vec<Vector3<f64>> {
-    let mut stretches: Vec<(usize, usize)> = Vec::new();
-    let mut start = 0;
-    for t in 0..run.len() {
-        let (a, b) = (run[start][joint], run[t][joint]);
-        if (a.x - b.x).hypot(a.z - b.z) > REPLANT_DISTANCE_CM {
-            stretches.push((start, t));
-            start = t;
-        }
-    }
-    stretches.push((start, run.len()));
-    // Each stretch holds the point where the pose of one frame has it: the middle frame of
-    // the longest flat-foot phase (heel and toe both touching) in the stretch, else the
-    // stretch's middle. Heel and toe held through the same flat phase are then exactly a foot
-    // apart, as in that frame's pose; the means of their separate runs were not, and the foot
-    // pitched to make up the difference. The middle keeps the held point nearest the copied
-    // one over the stretch.
-    let mut raw = Vec::with_capacity(run.len());
-    for &(a, b) in &stretches {
-        let reference = runs(flat[a..b].iter().copied())
-            .into_iter()
-            .max_by_key(|(s, e)| (e - s, usize::MAX - s))
-            .map_or((a + b) / 2, |(s, e)| a + (s + e) / 2);
-        raw.extend(std::iter::repeat_n(run[reference][joint], b - a));
-    }
-    let b = CONTACT_BLEND_FRAMES;
-    (0..raw.len())
-        .map(|t| {
-            let window = &raw[t.saturating_sub(b)..(t + b + 1).min(raw.len())];
-            window.iter().sum::<Vector3<f64>>() / window.len() as f64
-        })
-        .collect()
-}
-
-/// The leg IK targets of one frame: each planted point held horizontally where it is planted
-/// (blended with where the copied motion has it), free to roll up and down, and every point
-/// under the floor lifted to it. Returns whether any point must move.
-fn frame_targets(
-    free: &[Vector3<f64>; 4],
-    plants: &[(f64, Vector3<f64>); 4],
-    list: &mut Vec<Target>,
-) -> bool {
-    list.clear();
-    let mut moves = false;
-    for k in 0..4 {
-        let joint = SKELETON_INDEX[CONTACT_JOINTS[k]];
-        let (w, planted) = plants[k];
-        if w > 0.0 {
-            let goal = free[k].lerp(&planted, w);
-            moves |= (goal.x - free[k].x).hypot(goal.z - free[k].z) > 1e-9;
-            list.push(Target::joint(joint, goal, 1.0).on_axes(true, false, true));
-        }
-        if free[k].y < 0.0 {
-            moves = true;
-            list.push(floor_target(joint, free[k]));
-        }
-    }
-    moves
-}
-
-/// Holds a point at the floor's height, wherever it is horizontally.
-fn floor_target(joint: usize, at: Vector3<f64>) -> Target {
-    Target::joint(joint, Vector3::new(at.x, 0.0, at.z), 1.0).on_axes(false, true, false)
 }
 
 /// The normalized motion copied onto the reference body scaled by `ratios`, before any IK:
@@ -234,75 +73,6 @@ pub fn augment(
     plant_feet(body, ratios, motion, contacts, ik)
 }
 
-/// Leg IK on a motion of `body`'s skeleton: each heel and toe the source has in contact is
-/// held horizontally where this motion puts it during the contact (see `plants`), and none
-/// goes under the floor. Only the legs move (UpLeg, Leg, Foot); frames that need nothing are
-/// left as they are.
-pub fn plant_feet(
-    body: Body,
-    ratios: &Ratios,
-    mut motion: Motion,
-    contacts: &[[bool; 4]],
-    ik: IkConfig,
-) -> Augmented {
-    let skeleton = motion.skeleton().clone();
-    let frames = motion.frame_count();
-    let copied = body_positions(&motion);
-    let plants = plants(&copied, contacts);
-
-    let movable: Vec<usize> = [
-        joint::LEFT_UP_LEG,
-        joint::LEFT_LEG,
-        joint::LEFT_FOOT,
-        joint::RIGHT_UP_LEG,
-        joint::RIGHT_LEG,
-        joint::RIGHT_FOOT,
-    ]
-    .map(|j| SKELETON_INDEX[j])
-    .to_vec();
-    let mut solver = IkSolver::new(&skeleton, ik).with_movable_joints(&movable);
-    let mut leg_reports = Vec::new();
-    let mut list = Vec::with_capacity(8);
-    for f in 0..frames {
-        let free = CONTACT_JOINTS.map(|j| copied[f][j]);
-        if !frame_targets(&free, &plants[f], &mut list) {
-            continue;
-        }
-        let mut t = motion.translations(f).to_vec();
-        let mut r = motion.rotations(f).to_vec();
-        let mut report = solver.solve(&mut t, &mut r, &list);
-        // Planting one point can swing another under the floor: lift those and solve again
-        // (a lifted point can lower another, so a few rounds).
-        for _ in 0..3 {
-            let (after, _) = skeleton.forward_kinematics(&t, &r);
-            let mut lifted = false;
-            for &j in &CONTACT_JOINTS {
-                let joint = SKELETON_INDEX[j];
-                if after[joint].y < -1e-6 {
-                    // The floor replaces whatever held the point's height.
-                    list.retain(|t| !(t.joint == joint && t.axes.y > 0.0));
-                    list.push(floor_target(joint, after[joint]));
-                    lifted = true;
-                }
-            }
-            if !lifted {
-                break;
-            }
-            report = solver.solve(&mut t, &mut r, &list);
-        }
-        motion.rotations_mut(f).copy_from_slice(&r);
-        leg_reports.push((f, report));
-    }
-    let positions = body_positions(&motion);
-    Augmented {
-        body,
-        ratios: *ratios,
-        motion,
-        positions,
-        leg_reports,
-    }
-}
-
 /// Everything the baseline retargeter computed for one clip.
 #[derive(Clone, Debug)]
 pub struct Baseline {
@@ -336,16 +106,4 @@ pub fn retarget_baseline(
         contacts,
         retargeted,
     })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn runs_of_flags() {
-        let flags = [true, true, false, true, false, false, true];
-        assert_eq!(runs(flags.into_iter()), vec![(0, 2), (3, 4), (6, 7)]);
-        assert_eq!(runs([false; 3].into_iter()), vec![]);
-    }
 }

@@ -1,8 +1,10 @@
 //! Normalization, augmentation and datasets on real clips.
 //!
-//! Contact feet are not yet held under 0.5 cm a frame on every body: with legs 1.8 times the
-//! reference's, a few contact steps in a thousand move more (see ARCHITECTURE.md);
-//! `cargo run --release -p mocap-dataset --example baseline_report` prints where they stand.
+//! Contact feet are held under 0.5 cm a frame wherever the leg can reach the held place; where
+//! it cannot (a stance leg straight with the hip where the motion has it), a foot moves as fast
+//! as reach demands, which some clips need on some bodies (a few steps in ten thousand over the
+//! Bandai set, see ARCHITECTURE.md). `cargo run --release -p mocap-dataset --example
+//! baseline_report` prints where they stand.
 
 #[path = "../../tests/src/mocap_data.rs"]
 mod mocap_data;
@@ -10,7 +12,7 @@ mod mocap_data;
 use mocap_dataset::{augment, leg_ik, normalize};
 use mocap_ik::fitting_ik;
 use mocap_skeleton::{
-    Body, JOINT_COUNT, JointMap, MappedClip, Motion, PARENTS, Positions, body_positions,
+    Body, JOINT_COUNT, JointMap, MappedClip, Motion, PARENTS, Positions, Ratios, body_positions,
     foot_contacts, joint, symmetric_ratios,
 };
 
@@ -85,34 +87,21 @@ fn augmented_bodies_keep_their_bones_and_identity_keeps_the_upper_body() {
         assert_body_lengths(&result.positions, &reference.scaled(&ratios), "augmented");
         assert_eq!(result.positions, body_positions(&result.motion));
     }
-    // Feet never go under the floor, and on bodies without extreme legs contact points move
-    // less than 0.5 cm a frame horizontally.
-    let contact_joints = mocap_skeleton::CONTACT_JOINTS;
-    for ratios in [
+    // Feet never go under the floor, and contact points move less than 0.5 cm a frame
+    // horizontally. (Legs of different lengths, as in the last body above, are not held to
+    // that: the root travels by their mean, so the shorter leg's foot must slide.)
+    let bodies = [
         [1.0; 5],
         symmetric_ratios(1.8, 0.8, 1.3),
         symmetric_ratios(1.3, 1.3, 1.3),
         symmetric_ratios(0.8, 0.8, 1.8),
-    ] {
-        let result = augment(&normalized.motion, &contacts, &reference, &ratios, leg_ik());
-        for (t, p) in result.positions.iter().enumerate() {
-            for (k, &j) in contact_joints.iter().enumerate() {
-                assert!(
-                    p[j].y > -0.1,
-                    "{ratios:?}: frame {t} point {k} is {} cm under the floor",
-                    -p[j].y
-                );
-                if t + 1 < result.positions.len() && contacts[t][k] && contacts[t + 1][k] {
-                    let step = result.positions[t + 1][j] - p[j];
-                    let slide = step.x.hypot(step.z);
-                    assert!(
-                        slide < 0.5,
-                        "{ratios:?}: frame {t} point {k} slides {slide} cm"
-                    );
-                }
-            }
-        }
-    }
+    ];
+    assert_feet_planted(
+        &normalized.motion,
+        &contacts,
+        "cmu21/content/walk.bvh",
+        &bodies,
+    );
     // Ratios of one copy the motion; only the legs may move, to plant the feet.
     let same = augment(
         &normalized.motion,
@@ -133,6 +122,63 @@ fn augmented_bodies_keep_their_bones_and_identity_keeps_the_upper_body() {
         for j in (0..JOINT_COUNT).filter(|j| !legs.contains(j)) {
             assert!((a[j] - b[j]).norm() < 1e-9, "joint {j} moved");
         }
+    }
+}
+
+/// Augments `motion` onto each body and checks its feet: no point under the floor by 0.1 cm or
+/// more; each heel and toe in contact on two frames in a row moves less than 0.5 cm
+/// horizontally between them, and less than 3 cm vertically (a held foot keeps the motion's
+/// heights, which Holden's rule lets change by 1.26 cm a frame, times the leg ratio, up to 1.8).
+fn assert_feet_planted(motion: &Motion, contacts: &[[bool; 4]], clip: &str, bodies: &[Ratios]) {
+    let reference = Body::reference();
+    let (mut steps, mut widest, mut tallest) = (0, 0.0_f64, 0.0_f64);
+    for ratios in bodies {
+        let result = augment(motion, contacts, &reference, ratios, leg_ik());
+        let p = &result.positions;
+        for t in 0..p.len() {
+            for (k, &j) in mocap_skeleton::CONTACT_JOINTS.iter().enumerate() {
+                assert!(
+                    p[t][j].y > -0.1,
+                    "{clip} {ratios:?}: frame {t} point {k} is {} cm under the floor",
+                    -p[t][j].y
+                );
+                if t + 1 < p.len() && contacts[t][k] && contacts[t + 1][k] {
+                    let step = p[t + 1][j] - p[t][j];
+                    let (slide, rise) = (step.x.hypot(step.z), step.y.abs());
+                    assert!(
+                        slide < 0.5 && rise < 3.0,
+                        "{clip} {ratios:?}: frame {t} point {k} moves {slide} cm across, {rise} cm up or down"
+                    );
+                    steps += 1;
+                    widest = widest.max(slide);
+                    tallest = tallest.max(rise);
+                }
+            }
+        }
+    }
+    eprintln!(
+        "{clip}: {} bodies, {steps} contact steps, largest {widest:.3} cm across, {tallest:.3} cm up or down",
+        bodies.len()
+    );
+}
+
+#[test]
+fn contact_feet_stay_planted_on_every_training_body() {
+    let Some(data) = mocap_data::mocap_data("contact_feet_stay_planted") else {
+        return;
+    };
+    let reference = Body::reference();
+    for clip in [
+        "cmu31/pfnn_holden/LocomotionFlat04_000.bvh",
+        "cmu21/content/dance.bvh",
+        "cmu21/style/OLD-1.bvh",
+    ] {
+        let positions = clip_positions(&data.join(clip), usize::MAX);
+        let normalized =
+            normalize(&positions, &reference, &[1.0; JOINT_COUNT], fitting_ik()).unwrap();
+        let contacts = foot_contacts(&normalized.positions);
+        let bodies = mocap_dataset::training_ratios();
+        assert_feet_planted(&normalized.motion, &contacts, clip, &bodies);
     }
 }
 

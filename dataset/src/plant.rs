@@ -1,0 +1,582 @@
+//! Planting feet: leg IK that holds still the heels and toes a motion has in contact and keeps
+//! every foot above the floor, the second half of the augmentation (and of the baseline
+//! retargeter).
+//!
+//! Each foot is planted as a whole: per frame, the motion's foot (heel and toe) is moved
+//! horizontally, turned about the vertical through its heel and, while heel and toe both
+//! touch, pitched ([`FootShift`]), so that the points that touch the floor on two frames in a
+//! row stay where they were. Heel and toe targets are then always a foot apart and keep the
+//! motion's heights (and roll) unless pitched; holding the points one by one, horizontally
+//! only, had let the IK lift a held foot up to 28 cm in a frame to reconcile two held points
+//! a foot's length could not join.
+//!
+//! Within a run of contact the foot is moved (at most [`PLANT_CREEP_CM`] a frame) only where
+//! the leg could not reach the held place with the hip where the motion has it; leg IK does not
+//! move the root.
+
+use mocap_ik::{Damping, IkConfig, IkSolver, Target};
+use mocap_skeleton::nalgebra::{Vector2, Vector3};
+use std::ops::Range;
+
+use mocap_skeleton::{
+    Body, CONTACT_JOINTS, Motion, Positions, Ratios, SKELETON_INDEX, body_positions, joint,
+};
+
+use crate::augment::Augmented;
+
+/// How fast (cm a frame, horizontally) a planted foot may move where the leg cannot reach the
+/// place it is held at (the motion's foot crept away from it, 30 cm in the longest real runs):
+/// with [`PLANT_PITCH_CM`] under the 0.5 cm a frame that counts as a slide.
+pub const PLANT_CREEP_CM: f64 = 0.3;
+
+/// How fast (cm a frame, at each end) the horizontal extent of a foot held at heel and toe
+/// follows the motion's when it rolls the foot.
+pub const PLANT_PITCH_CM: f64 = 0.1;
+
+/// How fast (cm a frame) a foot held at one point returns to the motion's pitch.
+const PLANT_PITCH_RELEASE_CM: f64 = 1.0;
+
+/// How fast (cm a frame, at the toe) a foot held turned past [`PLANT_YAW_SLACK`] follows the
+/// motion's turn.
+const PLANT_YAW_CREEP_CM: f64 = 0.1;
+
+/// How far (radians) a planted foot may stay turned off the motion's before it follows its
+/// turn: a foot held flat through a turn on the spot would twist the knee.
+const PLANT_YAW_SLACK: f64 = 0.2;
+
+/// Frames over which a lifted foot returns from where it was planted to the motion's own.
+pub const CONTACT_BLEND_FRAMES: usize = 10;
+
+/// The IK that plants feet: legs only, 1e-3 cm. Its damping never falls below 0.5 (cm per
+/// radian), so that steps stay small and a leg does not swing through a straight knee.
+pub fn leg_ik() -> IkConfig {
+    IkConfig {
+        damping: Damping::Adaptive {
+            initial: 1.0,
+            min: 0.5,
+            max: 1e8,
+        },
+        max_iterations: 30,
+        tolerance: 1e-3,
+        move_root: false,
+    }
+}
+
+/// How one foot is moved off the planted motion in one frame: pitched so that its horizontal
+/// extent from heel to toe is `longer` (cm) more than the motion's (the lower of the two keeps
+/// its height, the other rises or falls), turned by `yaw` (radians) about the vertical
+/// through its heel, and moved by `heel` (cm, the x and z of the heel's move).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct FootShift {
+    heel: Vector2<f64>,
+    yaw: f64,
+    longer: f64,
+}
+
+/// The horizontal part (x, z) of a point.
+fn flat(p: &Vector3<f64>) -> Vector2<f64> {
+    Vector2::new(p.x, p.z)
+}
+
+/// `v` turned by `yaw` in the (x, z) plane.
+fn turn(v: Vector2<f64>, yaw: f64) -> Vector2<f64> {
+    let (s, c) = yaw.sin_cos();
+    Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y)
+}
+
+/// The angle of `v` in the (x, z) plane, in the sense of [`turn`].
+fn angle(v: Vector2<f64>) -> f64 {
+    v.y.atan2(v.x)
+}
+
+/// `x` moved towards 0 by at most `limit`.
+fn towards_zero(x: f64, limit: f64) -> f64 {
+    x - x.clamp(-limit, limit)
+}
+
+/// A foot's horizontal direction from heel to toe, its horizontal extent and its length.
+fn extent(heel: &Vector3<f64>, toe: &Vector3<f64>) -> (Vector2<f64>, f64, f64) {
+    let along = flat(toe) - flat(heel);
+    let across = along.norm();
+    let direction = if across > 1e-9 {
+        along / across
+    } else {
+        Vector2::new(1.0, 0.0)
+    };
+    (direction, across, (toe - heel).norm())
+}
+
+impl FootShift {
+    /// The horizontal extent from heel to toe the shift gives the foot.
+    fn across(&self, heel: &Vector3<f64>, toe: &Vector3<f64>) -> f64 {
+        let (_, across, length) = extent(heel, toe);
+        (across + self.longer).clamp(0.0, length)
+    }
+
+    /// Where the shift puts the foot's heel and toe (x, z).
+    fn apply(&self, heel: &Vector3<f64>, toe: &Vector3<f64>) -> [Vector2<f64>; 2] {
+        let (direction, _, _) = extent(heel, toe);
+        let h = flat(heel) + self.heel;
+        [h, h + turn(direction * self.across(heel, toe), self.yaw)]
+    }
+
+    /// The heights the shift gives heel and toe: the motion's, unless it pitches the foot.
+    fn heights(&self, heel: &Vector3<f64>, toe: &Vector3<f64>) -> [f64; 2] {
+        if self.longer == 0.0 {
+            return [heel.y, toe.y];
+        }
+        let (_, _, length) = extent(heel, toe);
+        let across = self.across(heel, toe);
+        let rise = (length * length - across * across).max(0.0).sqrt();
+        if heel.y <= toe.y {
+            [heel.y, heel.y + rise]
+        } else {
+            [toe.y + rise, toe.y]
+        }
+    }
+
+    /// Both shifts added (for blending one into another).
+    fn plus(&self, other: &FootShift) -> FootShift {
+        FootShift {
+            heel: self.heel + other.heel,
+            yaw: self.yaw + other.yaw,
+            longer: self.longer + other.longer,
+        }
+    }
+
+    /// The shift a fraction `s` of the way (0 nothing, 1 all of it).
+    fn part(&self, s: f64) -> FootShift {
+        FootShift {
+            heel: self.heel * s,
+            yaw: self.yaw * s,
+            longer: self.longer * s,
+        }
+    }
+
+    /// The shift that puts the points `held` (heel, toe) of the foot at `was` (x, z). One point
+    /// held: this shift's turn is kept and its pitch returns to the motion's at
+    /// [`PLANT_PITCH_RELEASE_CM`] a frame. Both held: the foot is turned to line up with where
+    /// they were and keeps their distance, except that its extent follows the motion's by up
+    /// to [`PLANT_PITCH_CM`] a frame at each end, so that a foot the motion rolls while both
+    /// points count as touching is not held pitched for the rest of the contact.
+    fn holding(
+        &self,
+        heel: &Vector3<f64>,
+        toe: &Vector3<f64>,
+        held: [bool; 2],
+        was: [Vector2<f64>; 2],
+    ) -> FootShift {
+        let (direction, across, length) = extent(heel, toe);
+        let released = FootShift {
+            longer: towards_zero(self.longer, PLANT_PITCH_RELEASE_CM),
+            ..*self
+        };
+        match held {
+            [true, false] => FootShift {
+                heel: was[0] - flat(heel),
+                ..released
+            },
+            [false, true] => {
+                let foot = direction * released.across(heel, toe);
+                FootShift {
+                    heel: was[1] - flat(heel) - turn(foot, released.yaw),
+                    ..released
+                }
+            }
+            [true, true] => {
+                let wanted = was[1] - was[0];
+                let kept = wanted.norm();
+                let follow = (across - kept).clamp(-2.0 * PLANT_PITCH_CM, 2.0 * PLANT_PITCH_CM);
+                let extent = (kept + follow).clamp(0.0, length);
+                let yaw = if across > 1.0 && kept > 1.0 {
+                    let turned = angle(wanted) - angle(direction);
+                    turned.sin().atan2(turned.cos())
+                } else {
+                    self.yaw
+                };
+                // The middle of the foot on the middle of where the points were.
+                let middle = 0.5 * (was[0] + was[1]);
+                FootShift {
+                    heel: middle - flat(heel) - 0.5 * turn(direction * extent, yaw),
+                    yaw,
+                    longer: extent - across,
+                }
+            }
+            [false, false] => *self,
+        }
+    }
+}
+
+/// One foot of the motion to plant, frame by frame: its heel and toe, the hip it hangs from
+/// (which leg IK does not move), and when heel and toe touch the floor.
+struct Foot {
+    heel: Vec<Vector3<f64>>,
+    toe: Vec<Vector3<f64>>,
+    hip: Vec<Vector3<f64>>,
+    /// Thigh plus shin (cm).
+    leg: f64,
+    touches: Vec<[bool; 2]>,
+}
+
+impl Foot {
+    /// Foot `side` (0 left, 1 right) of `positions`, with the flags `contacts` gives it.
+    fn new(positions: &[Positions], contacts: &[[bool; 4]], side: usize) -> Foot {
+        let [heel_joint, toe_joint] = [CONTACT_JOINTS[2 * side], CONTACT_JOINTS[2 * side + 1]];
+        let (hip_joint, knee_joint) = if side == 0 {
+            (joint::LEFT_UP_LEG, joint::LEFT_LEG)
+        } else {
+            (joint::RIGHT_UP_LEG, joint::RIGHT_LEG)
+        };
+        let leg = positions.first().map_or(0.0, |p| {
+            (p[knee_joint] - p[hip_joint]).norm() + (p[heel_joint] - p[knee_joint]).norm()
+        });
+        Foot {
+            heel: positions.iter().map(|p| p[heel_joint]).collect(),
+            toe: positions.iter().map(|p| p[toe_joint]).collect(),
+            hip: positions.iter().map(|p| p[hip_joint]).collect(),
+            leg,
+            touches: contacts
+                .iter()
+                .map(|c| [c[2 * side], c[2 * side + 1]])
+                .collect(),
+        }
+    }
+
+    /// The horizontal disc (centre, radius) of moves of the heel's place at frame `t` that
+    /// the leg reaches: 0.999 of its length (a straight knee is where IK converges slowest),
+    /// or as far as the motion's own heel, if that is further.
+    fn reach_disc(&self, t: usize, shift: &FootShift) -> (Vector2<f64>, f64) {
+        let reach = (0.999 * self.leg).max((self.heel[t] - self.hip[t]).norm());
+        let heel_at = flat(&self.heel[t]) + shift.heel;
+        let rise = shift.heights(&self.heel[t], &self.toe[t])[0] - self.hip[t].y;
+        let radius = (reach * reach - rise * rise).max(0.0).sqrt();
+        (flat(&self.hip[t]) - heel_at, radius)
+    }
+
+    /// The shifts over one run of contact (`run`: frames where heel or toe touches) that hold
+    /// each point touching on a frame and on the one before where it was, starting from no
+    /// shift. A turn held past [`PLANT_YAW_SLACK`] follows the motion's at
+    /// [`PLANT_YAW_CREEP_CM`] a frame at the toe.
+    fn held_shifts(&self, run: Range<usize>) -> Vec<FootShift> {
+        let mut shift = FootShift::default();
+        let mut out = Vec::with_capacity(run.len());
+        for t in run.clone() {
+            if t > run.start {
+                let (now, before) = (self.touches[t], self.touches[t - 1]);
+                let held = [now[0] && before[0], now[1] && before[1]];
+                let was = shift.apply(&self.heel[t - 1], &self.toe[t - 1]);
+                shift = shift.holding(&self.heel[t], &self.toe[t], held, was);
+            }
+            let length = (flat(&self.toe[t]) - flat(&self.heel[t])).norm().max(1.0);
+            if shift.yaw.abs() > PLANT_YAW_SLACK {
+                let back = (shift.yaw.abs() - PLANT_YAW_SLACK).min(PLANT_YAW_CREEP_CM / length);
+                shift.yaw -= back * shift.yaw.signum();
+            }
+            out.push(shift);
+        }
+        out
+    }
+
+    /// How far to move the held foot on each frame of a run (added to `held`'s moves): a path
+    /// that keeps the heel within the leg's reach, moving at most [`PLANT_CREEP_CM`] a frame,
+    /// from the move that centres the run on the motion's own feet. Found by alternating exact
+    /// projections onto those convex sets (a disc per frame, a bound per step); where both
+    /// cannot hold, reach wins and the foot slides as fast as it must.
+    fn anchor_path(&self, run: Range<usize>, held: &[FootShift]) -> Vec<Vector2<f64>> {
+        let n = held.len();
+        let mean = held.iter().map(|s| s.heel).sum::<Vector2<f64>>() / n as f64;
+        let mut path = vec![-mean; n];
+        let discs: Vec<_> = run
+            .clone()
+            .zip(held)
+            .map(|(t, shift)| self.reach_disc(t, shift))
+            .collect();
+        let into = |a: &mut Vector2<f64>, (centre, radius): (Vector2<f64>, f64)| -> bool {
+            let off = *a - centre;
+            let distance = off.norm();
+            if distance > radius + 1e-9 {
+                *a = centre + off * (radius / distance);
+                return true;
+            }
+            false
+        };
+        for _ in 0..2000 {
+            let mut moved = false;
+            for (k, a) in path.iter_mut().enumerate() {
+                moved |= into(a, discs[k]);
+            }
+            // Each step over the limit shrinks from both ends: the exact projection onto
+            // that pair's constraint, taken for the even pairs, then the odd.
+            for parity in [1, 2] {
+                for k in (parity..n).step_by(2) {
+                    let step = path[k] - path[k - 1];
+                    let length = step.norm();
+                    if length > PLANT_CREEP_CM + 1e-9 {
+                        let half = step * (0.5 * (length - PLANT_CREEP_CM) / length);
+                        path[k - 1] += half;
+                        path[k] -= half;
+                        moved = true;
+                    }
+                }
+            }
+            if !moved {
+                break;
+            }
+        }
+        for (k, a) in path.iter_mut().enumerate() {
+            into(a, discs[k]);
+        }
+        path
+    }
+}
+
+/// Start and end (exclusive) of each run of `true`.
+fn runs(flags: impl Iterator<Item = bool>) -> Vec<Range<usize>> {
+    let mut out = Vec::new();
+    let mut start = None;
+    let mut length = 0;
+    for (t, on) in flags.enumerate() {
+        match (on, start) {
+            (true, None) => start = Some(t),
+            (false, Some(s)) => {
+                out.push(s..t);
+                start = None;
+            }
+            _ => {}
+        }
+        length = t + 1;
+    }
+    if let Some(s) = start {
+        out.push(s..length);
+    }
+    out
+}
+
+/// How each foot (left, right) is shifted off `positions` per frame so that contact points stay
+/// still: per run of contact, each point touching on frames t and t + 1 held on t + 1 where it was on
+/// t ([`Foot::held_shifts`]), the whole moved where the leg reaches it ([`Foot::anchor_path`]);
+/// between runs the shift fades out after a run and in before the next over
+/// [`CONTACT_BLEND_FRAMES`] (across the whole gap if it is shorter than two blends).
+fn foot_shifts(positions: &[Positions], contacts: &[[bool; 4]]) -> Vec<[FootShift; 2]> {
+    let n = positions.len();
+    let mut out = vec![[FootShift::default(); 2]; n];
+    for side in 0..2 {
+        let foot = Foot::new(positions, contacts, side);
+        let runs = runs(foot.touches.iter().map(|c| c[0] || c[1]));
+        for run in &runs {
+            let held = foot.held_shifts(run.clone());
+            let path = foot.anchor_path(run.clone(), &held);
+            for ((t, shift), moved) in run.clone().zip(held).zip(path) {
+                out[t][side] = FootShift {
+                    heel: shift.heel + moved,
+                    ..shift
+                };
+            }
+        }
+        // The gaps between runs, and before the first and after the last.
+        let mut edges = vec![0];
+        for run in &runs {
+            edges.extend([run.start, run.end]);
+        }
+        edges.push(n);
+        for gap in edges.chunks(2) {
+            let (from, to) = (gap[0], gap[1]);
+            let after = if from > 0 {
+                out[from - 1][side]
+            } else {
+                FootShift::default()
+            };
+            let before = if to < n {
+                out[to][side]
+            } else {
+                FootShift::default()
+            };
+            let frames = (to - from) as f64;
+            let blend = (CONTACT_BLEND_FRAMES + 1) as f64;
+            for t in from..to {
+                let (since, until) = ((t + 1 - from) as f64, (to - t) as f64);
+                let (fade_out, fade_in) = if frames + 1.0 <= 2.0 * blend {
+                    let u = since / (frames + 1.0);
+                    (1.0 - u, u)
+                } else {
+                    (
+                        (1.0 - since / blend).max(0.0),
+                        (1.0 - until / blend).max(0.0),
+                    )
+                };
+                out[t][side] = after.part(fade_out).plus(&before.part(fade_in));
+            }
+        }
+    }
+    out
+}
+
+/// The leg IK targets of one frame (`free`: the motion's heel and toe positions, left then
+/// right): a shifted foot's heel and toe where the shift puts them, at the motion's heights;
+/// a foot under the floor lifted onto it as a whole. Returns whether anything must move.
+fn frame_targets(
+    free: &[Vector3<f64>; 4],
+    shifts: &[FootShift; 2],
+    list: &mut Vec<Target>,
+) -> bool {
+    list.clear();
+    let mut moves = false;
+    for (foot, shift) in shifts.iter().enumerate() {
+        let (heel, toe) = (free[2 * foot], free[2 * foot + 1]);
+        let heights = shift.heights(&heel, &toe);
+        let lift = (-heights[0].min(heights[1])).max(0.0);
+        if *shift == FootShift::default() && lift == 0.0 {
+            continue;
+        }
+        moves = true;
+        let at = shift.apply(&heel, &toe);
+        for (k, (xz, y)) in at.iter().zip(heights).enumerate() {
+            let joint = SKELETON_INDEX[CONTACT_JOINTS[2 * foot + k]];
+            let goal = Vector3::new(xz.x, y + lift, xz.y);
+            list.push(Target::joint(joint, goal, 1.0).on_axes(true, false, true));
+            list.push(Target::joint(joint, goal, 1.0).on_axes(false, true, false));
+        }
+    }
+    moves
+}
+
+/// Leg IK on a motion of `body`'s skeleton: each heel and toe `contacts` has touching the floor
+/// on two frames in a row stays where it was, unless the leg cannot reach it there (it then
+/// moves at [`PLANT_CREEP_CM`] a frame, or as fast as reach demands), the foot otherwise
+/// follows the motion, and none goes under the floor. Only the legs move (UpLeg,
+/// Leg, Foot); frames that need nothing are left as they are.
+pub fn plant_feet(
+    body: Body,
+    ratios: &Ratios,
+    mut motion: Motion,
+    contacts: &[[bool; 4]],
+    ik: IkConfig,
+) -> Augmented {
+    let skeleton = motion.skeleton().clone();
+    let frames = motion.frame_count();
+    let copied = body_positions(&motion);
+    let shifts = foot_shifts(&copied, contacts);
+
+    let movable: Vec<usize> = [
+        joint::LEFT_UP_LEG,
+        joint::LEFT_LEG,
+        joint::LEFT_FOOT,
+        joint::RIGHT_UP_LEG,
+        joint::RIGHT_LEG,
+        joint::RIGHT_FOOT,
+    ]
+    .map(|j| SKELETON_INDEX[j])
+    .to_vec();
+    let mut solver = IkSolver::new(&skeleton, ik).with_movable_joints(&movable);
+    let mut leg_reports = Vec::new();
+    let mut list = Vec::with_capacity(8);
+    for f in 0..frames {
+        let free = CONTACT_JOINTS.map(|j| copied[f][j]);
+        if !frame_targets(&free, &shifts[f], &mut list) {
+            continue;
+        }
+        let mut t = motion.translations(f).to_vec();
+        let mut r = motion.rotations(f).to_vec();
+        let mut report = solver.solve(&mut t, &mut r, &list);
+        // A leg that cannot reach can leave a point under the floor: hold that point's height
+        // at the floor instead, and solve again (a few rounds, as one lift can lower another).
+        for _ in 0..3 {
+            let (after, _) = skeleton.forward_kinematics(&t, &r);
+            let mut lowered = false;
+            for &j in &CONTACT_JOINTS {
+                let joint = SKELETON_INDEX[j];
+                if after[joint].y < -1e-6 {
+                    list.retain(|t| !(t.joint == joint && t.axes.y > 0.0));
+                    let floor = Vector3::new(after[joint].x, 0.0, after[joint].z);
+                    list.push(Target::joint(joint, floor, 1.0).on_axes(false, true, false));
+                    lowered = true;
+                }
+            }
+            if !lowered {
+                break;
+            }
+            report = solver.solve(&mut t, &mut r, &list);
+        }
+        motion.rotations_mut(f).copy_from_slice(&r);
+        leg_reports.push((f, report));
+    }
+    let positions = body_positions(&motion);
+    Augmented {
+        body,
+        ratios: *ratios,
+        motion,
+        positions,
+        leg_reports,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn point(xz: Vector2<f64>, y: f64) -> Vector3<f64> {
+        Vector3::new(xz.x, y, xz.y)
+    }
+
+    #[test]
+    fn a_held_point_stays_where_it_was_when_the_motion_foot_creeps() {
+        let shift = FootShift {
+            heel: Vector2::new(1.0, -2.0),
+            yaw: 0.1,
+            longer: 0.0,
+        };
+        let (heel, toe) = (Vector3::new(3.0, 8.0, 4.0), Vector3::new(5.0, 2.0, 17.0));
+        let was = shift.apply(&heel, &toe);
+        // The motion's foot on the next frame: turned and moved, as a source's foot creeps.
+        let creep = FootShift {
+            heel: Vector2::new(0.7, 0.4),
+            yaw: -0.05,
+            longer: 0.0,
+        };
+        let [h, t] = creep.apply(&heel, &toe);
+        let (heel, toe) = (point(h, 8.0), point(t, 2.0));
+        for held in [[true, false], [false, true], [true, true]] {
+            let at = shift.holding(&heel, &toe, held, was).apply(&heel, &toe);
+            for k in (0..2).filter(|&k| held[k]) {
+                assert!(
+                    (at[k] - was[k]).norm() < 1e-9,
+                    "{held:?} point {k}: {:?} vs {:?}",
+                    at[k],
+                    was[k]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_foot_rolled_while_both_points_touch_is_pitched_and_stays_a_foot_long() {
+        // Heel 8 cm up, toe on the floor 15 cm ahead; next frame the motion raises the heel
+        // 2 cm (rolling onto the toe), which shortens the foot's horizontal extent by 1.3 cm.
+        let (heel, toe) = (Vector3::new(0.0, 8.0, 0.0), Vector3::new(0.0, 0.0, 15.0));
+        let length = (toe - heel).norm();
+        let was = FootShift::default().apply(&heel, &toe);
+        let raised_y: f64 = 10.0;
+        let across = (length * length - raised_y * raised_y).sqrt();
+        let (heel2, toe2) = (Vector3::new(0.0, raised_y, 15.0 - across), toe);
+        let shift = FootShift::default().holding(&heel2, &toe2, [true, true], was);
+        let at = shift.apply(&heel2, &toe2);
+        let heights = shift.heights(&heel2, &toe2);
+        for k in 0..2 {
+            let moved = (at[k] - was[k]).norm();
+            assert!(moved <= PLANT_PITCH_CM + 1e-9, "point {k} moved {moved} cm");
+        }
+        // The toe keeps its height; the heel rises less than the motion's, so that heel and
+        // toe stay a foot apart.
+        assert_eq!(heights[1], 0.0);
+        assert!(heights[0] > 8.0 && heights[0] < raised_y, "{heights:?}");
+        let apart = (point(at[1], heights[1]) - point(at[0], heights[0])).norm();
+        assert!((apart - length).abs() < 1e-9, "{apart} vs {length}");
+    }
+
+    #[test]
+    fn runs_of_flags() {
+        let flags = [true, true, false, true, false, false, true];
+        assert_eq!(runs(flags.into_iter()), vec![0..2, 3..4, 6..7]);
+        assert_eq!(runs([false; 3].into_iter()), vec![]);
+    }
+}
