@@ -46,7 +46,9 @@ mod read;
 pub use augment::{Augmented, Baseline, augment, copy_to_body, retarget_baseline};
 pub use error::DatasetError;
 pub use normalize::{Normalized, normalize};
-pub use plant::{CONTACT_BLEND_FRAMES, PLANT_CREEP_CM, PLANT_PITCH_CM, leg_ik, plant_feet};
+pub use plant::{
+    CONTACT_BLEND_FRAMES, PLANT_CREEP_CM, PLANT_DROP_CM, PLANT_PITCH_CM, leg_ik, plant_feet,
+};
 pub use prepare::{
     ClipWindows, DatasetConfig, DatasetSummary, DatasetWriter, FootSummary, IkSummary,
     is_validation, prepare_clip, training_ratios,

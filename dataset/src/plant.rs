@@ -10,9 +10,10 @@
 //! only, had let the IK lift a held foot up to 28 cm in a frame to reconcile two held points
 //! a foot's length could not join.
 //!
-//! Within a run of contact the foot is moved (at most [`PLANT_CREEP_CM`] a frame) only where
-//! the leg could not reach the held place with the hip where the motion has it; leg IK does not
-//! move the root.
+//! A held place the stance leg cannot reach (the leg straight and the motion's foot crept away
+//! from it) is reached by lowering the hips, by at most [`PLANT_DROP_CM`] and smoothly; past
+//! that, the foot moves at most [`PLANT_CREEP_CM`] a frame. The hips are otherwise where the
+//! motion has them, and only the legs bend.
 
 use mocap_ik::{Damping, IkConfig, IkSolver, Target};
 use mocap_skeleton::nalgebra::{Vector2, Vector3};
@@ -25,8 +26,9 @@ use mocap_skeleton::{
 use crate::augment::Augmented;
 
 /// How fast (cm a frame, horizontally) a planted foot may move where the leg cannot reach the
-/// place it is held at (the motion's foot crept away from it, 30 cm in the longest real runs):
-/// with [`PLANT_PITCH_CM`] under the 0.5 cm a frame that counts as a slide.
+/// place it is held at even with the hips lowered (the motion's foot crept away from it, 30 cm
+/// in the longest real runs): with [`PLANT_PITCH_CM`] and the turn's creep under the 0.5 cm a
+/// frame that counts as a slide.
 pub const PLANT_CREEP_CM: f64 = 0.3;
 
 /// How fast (cm a frame, at each end) the horizontal extent of a foot held at heel and toe
@@ -38,11 +40,17 @@ const PLANT_PITCH_RELEASE_CM: f64 = 1.0;
 
 /// How fast (cm a frame, at the toe) a foot held turned past [`PLANT_YAW_SLACK`] follows the
 /// motion's turn.
-const PLANT_YAW_CREEP_CM: f64 = 0.1;
+const PLANT_YAW_CREEP_CM: f64 = 0.05;
 
 /// How far (radians) a planted foot may stay turned off the motion's before it follows its
 /// turn: a foot held flat through a turn on the spot would twist the knee.
 const PLANT_YAW_SLACK: f64 = 0.2;
+
+/// How far (cm) the hips may be lowered where a planted foot is out of its leg's reach (the
+/// stance leg straight and the motion's foot crept away from where it is held), instead of a
+/// slide. Over the CMU 21 set and a tenth of Bandai the hips sink on 7% and 16% of frames, by
+/// 0.5 and 0.4 cm on average there.
+pub const PLANT_DROP_CM: f64 = 3.0;
 
 /// Frames over which a lifted foot returns from where it was planted to the motion's own.
 pub const CONTACT_BLEND_FRAMES: usize = 10;
@@ -188,7 +196,7 @@ impl FootShift {
                 let kept = wanted.norm();
                 let follow = (across - kept).clamp(-2.0 * PLANT_PITCH_CM, 2.0 * PLANT_PITCH_CM);
                 let extent = (kept + follow).clamp(0.0, length);
-                let yaw = if across > 1.0 && kept > 1.0 {
+                let yaw = if across > 1e-3 && kept > 1e-3 {
                     let turned = angle(wanted) - angle(direction);
                     turned.sin().atan2(turned.cos())
                 } else {
@@ -242,15 +250,31 @@ impl Foot {
         }
     }
 
+    /// How far the leg reaches at frame `t`: 0.999 of its length (a straight knee is where IK
+    /// converges slowest), or as far as the motion's own heel, if that is further.
+    fn reach(&self, t: usize) -> f64 {
+        (0.999 * self.leg).max((self.heel[t] - self.hip[t]).norm())
+    }
+
     /// The horizontal disc (centre, radius) of moves of the heel's place at frame `t` that
-    /// the leg reaches: 0.999 of its length (a straight knee is where IK converges slowest),
-    /// or as far as the motion's own heel, if that is further.
-    fn reach_disc(&self, t: usize, shift: &FootShift) -> (Vector2<f64>, f64) {
-        let reach = (0.999 * self.leg).max((self.heel[t] - self.hip[t]).norm());
+    /// the leg reaches with the hips lowered by `drop`.
+    fn reach_disc(&self, t: usize, shift: &FootShift, drop: f64) -> (Vector2<f64>, f64) {
+        let reach = self.reach(t);
         let heel_at = flat(&self.heel[t]) + shift.heel;
-        let rise = shift.heights(&self.heel[t], &self.toe[t])[0] - self.hip[t].y;
+        let rise = shift.heights(&self.heel[t], &self.toe[t])[0] - (self.hip[t].y - drop);
         let radius = (reach * reach - rise * rise).max(0.0).sqrt();
         (flat(&self.hip[t]) - heel_at, radius)
+    }
+
+    /// How far the hips must be lowered at frame `t` for the leg to reach the heel where
+    /// `shift` puts it.
+    fn drop_needed(&self, t: usize, shift: &FootShift) -> f64 {
+        let [at, _] = shift.apply(&self.heel[t], &self.toe[t]);
+        let height = shift.heights(&self.heel[t], &self.toe[t])[0];
+        let across = (at - flat(&self.hip[t])).norm();
+        let reach = self.reach(t);
+        let below = self.hip[t].y - height;
+        (below - (reach * reach - across * across).max(0.0).sqrt()).max(0.0)
     }
 
     /// The shifts over one run of contact (`run`: frames where heel or toe touches) that hold
@@ -278,10 +302,11 @@ impl Foot {
     }
 
     /// How far to move the held foot on each frame of a run (added to `held`'s moves): a path
-    /// that keeps the heel within the leg's reach, moving at most [`PLANT_CREEP_CM`] a frame,
-    /// from the move that centres the run on the motion's own feet. Found by alternating exact
-    /// projections onto those convex sets (a disc per frame, a bound per step); where both
-    /// cannot hold, reach wins and the foot slides as fast as it must.
+    /// that keeps the heel within the leg's reach with the hips lowered by [`PLANT_DROP_CM`],
+    /// moving at most [`PLANT_CREEP_CM`] a frame, from the move that centres the run on the
+    /// motion's own feet. Found by alternating exact projections onto those convex sets (a disc
+    /// per frame, a bound per step) after greedy sweeps; where both cannot hold, reach wins and
+    /// the foot slides as fast as it must.
     fn anchor_path(&self, run: Range<usize>, held: &[FootShift]) -> Vec<Vector2<f64>> {
         let n = held.len();
         let mean = held.iter().map(|s| s.heel).sum::<Vector2<f64>>() / n as f64;
@@ -289,7 +314,7 @@ impl Foot {
         let discs: Vec<_> = run
             .clone()
             .zip(held)
-            .map(|(t, shift)| self.reach_disc(t, shift))
+            .map(|(t, shift)| self.reach_disc(t, shift, PLANT_DROP_CM))
             .collect();
         let into = |a: &mut Vector2<f64>, (centre, radius): (Vector2<f64>, f64)| -> bool {
             let off = *a - centre;
@@ -300,6 +325,33 @@ impl Foot {
             }
             false
         };
+        // A start that follows the discs greedily, forwards then backwards (each point into
+        // its disc, then no further than the limit from the one before): it carries what one
+        // frame needs across the whole run at once, where the projections below spread it a
+        // frame per round.
+        let limit = |from: Vector2<f64>, to: Vector2<f64>| {
+            let step = to - from;
+            let length = step.norm();
+            if length > PLANT_CREEP_CM {
+                from + step * (PLANT_CREEP_CM / length)
+            } else {
+                to
+            }
+        };
+        for _ in 0..4 {
+            for k in 0..n {
+                into(&mut path[k], discs[k]);
+                if k > 0 {
+                    path[k] = limit(path[k - 1], path[k]);
+                }
+            }
+            for k in (0..n).rev() {
+                into(&mut path[k], discs[k]);
+                if k + 1 < n {
+                    path[k] = limit(path[k + 1], path[k]);
+                }
+            }
+        }
         for _ in 0..2000 {
             let mut moved = false;
             for (k, a) in path.iter_mut().enumerate() {
@@ -353,13 +405,16 @@ fn runs(flags: impl Iterator<Item = bool>) -> Vec<Range<usize>> {
 }
 
 /// How each foot (left, right) is shifted off `positions` per frame so that contact points stay
-/// still: per run of contact, each point touching on frames t and t + 1 held on t + 1 where it was on
-/// t ([`Foot::held_shifts`]), the whole moved where the leg reaches it ([`Foot::anchor_path`]);
-/// between runs the shift fades out after a run and in before the next over
-/// [`CONTACT_BLEND_FRAMES`] (across the whole gap if it is shorter than two blends).
-fn foot_shifts(positions: &[Positions], contacts: &[[bool; 4]]) -> Vec<[FootShift; 2]> {
+/// still, and how far the hips sink: per run of contact, each point touching on frames t and
+/// t + 1 held on t + 1 where it was on t ([`Foot::held_shifts`]), the whole moved where the leg
+/// reaches it ([`Foot::anchor_path`]); between runs the shift fades out after a run and in
+/// before the next over [`CONTACT_BLEND_FRAMES`] (across the whole gap if it is shorter than
+/// two blends). The hips sink by what the further foot needs ([`Foot::drop_needed`]),
+/// spread over [`CONTACT_BLEND_FRAMES`] each way.
+fn foot_shifts(positions: &[Positions], contacts: &[[bool; 4]]) -> Plan {
     let n = positions.len();
     let mut out = vec![[FootShift::default(); 2]; n];
+    let mut needed = vec![0.0_f64; n];
     for side in 0..2 {
         let foot = Foot::new(positions, contacts, side);
         let runs = runs(foot.touches.iter().map(|c| c[0] || c[1]));
@@ -407,8 +462,32 @@ fn foot_shifts(positions: &[Positions], contacts: &[[bool; 4]]) -> Vec<[FootShif
                 out[t][side] = after.part(fade_out).plus(&before.part(fade_in));
             }
         }
+        for (t, shifts) in out.iter().enumerate() {
+            needed[t] = needed[t].max(foot.drop_needed(t, &shifts[side]));
+        }
     }
-    out
+    // Each frame's drop reaches out over CONTACT_BLEND_FRAMES each way, falling linearly, so
+    // the hips sink and rise smoothly around it.
+    let reach = CONTACT_BLEND_FRAMES as isize;
+    let drops = (0..n as isize)
+        .map(|t| {
+            let window = (t - reach).max(0)..(t + reach + 1).min(n as isize);
+            window
+                .map(|u| {
+                    let fall = 1.0 - (t - u).abs() as f64 / (reach + 1) as f64;
+                    needed[u as usize] * fall
+                })
+                .fold(0.0, f64::max)
+                .min(PLANT_DROP_CM)
+        })
+        .collect();
+    Plan { shifts: out, drops }
+}
+
+/// How the feet are planted: each foot's shift and how far the hips are lowered, per frame.
+struct Plan {
+    shifts: Vec<[FootShift; 2]>,
+    drops: Vec<f64>,
 }
 
 /// The leg IK targets of one frame (`free`: the motion's heel and toe positions, left then
@@ -417,15 +496,18 @@ fn foot_shifts(positions: &[Positions], contacts: &[[bool; 4]]) -> Vec<[FootShif
 fn frame_targets(
     free: &[Vector3<f64>; 4],
     shifts: &[FootShift; 2],
+    drop: f64,
     list: &mut Vec<Target>,
 ) -> bool {
     list.clear();
-    let mut moves = false;
+    let mut moves = drop > 0.0;
     for (foot, shift) in shifts.iter().enumerate() {
         let (heel, toe) = (free[2 * foot], free[2 * foot + 1]);
+        // Where the hips are lowered, both feet stay where the motion (and the shift) puts
+        // them: the knees bend.
         let heights = shift.heights(&heel, &toe);
         let lift = (-heights[0].min(heights[1])).max(0.0);
-        if *shift == FootShift::default() && lift == 0.0 {
+        if *shift == FootShift::default() && lift == 0.0 && drop == 0.0 {
             continue;
         }
         moves = true;
@@ -441,10 +523,10 @@ fn frame_targets(
 }
 
 /// Leg IK on a motion of `body`'s skeleton: each heel and toe `contacts` has touching the floor
-/// on two frames in a row stays where it was, unless the leg cannot reach it there (it then
-/// moves at [`PLANT_CREEP_CM`] a frame, or as fast as reach demands), the foot otherwise
-/// follows the motion, and none goes under the floor. Only the legs move (UpLeg,
-/// Leg, Foot); frames that need nothing are left as they are.
+/// on two frames in a row stays where it was (where the leg cannot reach it there the hips
+/// sink, at most [`PLANT_DROP_CM`], and past that it moves at [`PLANT_CREEP_CM`] a frame), the
+/// foot otherwise follows the motion, and none goes under the floor. Only the legs bend
+/// (UpLeg, Leg, Foot) and the root only sinks; frames that need nothing are left as they are.
 pub fn plant_feet(
     body: Body,
     ratios: &Ratios,
@@ -455,7 +537,7 @@ pub fn plant_feet(
     let skeleton = motion.skeleton().clone();
     let frames = motion.frame_count();
     let copied = body_positions(&motion);
-    let shifts = foot_shifts(&copied, contacts);
+    let plan = foot_shifts(&copied, contacts);
 
     let movable: Vec<usize> = [
         joint::LEFT_UP_LEG,
@@ -472,10 +554,12 @@ pub fn plant_feet(
     let mut list = Vec::with_capacity(8);
     for f in 0..frames {
         let free = CONTACT_JOINTS.map(|j| copied[f][j]);
-        if !frame_targets(&free, &shifts[f], &mut list) {
+        let drop = plan.drops[f];
+        if !frame_targets(&free, &plan.shifts[f], drop, &mut list) {
             continue;
         }
         let mut t = motion.translations(f).to_vec();
+        t[0].y -= drop;
         let mut r = motion.rotations(f).to_vec();
         let mut report = solver.solve(&mut t, &mut r, &list);
         // A leg that cannot reach can leave a point under the floor: hold that point's height
@@ -498,6 +582,7 @@ pub fn plant_feet(
             report = solver.solve(&mut t, &mut r, &list);
         }
         motion.rotations_mut(f).copy_from_slice(&r);
+        motion.translations_mut(f)[0].y = t[0].y;
         leg_reports.push((f, report));
     }
     let positions = body_positions(&motion);
@@ -567,7 +652,7 @@ mod tests {
         }
         // The toe keeps its height; the heel rises less than the motion's, so that heel and
         // toe stay a foot apart.
-        assert_eq!(heights[1], 0.0);
+        assert!(heights[1].abs() < 1e-12, "{heights:?}");
         assert!(heights[0] > 8.0 && heights[0] < raised_y, "{heights:?}");
         let apart = (point(at[1], heights[1]) - point(at[0], heights[0])).norm();
         assert!((apart - length).abs() < 1e-9, "{apart} vs {length}");

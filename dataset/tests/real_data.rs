@@ -1,10 +1,8 @@
 //! Normalization, augmentation and datasets on real clips.
 //!
-//! Contact feet are held under 0.5 cm a frame wherever the leg can reach the held place; where
-//! it cannot (a stance leg straight with the hip where the motion has it), a foot moves as fast
-//! as reach demands, which some clips need on some bodies (a few steps in ten thousand over the
-//! Bandai set, see ARCHITECTURE.md). `cargo run --release -p mocap-dataset --example
-//! baseline_report` prints where they stand.
+//! Contact feet are held under 0.5 cm a frame on every training body (`prepare`'s summary
+//! gives the figures over whole sets, see ARCHITECTURE.md); `cargo run --release -p
+//! mocap-dataset --example baseline_report` prints them for a few clips.
 
 #[path = "../../tests/src/mocap_data.rs"]
 mod mocap_data;
@@ -102,7 +100,9 @@ fn augmented_bodies_keep_their_bones_and_identity_keeps_the_upper_body() {
         "cmu21/content/walk.bvh",
         &bodies,
     );
-    // Ratios of one copy the motion; only the legs may move, to plant the feet.
+    // Ratios of one copy the motion: only the legs may bend, to plant the feet, and the hips
+    // may sink (at most PLANT_DROP_CM) where a straight stance leg could not reach a held foot;
+    // everything above the legs is the normalized pose, shifted down by that sink.
     let same = augment(
         &normalized.motion,
         &contacts,
@@ -118,16 +118,25 @@ fn augmented_bodies_keep_their_bones_and_identity_keeps_the_upper_body() {
         joint::RIGHT_FOOT,
         joint::RIGHT_TOE,
     ];
+    let mut sunk = 0;
     for (a, b) in same.positions.iter().zip(&normalized.positions) {
+        let drop = b[0].y - a[0].y;
+        assert!((-1e-9..=mocap_dataset::PLANT_DROP_CM + 1e-9).contains(&drop));
+        sunk += usize::from(drop > 1e-9);
+        let down = mocap_skeleton::nalgebra::Vector3::new(0.0, drop, 0.0);
         for j in (0..JOINT_COUNT).filter(|j| !legs.contains(j)) {
-            assert!((a[j] - b[j]).norm() < 1e-9, "joint {j} moved");
+            assert!((a[j] + down - b[j]).norm() < 1e-9, "joint {j} moved");
         }
     }
+    eprintln!(
+        "identity body: hips lowered on {sunk} of {} frames",
+        same.positions.len()
+    );
 }
 
-/// Augments `motion` onto each body and checks its feet: no point under the floor by 0.1 cm or
-/// more; each heel and toe in contact on two frames in a row moves less than 0.5 cm
-/// horizontally between them, and less than 3 cm vertically (a held foot keeps the motion's
+/// Augments `motion` onto each body and checks its feet: the hips lowered by at most
+/// `PLANT_DROP_CM` from the copy's, never raised; no point under the floor by 0.1 cm or more;
+/// each heel and toe in contact on two frames in a row moves less than 0.5 cm horizontally between them, and less than 3 cm vertically (a held foot keeps the motion's
 /// heights, which Holden's rule lets change by 1.26 cm a frame, times the leg ratio, up to 1.8).
 fn assert_feet_planted(motion: &Motion, contacts: &[[bool; 4]], clip: &str, bodies: &[Ratios]) {
     let reference = Body::reference();
@@ -135,6 +144,15 @@ fn assert_feet_planted(motion: &Motion, contacts: &[[bool; 4]], clip: &str, bodi
     for ratios in bodies {
         let result = augment(motion, contacts, &reference, ratios, leg_ik());
         let p = &result.positions;
+        let (_, copy) = mocap_dataset::copy_to_body(motion, &reference, ratios);
+        for (t, copied) in body_positions(&copy).iter().enumerate() {
+            // The hips go no higher than the copy's, and no more than PLANT_DROP_CM lower.
+            let drop = copied[0].y - p[t][0].y;
+            assert!(
+                (-1e-9..=mocap_dataset::PLANT_DROP_CM + 1e-9).contains(&drop),
+                "{clip} {ratios:?}: frame {t}: hips lowered by {drop} cm"
+            );
+        }
         for t in 0..p.len() {
             for (k, &j) in mocap_skeleton::CONTACT_JOINTS.iter().enumerate() {
                 assert!(
@@ -172,6 +190,8 @@ fn contact_feet_stay_planted_on_every_training_body() {
         "cmu31/pfnn_holden/LocomotionFlat04_000.bvh",
         "cmu21/content/dance.bvh",
         "cmu21/style/OLD-1.bvh",
+        "cmu31/pfnn_holden/LocomotionFlat09_000.bvh",
+        "fixtures/bandai22_walk_happy_002.bvh",
     ] {
         let positions = clip_positions(&data.join(clip), usize::MAX);
         let normalized =
