@@ -303,83 +303,92 @@ impl Foot {
 
     /// How far to move the held foot on each frame of a run (added to `held`'s moves): a path
     /// that keeps the heel within the leg's reach with the hips lowered by [`PLANT_DROP_CM`],
-    /// moving at most [`PLANT_CREEP_CM`] a frame, from the move that centres the run on the
-    /// motion's own feet. Found by alternating exact projections onto those convex sets (a disc
-    /// per frame, a bound per step) after greedy sweeps; where both cannot hold, reach wins and
-    /// the foot slides as fast as it must.
+    /// moving at most [`PLANT_CREEP_CM`] a frame ([`path_through_discs`]), from the move that
+    /// centres the run on the motion's own feet.
     fn anchor_path(&self, run: Range<usize>, held: &[FootShift]) -> Vec<Vector2<f64>> {
-        let n = held.len();
-        let mean = held.iter().map(|s| s.heel).sum::<Vector2<f64>>() / n as f64;
-        let mut path = vec![-mean; n];
+        let mean = held.iter().map(|s| s.heel).sum::<Vector2<f64>>() / held.len() as f64;
         let discs: Vec<_> = run
-            .clone()
             .zip(held)
             .map(|(t, shift)| self.reach_disc(t, shift, PLANT_DROP_CM))
             .collect();
-        let into = |a: &mut Vector2<f64>, (centre, radius): (Vector2<f64>, f64)| -> bool {
-            let off = *a - centre;
-            let distance = off.norm();
-            if distance > radius + 1e-9 {
-                *a = centre + off * (radius / distance);
-                return true;
-            }
-            false
-        };
-        // A start that follows the discs greedily, forwards then backwards (each point into
-        // its disc, then no further than the limit from the one before): it carries what one
-        // frame needs across the whole run at once, where the projections below spread it a
-        // frame per round.
-        let limit = |from: Vector2<f64>, to: Vector2<f64>| {
-            let step = to - from;
-            let length = step.norm();
-            if length > PLANT_CREEP_CM {
-                from + step * (PLANT_CREEP_CM / length)
-            } else {
-                to
-            }
-        };
-        for _ in 0..4 {
-            for k in 0..n {
-                into(&mut path[k], discs[k]);
-                if k > 0 {
-                    path[k] = limit(path[k - 1], path[k]);
-                }
-            }
-            for k in (0..n).rev() {
-                into(&mut path[k], discs[k]);
-                if k + 1 < n {
-                    path[k] = limit(path[k + 1], path[k]);
-                }
-            }
-        }
-        for _ in 0..2000 {
-            let mut moved = false;
-            for (k, a) in path.iter_mut().enumerate() {
-                moved |= into(a, discs[k]);
-            }
-            // Each step over the limit shrinks from both ends: the exact projection onto
-            // that pair's constraint, taken for the even pairs, then the odd.
-            for parity in [1, 2] {
-                for k in (parity..n).step_by(2) {
-                    let step = path[k] - path[k - 1];
-                    let length = step.norm();
-                    if length > PLANT_CREEP_CM + 1e-9 {
-                        let half = step * (0.5 * (length - PLANT_CREEP_CM) / length);
-                        path[k - 1] += half;
-                        path[k] -= half;
-                        moved = true;
-                    }
-                }
-            }
-            if !moved {
-                break;
-            }
-        }
-        for (k, a) in path.iter_mut().enumerate() {
-            into(a, discs[k]);
-        }
-        path
+        path_through_discs(&discs, -mean, PLANT_CREEP_CM)
     }
+}
+
+/// A path of points, one in each disc (centre, radius), no step longer than `limit`, starting
+/// from all points at `start`. Found by alternating exact projections onto those convex sets
+/// (a disc per point, a bound per step), after greedy sweeps; where both cannot hold, the
+/// discs win and some steps are longer.
+fn path_through_discs(
+    discs: &[(Vector2<f64>, f64)],
+    start: Vector2<f64>,
+    limit: f64,
+) -> Vec<Vector2<f64>> {
+    let n = discs.len();
+    let mut path = vec![start; n];
+    let into = |a: &mut Vector2<f64>, (centre, radius): (Vector2<f64>, f64)| -> bool {
+        let off = *a - centre;
+        let distance = off.norm();
+        if distance > radius + 1e-9 {
+            *a = centre + off * (radius / distance);
+            return true;
+        }
+        false
+    };
+    // A start that follows the discs greedily, forwards then backwards (each point into its
+    // disc, then no further than the limit from the one before): it carries what one point
+    // needs along the whole path at once, where the projections below spread it a point per
+    // round (a 335-frame run needed 50,000 rounds without).
+    let towards = |from: Vector2<f64>, to: Vector2<f64>| {
+        let step = to - from;
+        let length = step.norm();
+        if length > limit {
+            from + step * (limit / length)
+        } else {
+            to
+        }
+    };
+    for _ in 0..4 {
+        for k in 0..n {
+            into(&mut path[k], discs[k]);
+            if k > 0 {
+                path[k] = towards(path[k - 1], path[k]);
+            }
+        }
+        for k in (0..n).rev() {
+            into(&mut path[k], discs[k]);
+            if k + 1 < n {
+                path[k] = towards(path[k + 1], path[k]);
+            }
+        }
+    }
+    for _ in 0..2000 {
+        let mut moved = false;
+        for (a, disc) in path.iter_mut().zip(discs) {
+            moved |= into(a, *disc);
+        }
+        // Each step over the limit shrinks from both ends: the exact projection onto that
+        // pair's constraint, taken for the even pairs, then the odd.
+        for parity in [1, 2] {
+            for k in (parity..n).step_by(2) {
+                let step = path[k] - path[k - 1];
+                let length = step.norm();
+                if length > limit + 1e-9 {
+                    let half = step * (0.5 * (length - limit) / length);
+                    path[k - 1] += half;
+                    path[k] -= half;
+                    moved = true;
+                }
+            }
+        }
+        if !moved {
+            break;
+        }
+    }
+    for (a, disc) in path.iter_mut().zip(discs) {
+        into(a, *disc);
+    }
+    path
 }
 
 /// Start and end (exclusive) of each run of `true`.
@@ -656,6 +665,88 @@ mod tests {
         assert!(heights[0] > 8.0 && heights[0] < raised_y, "{heights:?}");
         let apart = (point(at[1], heights[1]) - point(at[0], heights[0])).norm();
         assert!((apart - length).abs() < 1e-9, "{apart} vs {length}");
+    }
+
+    /// A foot (heel, toe) of the given 3D length: heel `heel_up` above the toe's height
+    /// `toe_y`, pointing along `direction` (radians) from a heel at `at`.
+    fn foot(
+        at: Vector2<f64>,
+        direction: f64,
+        length: f64,
+        toe_y: f64,
+        heel_up: f64,
+    ) -> [Vector3<f64>; 2] {
+        let across = (length * length - heel_up * heel_up).sqrt();
+        let toe = at + turn(Vector2::new(across, 0.0), direction);
+        [point(at, toe_y + heel_up), point(toe, toe_y)]
+    }
+
+    proptest::proptest! {
+        /// Whatever the motion's foot does from one frame to the next (creeps, turns, rolls),
+        /// holding puts a single held point exactly where it was, two held points within
+        /// PLANT_PITCH_CM of where they were, and keeps heel and toe a foot apart.
+        #[test]
+        fn holding_keeps_held_points_and_the_foot_length(
+            x in -50.0..50.0f64, z in -50.0..50.0f64, direction in -3.1..3.1f64,
+            length in 10.0..25.0f64, toe_y in 0.0..3.0f64, heel_up in 0.0..9.0f64,
+            moved_x in -1.5..1.5f64, moved_z in -1.5..1.5f64, turned in -0.1..0.1f64,
+            rolled in -1.0..1.0f64,
+            shift_x in -5.0..5.0f64, shift_z in -5.0..5.0f64, yaw in -0.3..0.3f64,
+            longer in -1.0..1.0f64,
+        ) {
+            let [heel, toe] = foot(Vector2::new(x, z), direction, length, toe_y, heel_up);
+            let shift = FootShift { heel: Vector2::new(shift_x, shift_z), yaw, longer };
+            let was = shift.apply(&heel, &toe);
+            let [heel, toe] = foot(
+                Vector2::new(x + moved_x, z + moved_z),
+                direction + turned,
+                length,
+                toe_y,
+                (heel_up + rolled).max(0.0),
+            );
+            for held in [[true, false], [false, true], [true, true]] {
+                let next = shift.holding(&heel, &toe, held, was);
+                let at = next.apply(&heel, &toe);
+                let heights = next.heights(&heel, &toe);
+                for k in (0..2).filter(|&k| held[k]) {
+                    let moved = (at[k] - was[k]).norm();
+                    let allowed = if held == [true, true] { PLANT_PITCH_CM } else { 0.0 };
+                    proptest::prop_assert!(moved <= allowed + 1e-9, "{held:?} point {k} moved {moved}");
+                }
+                let apart = (point(at[1], heights[1]) - point(at[0], heights[0])).norm();
+                proptest::prop_assert!((apart - length).abs() < 1e-6, "{held:?}: {apart} vs {length}");
+            }
+        }
+    }
+
+    proptest::proptest! {
+        /// Around any path of bounded steps, discs that hold it (of random sizes and offsets,
+        /// some barely): the path found goes through every disc with no step over the limit,
+        /// from a start far outside.
+        #[test]
+        fn a_path_is_found_through_discs_a_path_fits(
+            steps in proptest::collection::vec((-3.2..3.2f64, 0.0..0.25f64), 2..300),
+            sizes in proptest::collection::vec((0.0..1.0f64, 0.0..1.0f64, -3.2..3.2f64), 300),
+            start_x in -30.0..30.0f64, start_z in -30.0..30.0f64,
+        ) {
+            let mut at = Vector2::zeros();
+            let mut discs = Vec::new();
+            for (k, (heading, length)) in steps.iter().enumerate() {
+                at += turn(Vector2::new(*length, 0.0), *heading);
+                let (radius, inside, side) = sizes[k];
+                let radius = 0.05 + 20.0 * radius * radius;
+                let centre = at + turn(Vector2::new(radius * inside, 0.0), side);
+                discs.push((centre, radius));
+            }
+            let path = path_through_discs(&discs, Vector2::new(start_x, start_z), 0.3);
+            for (k, (point, (centre, radius))) in path.iter().zip(&discs).enumerate() {
+                proptest::prop_assert!((point - centre).norm() <= radius + 1e-6, "point {k} outside");
+                if k > 0 {
+                    let step = (point - path[k - 1]).norm();
+                    proptest::prop_assert!(step <= 0.3 + 1e-6, "step {k}: {step}");
+                }
+            }
+        }
     }
 
     #[test]
