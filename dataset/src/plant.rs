@@ -420,7 +420,7 @@ fn runs(flags: impl Iterator<Item = bool>) -> Vec<Range<usize>> {
 /// before the next over [`CONTACT_BLEND_FRAMES`] (across the whole gap if it is shorter than
 /// two blends). The hips sink by what the further foot needs ([`Foot::drop_needed`]),
 /// spread over [`CONTACT_BLEND_FRAMES`] each way.
-fn foot_shifts(positions: &[Positions], contacts: &[[bool; 4]]) -> Plan {
+fn plan_feet(positions: &[Positions], contacts: &[[bool; 4]]) -> Plan {
     let n = positions.len();
     let mut out = vec![[FootShift::default(); 2]; n];
     let mut needed = vec![0.0_f64; n];
@@ -500,8 +500,10 @@ struct Plan {
 }
 
 /// The leg IK targets of one frame (`free`: the motion's heel and toe positions, left then
-/// right): a shifted foot's heel and toe where the shift puts them, at the motion's heights;
-/// a foot under the floor lifted onto it as a whole. Returns whether anything must move.
+/// right; `drop`: how far the hips are lowered): a shifted foot's heel and toe where the shift
+/// puts them, at the motion's heights (pitched if the shift pitches it); where the hips are
+/// lowered, both feet; a foot under the floor lifted onto it as a whole. Returns whether
+/// anything must move.
 fn frame_targets(
     free: &[Vector3<f64>; 4],
     shifts: &[FootShift; 2],
@@ -546,7 +548,7 @@ pub fn plant_feet(
     let skeleton = motion.skeleton().clone();
     let frames = motion.frame_count();
     let copied = body_positions(&motion);
-    let plan = foot_shifts(&copied, contacts);
+    let plan = plan_feet(&copied, contacts);
 
     let movable: Vec<usize> = [
         joint::LEFT_UP_LEG,
