@@ -240,7 +240,7 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
         "rows": summary.rows,
         "validation_rows": summary.validation_rows,
         "normalization_ik": {"solves": normalization.solves, "converged": normalization.converged_share(), "mean_residual_cm": normalization.mean_residual(), "worst_cm": normalization.worst},
-        "feet": {"contact_steps": feet.steps, "steps_over_0.5_cm": feet.steps_over_half_cm, "worst_step_cm": feet.worst_step, "deepest_under_floor_cm": feet.deepest},
+        "feet": {"contact_steps": feet.steps, "steps_over_0.5_cm": feet.steps_over_half_cm, "worst_step_cm": feet.worst_step, "deepest_under_floor_cm": feet.deepest, "frames": feet.frames, "frames_hips_lowered": feet.sunk_frames, "mean_hip_sink_cm": feet.mean_sink(), "deepest_hip_sink_cm": feet.deepest_sink},
         "leg_ik": {"solves": legs.solves, "converged": legs.converged_share(), "mean_residual_cm": legs.mean_residual(), "worst_cm": legs.worst},
         "seconds": seconds,
     });
@@ -259,8 +259,14 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
         out.push_str(&ik_line("normalization IK", &normalization));
         out.push_str(&ik_line("leg IK", &legs));
         out.push_str(&format!(
-            "  planted feet: {} of {} contact steps moved more than 0.5 cm horizontally (worst {:.2} cm); deepest under the floor {:.4} cm\n",
-            feet.steps_over_half_cm, feet.steps, feet.worst_step, feet.deepest
+            "  planted feet: {} of {} contact steps moved more than 0.5 cm horizontally (worst {:.2} cm); deepest under the floor {:.4} cm; hips lowered to reach on {:.1}% of frames, by {:.2} cm on average there, {:.2} cm at most\n",
+            feet.steps_over_half_cm,
+            feet.steps,
+            feet.worst_step,
+            feet.deepest,
+            100.0 * feet.sunk_frames as f64 / feet.frames.max(1) as f64,
+            feet.mean_sink(),
+            feet.deepest_sink
         ));
         out.push_str(&skipped_text(&skipped, config.window, true));
         out

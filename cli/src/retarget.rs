@@ -159,7 +159,11 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
     write_output(&args.out, bvh.to_text().as_bytes(), args.force)?;
     let seconds = start.elapsed().as_secs_f64();
 
-    let feet = FootSummary::measure(&positions, &baseline.contacts);
+    let mut feet = FootSummary::measure(&positions, &baseline.contacts);
+    // The baseline's output is the planted motion itself; a network's is fitted anew.
+    if trained.is_none() {
+        feet.add_sinks(&baseline.retargeted.hip_sinks);
+    }
     let (_, copy) = copy_to_body(&baseline.normalized.motion, &Body::reference(), &ratios);
     let copied = FootSummary::measure(&body_positions(&copy), &baseline.contacts);
     let body = &baseline.retargeted.body;
@@ -179,6 +183,8 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
         "plain_copy_contact_steps_over_0.5_cm": copied.steps_over_half_cm,
         "plain_copy_worst_contact_step_cm": copied.worst_step,
         "deepest_under_floor_cm": feet.deepest,
+        "frames_hips_lowered": trained.is_none().then_some(feet.sunk_frames),
+        "deepest_hip_sink_cm": trained.is_none().then_some(feet.deepest_sink),
         "optimizer": optimizer,
         "seconds": seconds,
     });
@@ -187,7 +193,7 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
     } else {
         format!(
             "{}: {} frames at {fps} fps, body ratios (right arm, left arm, right leg, left leg, spine) {:?}, hips {:.1} cm high, in {seconds:.2} s\n  method: {method}\n  \
-             planted feet: {} of {} contact steps over 0.5 cm (worst {:.2} cm; a plain scaled copy: {}, worst {:.2} cm), deepest under the floor {:.4} cm\n",
+             planted feet: {} of {} contact steps over 0.5 cm (worst {:.2} cm; a plain scaled copy: {}, worst {:.2} cm), deepest under the floor {:.4} cm{}\n",
             args.out.display(),
             bvh.frame_count(),
             ratios,
@@ -197,7 +203,15 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
             feet.worst_step,
             copied.steps_over_half_cm,
             copied.worst_step,
-            feet.deepest
+            feet.deepest,
+            if trained.is_none() {
+                format!(
+                    "; hips lowered to reach on {} of {} frames at 60 fps, {:.2} cm at most",
+                    feet.sunk_frames, feet.frames, feet.deepest_sink
+                )
+            } else {
+                String::new()
+            }
         )
     };
     print_result(&text)?;

@@ -24,6 +24,9 @@ pub struct Augmented {
     pub positions: Vec<Positions>,
     /// The leg IK report of each frame that needed it (frame, report).
     pub leg_reports: Vec<(usize, IkReport)>,
+    /// How far the hips were lowered on each frame (cm, 0 where they were not) so that a
+    /// straight stance leg could reach its planted foot.
+    pub hip_sinks: Vec<f64>,
 }
 
 /// The normalized motion copied onto the reference body scaled by `ratios`, before any IK:

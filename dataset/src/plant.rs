@@ -48,8 +48,8 @@ const PLANT_YAW_SLACK: f64 = 0.2;
 
 /// How far (cm) the hips may be lowered where a planted foot is out of its leg's reach (the
 /// stance leg straight and the motion's foot crept away from where it is held), instead of a
-/// slide. Over the CMU 21 set and a tenth of Bandai the hips sink on 7% and 16% of frames, by
-/// 0.5 and 0.4 cm on average there.
+/// slide. Over the prepared CMU 21 and Bandai sets (27 bodies) the hips sink on 5.9% and 21%
+/// of frames, by 0.37 and 0.50 cm on average there.
 pub const PLANT_DROP_CM: f64 = 3.0;
 
 /// Frames over which a lifted foot returns from where it was planted to the motion's own.
@@ -603,6 +603,7 @@ pub fn plant_feet(
         motion,
         positions,
         leg_reports,
+        hip_sinks: plan.drops,
     }
 }
 

@@ -121,6 +121,14 @@ pub struct FootSummary {
     pub worst_step: f64,
     /// The deepest any heel or toe went under the floor (cm, 0 if none).
     pub deepest: f64,
+    /// Frames whose hips' sink was counted ([`FootSummary::add_sinks`]).
+    pub frames: usize,
+    /// Of which the hips were lowered.
+    pub sunk_frames: usize,
+    /// The sinks added up (cm).
+    pub sink_sum: f64,
+    /// The largest sink (cm).
+    pub deepest_sink: f64,
 }
 
 impl FootSummary {
@@ -142,12 +150,31 @@ impl FootSummary {
         out
     }
 
+    /// Counts how far the hips were lowered, frame by frame ([`crate::Augmented::hip_sinks`]).
+    pub fn add_sinks(&mut self, sinks: &[f64]) {
+        self.frames += sinks.len();
+        for &sink in sinks.iter().filter(|&&s| s > 0.0) {
+            self.sunk_frames += 1;
+            self.sink_sum += sink;
+            self.deepest_sink = self.deepest_sink.max(sink);
+        }
+    }
+
+    /// The mean sink over the frames where the hips were lowered (cm, 0 if none were).
+    pub fn mean_sink(&self) -> f64 {
+        self.sink_sum / self.sunk_frames.max(1) as f64
+    }
+
     /// Both summaries together.
     pub fn merge(&mut self, other: &FootSummary) {
         self.steps += other.steps;
         self.steps_over_half_cm += other.steps_over_half_cm;
         self.worst_step = self.worst_step.max(other.worst_step);
         self.deepest = self.deepest.max(other.deepest);
+        self.frames += other.frames;
+        self.sunk_frames += other.sunk_frames;
+        self.sink_sum += other.sink_sum;
+        self.deepest_sink = self.deepest_sink.max(other.deepest_sink);
     }
 }
 
@@ -208,6 +235,7 @@ pub fn prepare_clip(
             let augmented = augment(&normalized.motion, &contacts, &reference, ratios, leg_ik());
             augmented.leg_reports.iter().for_each(|(_, r)| legs.add(r));
             feet.merge(&FootSummary::measure(&augmented.positions, &contacts));
+            feet.add_sinks(&augmented.hip_sinks);
             features(&augmented.positions)
         })
         .collect::<Vec<_>>();

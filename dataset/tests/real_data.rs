@@ -152,6 +152,8 @@ fn assert_feet_planted(motion: &Motion, contacts: &[[bool; 4]], clip: &str, bodi
                 (-1e-9..=mocap_dataset::PLANT_DROP_CM + 1e-9).contains(&drop),
                 "{clip} {ratios:?}: frame {t}: hips lowered by {drop} cm"
             );
+            // And that is the sink it reports.
+            assert!((drop - result.hip_sinks[t]).abs() < 1e-9);
         }
         for t in 0..p.len() {
             for (k, &j) in mocap_skeleton::CONTACT_JOINTS.iter().enumerate() {
