@@ -216,7 +216,7 @@ impl FootShift {
 }
 
 /// One foot of the motion to plant, frame by frame: its heel and toe, the hip it hangs from
-/// (which leg IK does not move), and when heel and toe touch the floor.
+/// (as the motion has it, before any sink), and when heel and toe touch the floor.
 struct Foot {
     heel: Vec<Vector3<f64>>,
     toe: Vec<Vector3<f64>>,
@@ -229,12 +229,7 @@ struct Foot {
 impl Foot {
     /// Foot `side` (0 left, 1 right) of `positions`, with the flags `contacts` gives it.
     fn new(positions: &[Positions], contacts: &[[bool; 4]], side: usize) -> Foot {
-        let [heel_joint, toe_joint] = [CONTACT_JOINTS[2 * side], CONTACT_JOINTS[2 * side + 1]];
-        let (hip_joint, knee_joint) = if side == 0 {
-            (joint::LEFT_UP_LEG, joint::LEFT_LEG)
-        } else {
-            (joint::RIGHT_UP_LEG, joint::RIGHT_LEG)
-        };
+        let [hip_joint, knee_joint, heel_joint, toe_joint] = joint::LEGS[side];
         let leg = positions.first().map_or(0.0, |p| {
             (p[knee_joint] - p[hip_joint]).norm() + (p[heel_joint] - p[knee_joint]).norm()
         });
@@ -550,16 +545,11 @@ pub fn plant_feet(
     let copied = body_positions(&motion);
     let plan = plan_feet(&copied, contacts);
 
-    let movable: Vec<usize> = [
-        joint::LEFT_UP_LEG,
-        joint::LEFT_LEG,
-        joint::LEFT_FOOT,
-        joint::RIGHT_UP_LEG,
-        joint::RIGHT_LEG,
-        joint::RIGHT_FOOT,
-    ]
-    .map(|j| SKELETON_INDEX[j])
-    .to_vec();
+    // UpLeg, Leg and Foot of each leg: the toe's bone follows its foot.
+    let movable: Vec<usize> = joint::LEGS
+        .iter()
+        .flat_map(|leg| leg[..3].iter().map(|&j| SKELETON_INDEX[j]))
+        .collect();
     let mut solver = IkSolver::new(&skeleton, ik).with_movable_joints(&movable);
     let mut leg_reports = Vec::new();
     let mut list = Vec::with_capacity(8);
