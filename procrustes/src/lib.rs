@@ -9,7 +9,8 @@
 //!    ratio of the weighted spreads about the centroids along the aligned directions.
 //!
 //! [`paper_scale`] runs both; [`umeyama`] is the closed-form weighted similarity for comparison
-//! (it yields the same rotation and scale: a test holds the two together). Points and weights
+//! (it yields the same rotation and scale). Tests hold all three to Horn's independent
+//! quaternion solution on noisy and mirrored points. Points and weights
 //! are plain nalgebra values; units are the caller's.
 //!
 //! ```

@@ -34,6 +34,76 @@ fn rotation_error(a: &Rotation3<f64>, b: &Rotation3<f64>) -> f64 {
     (a.matrix() - b.matrix()).norm()
 }
 
+/// Horn's closed-form solution (Horn 1987, "Closed-form solution of absolute orientation
+/// using unit quaternions", with weights), written here from the paper and sharing no code with
+/// the crate, which goes through an SVD of the cross-covariance instead.
+struct Horn {
+    rotation: Rotation3<f64>,
+    /// `q_mean - R p_mean`: the rigid answer's translation.
+    rigid_translation: Vector3<f64>,
+    /// The least-squares scale for that rotation: `sum w (R dp).dq / sum w |dp|^2`.
+    scale: f64,
+    /// `q_mean - scale R p_mean`.
+    similarity_translation: Vector3<f64>,
+    /// The gap between N's two largest eigenvalues over the largest's magnitude: small when
+    /// the best rotation is nearly not unique.
+    gap: f64,
+}
+
+fn horn(p: &[Vector3<f64>], q: &[Vector3<f64>], w: &[f64]) -> Horn {
+    let total: f64 = w.iter().sum();
+    let mean = |v: &[Vector3<f64>]| {
+        v.iter()
+            .zip(w)
+            .fold(Vector3::zeros(), |acc, (x, wi)| acc + *x * *wi)
+            / total
+    };
+    let (pm, qm) = (mean(p), mean(q));
+    // s[a][b] = sum w dp_a dq_b, by plain loops.
+    let mut s = [[0.0; 3]; 3];
+    let mut spread = 0.0;
+    for ((x, y), wi) in p.iter().zip(q).zip(w) {
+        let (dp, dq) = (x - pm, y - qm);
+        for a in 0..3 {
+            for b in 0..3 {
+                s[a][b] += wi * dp[a] * dq[b];
+            }
+        }
+        spread += wi * dp.norm_squared();
+    }
+    let [[xx, xy, xz], [yx, yy, yz], [zx, zy, zz]] = s;
+    #[rustfmt::skip]
+    let n = nalgebra::Matrix4::new(
+        xx + yy + zz, yz - zy, zx - xz, xy - yx,
+        yz - zy, xx - yy - zz, xy + yx, zx + xz,
+        zx - xz, xy + yx, -xx + yy - zz, yz + zy,
+        xy - yx, zx + xz, yz + zy, -xx - yy + zz,
+    );
+    let eigen = n.symmetric_eigen();
+    let mut order: Vec<usize> = (0..4).collect();
+    order.sort_by(|&a, &b| eigen.eigenvalues[b].total_cmp(&eigen.eigenvalues[a]));
+    let top = eigen.eigenvectors.column(order[0]);
+    let quaternion = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        top[0], top[1], top[2], top[3],
+    ));
+    let rotation = quaternion.to_rotation_matrix();
+    let (largest, second) = (eigen.eigenvalues[order[0]], eigen.eigenvalues[order[1]]);
+    let aligned: f64 = p
+        .iter()
+        .zip(q)
+        .zip(w)
+        .map(|((x, y), wi)| wi * (rotation * (x - pm)).dot(&(y - qm)))
+        .sum();
+    let scale = aligned / spread;
+    Horn {
+        rotation,
+        rigid_translation: qm - rotation * pm,
+        scale,
+        similarity_translation: qm - scale * (rotation * pm),
+        gap: (largest - second) / largest.abs().max(1e-300),
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
 
@@ -52,8 +122,37 @@ proptest! {
         prop_assert!(rotation_error(&u.rotation, &r) < 1e-9);
         prop_assert!((u.scale - alpha).abs() < 1e-9 * alpha);
         prop_assert!((u.translation - t).norm() < 1e-7);
-        // The paper's two steps and Umeyama's closed form agree.
-        prop_assert!((u.scale - found.alpha).abs() < 1e-12 * alpha);
+    }
+
+    #[test]
+    fn every_answer_is_horns_quaternion_solution_on_noisy_points(
+        (p, w) in cloud(), r in rotation(), t in point(), alpha in 0.2..5.0f64,
+        noise in prop::collection::vec(prop::array::uniform3(-1.0..1.0f64), 30),
+        amplitude in 0.0..20.0f64, mirrored in any::<bool>(),
+    ) {
+        // Targets no similarity reaches exactly: noise up to 20 units, or a mirror image.
+        let q: Vec<_> = p.iter().zip(&noise).map(|(x, n)| {
+            let y = alpha * (r * x) + t + amplitude * Vector3::from(*n);
+            if mirrored { Vector3::new(-y.x, y.y, y.z) } else { y }
+        }).collect();
+        let horn = horn(&p, &q, &w);
+        // Where the best rotation is nearly not unique, no solver's answer is well defined.
+        prop_assume!(horn.gap > 1e-3);
+        let found = rigid(&p, &q, &w).unwrap();
+        prop_assert!(rotation_error(&found.rotation, &horn.rotation) < 1e-7,
+            "rotation differs by {}", rotation_error(&found.rotation, &horn.rotation));
+        prop_assert!((found.translation - horn.rigid_translation).norm() < 1e-6);
+        let scaled = paper_scale(&p, &q, &w).unwrap();
+        prop_assert!((scaled.alpha - horn.scale).abs() < 1e-9 * horn.scale.abs().max(1.0),
+            "paper's scale {} against {}", scaled.alpha, horn.scale);
+        for x in &p {
+            let want = horn.scale * (horn.rotation * x) + horn.similarity_translation;
+            prop_assert!((scaled.apply(x) - want).norm() < 1e-6);
+        }
+        let similarity = umeyama(&p, &q, &w).unwrap();
+        prop_assert!(rotation_error(&similarity.rotation, &horn.rotation) < 1e-7);
+        prop_assert!((similarity.scale - horn.scale).abs() < 1e-9 * horn.scale.abs().max(1.0));
+        prop_assert!((similarity.translation - horn.similarity_translation).norm() < 1e-6);
     }
 
     #[test]
