@@ -12,17 +12,16 @@ use std::process::Command;
 
 use common::{PositionRow, parse_positions_csv};
 
-fn blender_available() -> bool {
+fn blender_available(test: &str) -> bool {
     let found = Command::new("blender")
         .arg("--version")
         .output()
         .is_ok_and(|o| o.status.success());
     if !found {
-        assert!(
-            !mocap_data::under_ci(),
-            "CI must install Debian's blender (see .ci/run)"
+        mocap_data::skip(
+            test,
+            "needs Blender (apt-get install blender; .ci/run installs it)",
         );
-        eprintln!("skipped: needs Blender (apt-get install blender)");
     }
     found
 }
@@ -62,7 +61,7 @@ fn blender_reads_real_clips_and_our_output_as_we_do() {
     else {
         return;
     };
-    if !blender_available() {
+    if !blender_available("blender_reads_real_clips_and_our_output_as_we_do") {
         return;
     }
     // Bandai's joints all carry 6 channels: Blender, like us, lets them replace the OFFSET.

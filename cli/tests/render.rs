@@ -11,7 +11,7 @@ use std::process::Command;
 
 use common::cli_ok;
 
-fn chromium() -> Option<&'static str> {
+fn chromium(test: &str) -> Option<&'static str> {
     let found = Command::new("chromium")
         .arg("--version")
         .output()
@@ -19,11 +19,10 @@ fn chromium() -> Option<&'static str> {
     if found {
         return Some("chromium");
     }
-    assert!(
-        !mocap_data::under_ci(),
-        "CI must install Debian's chromium (see .ci/run)"
+    mocap_data::skip(
+        test,
+        "the page check needs Debian's chromium (apt-get install chromium; .ci/run installs it)",
     );
-    eprintln!("skipped: needs Debian's chromium for the page check");
     None
 }
 
@@ -103,7 +102,7 @@ fn render_writes_a_gif_and_a_page_that_plays_in_chromium() {
         !page.contains("src=\"http") && !page.contains("<link"),
         "the page loads nothing from outside"
     );
-    let Some(_) = chromium() else {
+    let Some(_) = chromium("render_writes_a_gif_and_a_page_that_plays_in_chromium") else {
         return;
     };
     let url = format!("file://{}", html_path.display());

@@ -19,7 +19,7 @@ fn retarget(args: &[&str]) -> std::process::Output {
 
 #[test]
 fn retargeted_clips_have_the_target_body_and_planted_feet() {
-    let Some(data) = mocap_data::mocap_data("retargeted_clips_have_the_target_body") else {
+    let Some(data) = mocap_data::mocap_data("retargeted_clips_have_the_target_body_and_planted_feet") else {
         return;
     };
     let dir = std::env::temp_dir().join(format!("mocap-cli-retarget-{}", std::process::id()));

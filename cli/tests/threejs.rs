@@ -13,7 +13,7 @@ use std::process::Command;
 
 use common::{PositionRow, parse_positions_csv, worst_difference};
 
-fn three_dir() -> Option<PathBuf> {
+fn three_dir(test: &str) -> Option<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/threejs/node_modules/three");
     let node = Command::new("node")
         .arg("--version")
@@ -22,12 +22,13 @@ fn three_dir() -> Option<PathBuf> {
     if node && dir.join("build/three.module.js").exists() {
         return Some(dir);
     }
-    assert!(
-        !mocap_data::under_ci(),
-        "CI must install node and three.js under {} (see .ci/run)",
-        dir.display()
+    mocap_data::skip(
+        test,
+        &format!(
+            "needs node and three.js under {} (npm install --prefix target/threejs three@0.187.0; .ci/run installs it)",
+            dir.display()
+        ),
     );
-    eprintln!("skipped: needs node and `npm install --prefix target/threejs three@0.187.0`");
     None
 }
 
@@ -53,7 +54,7 @@ fn threejs_reads_our_retargeted_bvh_as_we_do() {
     let Some(data) = mocap_data::mocap_data("threejs_reads_our_retargeted_bvh_as_we_do") else {
         return;
     };
-    let Some(three) = three_dir() else {
+    let Some(three) = three_dir("threejs_reads_our_retargeted_bvh_as_we_do") else {
         return;
     };
     let dir = std::env::temp_dir().join(format!("mocap-cli-threejs-{}", std::process::id()));

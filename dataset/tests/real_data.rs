@@ -43,7 +43,7 @@ const CLIPS: [(&str, f64, f64); 3] = [
 
 #[test]
 fn normalized_clips_have_the_reference_body_near_the_scaled_source() {
-    let Some(data) = mocap_data::mocap_data("normalized_clips_have_the_reference_body") else {
+    let Some(data) = mocap_data::mocap_data("normalized_clips_have_the_reference_body_near_the_scaled_source") else {
         return;
     };
     let reference = Body::reference();
@@ -67,9 +67,19 @@ fn normalized_clips_have_the_reference_body_near_the_scaled_source() {
     }
 }
 
+/// The bones (by child joint) whose direction the baseline's leg IK may change.
+const BENT_BY_LEG_IK: [usize; 6] = [
+    joint::LEFT_LEG,
+    joint::LEFT_FOOT,
+    joint::LEFT_TOE,
+    joint::RIGHT_LEG,
+    joint::RIGHT_FOOT,
+    joint::RIGHT_TOE,
+];
+
 #[test]
 fn augmented_bodies_keep_their_bones_and_identity_keeps_the_upper_body() {
-    let Some(data) = mocap_data::mocap_data("augmented_bodies_keep_their_bones") else {
+    let Some(data) = mocap_data::mocap_data("augmented_bodies_keep_their_bones_and_identity_keeps_the_upper_body") else {
         return;
     };
     let reference = Body::reference();
@@ -83,7 +93,19 @@ fn augmented_bodies_keep_their_bones_and_identity_keeps_the_upper_body() {
     ] {
         let result = augment(&normalized.motion, &contacts, &reference, &ratios, leg_ik());
         assert_body_lengths(&result.positions, &reference.scaled(&ratios), "augmented");
-        assert_eq!(result.positions, body_positions(&result.motion));
+        // The baseline copies local rotations and bends only the legs (thigh, knee, ankle) to
+        // plant the feet: every other bone points where the source's does, on any body.
+        for (t, (a, b)) in result.positions.iter().zip(&normalized.positions).enumerate() {
+            for child in (1..JOINT_COUNT).filter(|j| !BENT_BY_LEG_IK.contains(j)) {
+                let parent = PARENTS[child].unwrap();
+                let (ours, source) = (a[child] - a[parent], b[child] - b[parent]);
+                let turn = ours.cross(&source).norm().atan2(ours.dot(&source));
+                assert!(
+                    turn < 1e-9,
+                    "{ratios:?}: frame {t}: bone {child} turned by {turn} rad"
+                );
+            }
+        }
     }
     // Feet never go under the floor, and contact points move less than 0.5 cm a frame
     // horizontally. (Legs of different lengths, as in the last body above, are not held to
@@ -110,14 +132,7 @@ fn augmented_bodies_keep_their_bones_and_identity_keeps_the_upper_body() {
         &[1.0; 5],
         leg_ik(),
     );
-    let legs = [
-        joint::LEFT_LEG,
-        joint::LEFT_FOOT,
-        joint::LEFT_TOE,
-        joint::RIGHT_LEG,
-        joint::RIGHT_FOOT,
-        joint::RIGHT_TOE,
-    ];
+    let legs = BENT_BY_LEG_IK;
     let mut sunk = 0;
     for (a, b) in same.positions.iter().zip(&normalized.positions) {
         let drop = b[0].y - a[0].y;
@@ -184,7 +199,7 @@ fn assert_feet_planted(motion: &Motion, contacts: &[[bool; 4]], clip: &str, bodi
 
 #[test]
 fn contact_feet_stay_planted_on_every_training_body() {
-    let Some(data) = mocap_data::mocap_data("contact_feet_stay_planted") else {
+    let Some(data) = mocap_data::mocap_data("contact_feet_stay_planted_on_every_training_body") else {
         return;
     };
     let reference = Body::reference();
@@ -249,7 +264,7 @@ fn write_dataset(
 
 #[test]
 fn datasets_are_reproducible_split_by_clip_and_hold_real_features() {
-    let Some(data) = mocap_data::mocap_data("datasets_are_reproducible") else {
+    let Some(data) = mocap_data::mocap_data("datasets_are_reproducible_split_by_clip_and_hold_real_features") else {
         return;
     };
     let clips: Vec<_> = [

@@ -1,15 +1,21 @@
 //! Full-body IK on real clips: the canonical body, sized as the clip's rig, follows every
-//! canonical joint frame by frame (`fit_body`, warm-started from the previous frame).
+//! canonical joint frame by frame (`fit_body`, warm-started from the previous frame). How
+//! near it came is measured here by forward kinematics of the solved motion, not taken from
+//! the solver's own report.
 
 #[path = "../../tests/src/mocap_data.rs"]
 mod mocap_data;
 
 use mocap_ik::{fit_body, fitting_ik};
-use mocap_skeleton::{Body, JOINT_COUNT, MappedClip};
+use mocap_skeleton::{Body, JOINT_COUNT, MappedClip, SKELETON_INDEX};
 
+/// Distances between the solved body's canonical joints (by FK) and their targets.
 struct Outcome {
+    /// Share of frames whose every joint is within the solver's tolerance.
     converged: f64,
+    /// Mean over frames of the frame's root-mean-square distance, cm.
     mean_residual: f64,
+    /// The largest distance of any joint on any frame, cm.
     worst: f64,
 }
 
@@ -18,9 +24,13 @@ fn follow(path: &std::path::Path, frames: usize) -> Outcome {
     let positions = &positions[..frames.min(positions.len())];
     let body = Body::measure_median(positions);
     let skeleton = body.skeleton();
-    let (solved, reports) = fit_body(&body, positions, &[1.0; JOINT_COUNT], fitting_ik());
+    let config = fitting_ik();
+    let (solved, reports) = fit_body(&body, positions, &[1.0; JOINT_COUNT], config);
+    assert_eq!(reports.len(), positions.len());
+    let world = solved.world_positions();
+    assert_eq!(world.len(), positions.len());
     // Bones keep the body's lengths exactly, whatever IK did.
-    for (f, world) in solved.world_positions().iter().enumerate() {
+    for (f, world) in world.iter().enumerate() {
         for j in 1..skeleton.len() {
             let p = skeleton.parents()[j].unwrap();
             let (l, rest) = ((world[j] - world[p]).norm(), skeleton.offsets()[j].norm());
@@ -31,10 +41,29 @@ fn follow(path: &std::path::Path, frames: usize) -> Outcome {
             );
         }
     }
+    let (mut converged, mut residuals, mut worst) = (0, 0.0, 0.0_f64);
+    for ((solved, targets), report) in world.iter().zip(positions).zip(&reports) {
+        let distances: Vec<f64> = (0..JOINT_COUNT)
+            .map(|j| (solved[SKELETON_INDEX[j]] - targets[j]).norm())
+            .collect();
+        let frame_worst = distances.iter().copied().fold(0.0, f64::max);
+        // And the solver reports what it reached.
+        assert!(
+            (report.max_error - frame_worst).abs() <= 1e-9 * frame_worst.max(1.0),
+            "{}: the solver reports {} cm, FK measures {frame_worst} cm",
+            path.display(),
+            report.max_error
+        );
+        // The solver's tolerance, with room for the rounding of FK run again.
+        converged += usize::from(frame_worst <= config.tolerance * (1.0 + 1e-6));
+        residuals += (distances.iter().map(|d| d * d).sum::<f64>() / JOINT_COUNT as f64).sqrt();
+        worst = worst.max(frame_worst);
+    }
+    let frames = positions.len() as f64;
     Outcome {
-        converged: reports.iter().filter(|r| r.converged).count() as f64 / reports.len() as f64,
-        mean_residual: reports.iter().map(|r| r.residual).sum::<f64>() / reports.len() as f64,
-        worst: reports.iter().map(|r| r.max_error).fold(0.0, f64::max),
+        converged: converged as f64 / frames,
+        mean_residual: residuals / frames,
+        worst,
     }
 }
 

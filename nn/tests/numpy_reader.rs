@@ -3,29 +3,31 @@
 //! output must be ours. (`nn/benches/torch_train_step.py --compare` does the same with
 //! PyTorch itself, which is too large to install for every CI run.)
 
+#[path = "../../tests/src/mocap_data.rs"]
+mod mocap_data;
+
 use mocap_nn::{Checkpoint, Model, ModelConfig, Rng, Tape, safetensors};
 use ndarray::{ArrayD, IxDyn};
 use std::path::Path;
 use std::process::Command;
 
-fn numpy_available() -> bool {
+fn numpy_available(test: &str) -> bool {
     let found = Command::new("python3")
         .args(["-c", "import numpy"])
         .output()
         .is_ok_and(|o| o.status.success());
     if !found {
-        assert!(
-            std::env::var("CI").as_deref() != Ok("true"),
-            "CI must have python3 with numpy (see .ci/run)"
+        mocap_data::skip(
+            test,
+            "needs python3 with numpy (python3 -m pip install numpy; .ci/run installs it)",
         );
-        eprintln!("skipped: needs python3 with numpy");
     }
     found
 }
 
 #[test]
 fn numpy_computes_our_output_from_our_checkpoint() {
-    if !numpy_available() {
+    if !numpy_available("numpy_computes_our_output_from_our_checkpoint") {
         return;
     }
     let config = ModelConfig {

@@ -1,8 +1,10 @@
-//! Where the real motion capture is, for tests that need it.
+//! Where the real motion capture is, for tests that need it, and how a test says it skipped.
 //!
 //! Licenses keep the clips out of this repository: tests read the folder named by the
 //! environment variable `MOCAP_DATA` (`.ci/run` sets `MOCAP_DATA=../shared/data`). Under
-//! `CI=true` a missing folder fails the test; elsewhere the test says it was skipped.
+//! `CI=true` a missing folder (or tool) fails the test; elsewhere the test says it was skipped
+//! through [`skip`], which `tools/test` (the README's test command) counts and lists at the end:
+//! cargo hides a passing test's output, so a skipped test would otherwise pass unseen.
 //!
 //! Crates outside `tests/` include this one file with
 //! `#[path = "../../tests/src/mocap_data.rs"] mod mocap_data;` so every crate applies the same rule.
@@ -11,7 +13,7 @@
 
 use std::path::{Path, PathBuf};
 
-/// The data folder, or `None` (with a "skipped" line on stderr) when it is absent outside CI.
+/// The data folder, or `None` (after [`skip`]) when it is absent outside CI.
 ///
 /// # Panics
 /// Under `CI=true` when `MOCAP_DATA` is unset or not a folder: CI must never skip these.
@@ -22,17 +24,56 @@ pub fn mocap_data(test: &str) -> Option<PathBuf> {
     let folder = std::env::var_os("MOCAP_DATA").map(|v| workspace.join(PathBuf::from(v)));
     match folder {
         Some(folder) if folder.is_dir() => Some(folder),
-        _ if under_ci() => panic!(
-            "{test}: MOCAP_DATA must name the motion-capture folder under CI=true \
-             (got {:?})",
-            std::env::var_os("MOCAP_DATA")
-        ),
         _ => {
-            eprintln!(
-                "skipped {test}: set MOCAP_DATA to the motion-capture folder (../shared/data)"
-            );
+            let why = match std::env::var_os("MOCAP_DATA") {
+                None => "MOCAP_DATA is not set (the motion-capture folder, ../shared/data)".into(),
+                Some(v) => format!("MOCAP_DATA={} is not a folder", v.to_string_lossy()),
+            };
+            skip(test, &why);
             None
         }
+    }
+}
+
+/// Says that `test` did not run its checks, and why.
+///
+/// Outside CI: a line on stderr, and a line `skipped<TAB>crate<TAB>test<TAB>why` appended to
+/// the file named by `MOCAP_TEST_REPORT` when it is set (`tools/test` sets it and prints the
+/// count and the list after the run).
+///
+/// # Panics
+/// Under `CI=true`: CI must never skip.
+pub fn skip(test: &str, why: &str) {
+    assert!(!under_ci(), "{test}: CI must not skip this test: {why}");
+    eprintln!("skipped {test}: {why}");
+    report("skipped", test, why);
+}
+
+/// Leaves a line for the person who runs the tests, printed by `tools/test` after the run
+/// (what a passing test measured that they should know, such as files another reader refused).
+pub fn note(test: &str, text: &str) {
+    eprintln!("{test}: {text}");
+    report("note", test, text);
+}
+
+fn report(kind: &str, test: &str, text: &str) {
+    use std::io::Write;
+    let Some(path) = std::env::var_os("MOCAP_TEST_REPORT") else {
+        return;
+    };
+    let line = format!(
+        "{kind}\t{}\t{test}\t{}\n",
+        env!("CARGO_PKG_NAME"),
+        text.replace(['\t', '\n'], " ")
+    );
+    // One short write in append mode per line, so the test threads' lines do not interleave.
+    let written = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&path)
+        .and_then(|mut file| file.write_all(line.as_bytes()));
+    if let Err(error) = written {
+        eprintln!("could not append to MOCAP_TEST_REPORT {path:?}: {error}");
     }
 }
 
@@ -43,7 +84,7 @@ pub fn under_ci() -> bool {
 
 /// The unpacked Bandai set (2,902 clips), which `.ci/run` unpacks to
 /// `target/mocap-data/bandai-namco-2` with `../shared/data/unpack-bandai.sh target/mocap-data`.
-/// `None` (with a "skipped" line) when it is not there outside CI.
+/// `None` (after [`skip`]) when it is not there outside CI.
 ///
 /// # Panics
 /// Under `CI=true` when the set is not unpacked.
@@ -53,13 +94,12 @@ pub fn bandai_folder(test: &str) -> Option<PathBuf> {
     if folder.join(".complete").exists() {
         return Some(folder);
     }
-    assert!(
-        !under_ci(),
-        "{test}: CI must unpack the Bandai set to {} first",
-        folder.display()
-    );
-    eprintln!(
-        "skipped {test}: unpack the Bandai set with ../shared/data/unpack-bandai.sh target/mocap-data"
+    skip(
+        test,
+        &format!(
+            "the Bandai set is not unpacked at {}: run ../shared/data/unpack-bandai.sh target/mocap-data",
+            folder.display()
+        ),
     );
     None
 }
