@@ -125,9 +125,9 @@ fn check_positions_csv(clip: &Path) {
 
 #[test]
 fn positions_csv_matches_an_independent_forward_kinematics_on_every_skeleton() {
-    let Some(data) =
-        mocap_data::mocap_data("positions_csv_matches_an_independent_forward_kinematics_on_every_skeleton")
-    else {
+    let Some(data) = mocap_data::mocap_data(
+        "positions_csv_matches_an_independent_forward_kinematics_on_every_skeleton",
+    ) else {
         return;
     };
     for clip in [
@@ -142,7 +142,9 @@ fn positions_csv_matches_an_independent_forward_kinematics_on_every_skeleton() {
 
 #[test]
 fn inspect_reports_map_frames_and_contacts_for_each_skeleton() {
-    let Some(data) = mocap_data::mocap_data("inspect_reports_map_frames_and_contacts_for_each_skeleton") else {
+    let Some(data) =
+        mocap_data::mocap_data("inspect_reports_map_frames_and_contacts_for_each_skeleton")
+    else {
         return;
     };
     for (clip, map, frames, fps) in [

@@ -8,7 +8,8 @@ use std::process::Command;
 
 #[test]
 fn prepare_writes_a_dataset_and_reports_what_it_skipped() {
-    let Some(data) = mocap_data::mocap_data("prepare_writes_a_dataset_and_reports_what_it_skipped") else {
+    let Some(data) = mocap_data::mocap_data("prepare_writes_a_dataset_and_reports_what_it_skipped")
+    else {
         return;
     };
     let dir = std::env::temp_dir().join(format!("mocap-cli-prepare-{}", std::process::id()));

@@ -6,8 +6,8 @@ mod mocap_data;
 
 use std::process::Command;
 
-use common::check_output;
-use mocap_skeleton::{Body, MappedClip, Ratios};
+use common::{FeetInFile, check_output};
+use mocap_skeleton::{Body, MappedClip, Ratios, body_positions};
 
 fn retarget(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_cli"))
@@ -19,7 +19,9 @@ fn retarget(args: &[&str]) -> std::process::Output {
 
 #[test]
 fn retargeted_clips_have_the_target_body_and_planted_feet() {
-    let Some(data) = mocap_data::mocap_data("retargeted_clips_have_the_target_body_and_planted_feet") else {
+    let Some(data) =
+        mocap_data::mocap_data("retargeted_clips_have_the_target_body_and_planted_feet")
+    else {
         return;
     };
     let dir = std::env::temp_dir().join(format!("mocap-cli-retarget-{}", std::process::id()));
@@ -67,18 +69,32 @@ fn retargeted_clips_have_the_target_body_and_planted_feet() {
         );
         let report: serde_json::Value = serde_json::from_slice(&result.stdout).unwrap();
         check_output(&source, &out, &ratios);
-        // Feet in contact slide less than in a plain scaled copy, and stay above the floor.
-        let over = report["contact_steps_over_0.5_cm"].as_u64().unwrap();
-        let copy_over = report["plain_copy_contact_steps_over_0.5_cm"]
-            .as_u64()
-            .unwrap();
+        // Feet measured in the file written, at the source's contacts (Holden's rule on the
+        // source normalized to the reference body, 60 fps, as the command plants them), against
+        // a plain scaled copy: the normalized rotations on the target body, nothing planted.
+        let mapped = MappedClip::read(&source, None).unwrap();
+        let baseline =
+            mocap_dataset::retarget_baseline(&mapped.motion, &mapped.map, &ratios).unwrap();
+        let feet = FeetInFile::measure_file(&out, &baseline.contacts);
+        let (_, copy) =
+            mocap_dataset::copy_to_body(&baseline.normalized.motion, &Body::reference(), &ratios);
+        let copied = FeetInFile::measure(&body_positions(&copy), 60.0, &baseline.contacts);
+        eprintln!("{clip}: in the file {feet:?}; a plain copy {copied:?}");
         assert!(
-            over < copy_over,
-            "{clip}: {over} slides against {copy_over} in a plain copy"
+            feet.over_half_cm * 10 <= copied.over_half_cm,
+            "{clip}: {feet:?} against a plain copy's {copied:?}"
         );
+        assert!(feet.deepest < 0.1, "{clip}: {feet:?}");
+        if ratios[2] == ratios[3] {
+            // Legs of one length hold every contact (unequal legs travel by their mean, so
+            // the shorter one's foot must slide: ARCHITECTURE.md, augment).
+            assert!(feet.worst_step < 0.5, "{clip}: {feet:?}");
+        }
+        // The report (measured at 60 fps before the file's rate) says no less than the file.
+        let reported = report["contact_steps_over_0.5_cm"].as_u64().unwrap();
         assert!(
-            report["deepest_under_floor_cm"].as_f64().unwrap() < 0.1,
-            "{clip}: {report}"
+            feet.over_half_cm as u64 <= reported,
+            "{clip}: reported {reported}, {feet:?}"
         );
     }
     std::fs::remove_dir_all(&dir).unwrap();

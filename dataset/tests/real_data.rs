@@ -43,7 +43,9 @@ const CLIPS: [(&str, f64, f64); 3] = [
 
 #[test]
 fn normalized_clips_have_the_reference_body_near_the_scaled_source() {
-    let Some(data) = mocap_data::mocap_data("normalized_clips_have_the_reference_body_near_the_scaled_source") else {
+    let Some(data) =
+        mocap_data::mocap_data("normalized_clips_have_the_reference_body_near_the_scaled_source")
+    else {
         return;
     };
     let reference = Body::reference();
@@ -79,7 +81,9 @@ const BENT_BY_LEG_IK: [usize; 6] = [
 
 #[test]
 fn augmented_bodies_keep_their_bones_and_identity_keeps_the_upper_body() {
-    let Some(data) = mocap_data::mocap_data("augmented_bodies_keep_their_bones_and_identity_keeps_the_upper_body") else {
+    let Some(data) = mocap_data::mocap_data(
+        "augmented_bodies_keep_their_bones_and_identity_keeps_the_upper_body",
+    ) else {
         return;
     };
     let reference = Body::reference();
@@ -95,7 +99,12 @@ fn augmented_bodies_keep_their_bones_and_identity_keeps_the_upper_body() {
         assert_body_lengths(&result.positions, &reference.scaled(&ratios), "augmented");
         // The baseline copies local rotations and bends only the legs (thigh, knee, ankle) to
         // plant the feet: every other bone points where the source's does, on any body.
-        for (t, (a, b)) in result.positions.iter().zip(&normalized.positions).enumerate() {
+        for (t, (a, b)) in result
+            .positions
+            .iter()
+            .zip(&normalized.positions)
+            .enumerate()
+        {
             for child in (1..JOINT_COUNT).filter(|j| !BENT_BY_LEG_IK.contains(j)) {
                 let parent = PARENTS[child].unwrap();
                 let (ours, source) = (a[child] - a[parent], b[child] - b[parent]);
@@ -199,7 +208,8 @@ fn assert_feet_planted(motion: &Motion, contacts: &[[bool; 4]], clip: &str, bodi
 
 #[test]
 fn contact_feet_stay_planted_on_every_training_body() {
-    let Some(data) = mocap_data::mocap_data("contact_feet_stay_planted_on_every_training_body") else {
+    let Some(data) = mocap_data::mocap_data("contact_feet_stay_planted_on_every_training_body")
+    else {
         return;
     };
     let reference = Body::reference();
@@ -264,7 +274,9 @@ fn write_dataset(
 
 #[test]
 fn datasets_are_reproducible_split_by_clip_and_hold_real_features() {
-    let Some(data) = mocap_data::mocap_data("datasets_are_reproducible_split_by_clip_and_hold_real_features") else {
+    let Some(data) =
+        mocap_data::mocap_data("datasets_are_reproducible_split_by_clip_and_hold_real_features")
+    else {
         return;
     };
     let clips: Vec<_> = [

@@ -164,7 +164,8 @@ fn every_clip_reads_agrees_with_bvh_anim_and_round_trips() {
 
 #[test]
 fn every_bandai_clip_reads_agrees_with_bvh_anim_and_round_trips() {
-    let Some(folder) = mocap_data::bandai_folder("every_bandai_clip_reads_agrees_with_bvh_anim_and_round_trips")
+    let Some(folder) =
+        mocap_data::bandai_folder("every_bandai_clip_reads_agrees_with_bvh_anim_and_round_trips")
     else {
         return;
     };

@@ -89,3 +89,69 @@ pub(crate) fn check_output(source: &Path, out: &Path, ratios: &Ratios) {
         }
     }
 }
+
+/// How contact feet move in a written BVH, measured from the file at its own frame rate: read
+/// back through its map and forward kinematics; a step of a heel or toe between two frames
+/// counts as a contact step when the given contacts (60 fps) hold it over the whole interval.
+/// Lengths are per 1/60 s (a step at 30 fps counts half), so that 0.5 cm means the same speed,
+/// 30 cm/s, whatever the file's rate.
+#[derive(Debug)]
+pub(crate) struct FeetInFile {
+    /// Contact steps measured.
+    pub steps: usize,
+    /// Of those, steps over 0.5 cm a 1/60 s horizontally.
+    pub over_half_cm: usize,
+    /// The largest horizontal contact step, cm a 1/60 s.
+    pub worst_step: f64,
+    /// The deepest any heel or toe goes under the floor (y = 0), cm.
+    pub deepest: f64,
+}
+
+impl FeetInFile {
+    pub(crate) fn measure_file(bvh: &Path, contacts: &[[bool; 4]]) -> FeetInFile {
+        let clip = MappedClip::read(bvh, None).unwrap();
+        let positions = clip.resolved.motion_positions(&clip.motion);
+        FeetInFile::measure(&positions, clip.motion.fps(), contacts)
+    }
+
+    /// `positions` at `fps`, `contacts` at 60 fps over the same time.
+    pub(crate) fn measure(
+        positions: &[mocap_skeleton::Positions],
+        fps: f64,
+        contacts: &[[bool; 4]],
+    ) -> Self {
+        let per_60th = fps / 60.0;
+        let duration = |frames: usize| (frames.max(1) - 1) as f64;
+        assert!(
+            (duration(positions.len()) / fps - duration(contacts.len()) / 60.0).abs() < 1.0 / 30.0,
+            "{} frames at {fps} fps, {} contact rows at 60 fps",
+            positions.len(),
+            contacts.len()
+        );
+        let last = contacts.len() - 1;
+        let held = |k: usize, t: usize| {
+            let from = ((t as f64 / per_60th).floor() as usize).min(last);
+            let to = (((t + 1) as f64 / per_60th).ceil() as usize).min(last);
+            (from..=to).all(|c| contacts[c][k])
+        };
+        let mut feet = FeetInFile {
+            steps: 0,
+            over_half_cm: 0,
+            worst_step: 0.0,
+            deepest: 0.0,
+        };
+        for t in 0..positions.len() {
+            for (k, &j) in mocap_skeleton::CONTACT_JOINTS.iter().enumerate() {
+                feet.deepest = feet.deepest.max(-positions[t][j].y);
+                if t + 1 < positions.len() && held(k, t) {
+                    let step = positions[t + 1][j] - positions[t][j];
+                    let slide = step.x.hypot(step.z) * per_60th;
+                    feet.steps += 1;
+                    feet.over_half_cm += usize::from(slide > 0.5);
+                    feet.worst_step = feet.worst_step.max(slide);
+                }
+            }
+        }
+        feet
+    }
+}
