@@ -1,14 +1,16 @@
 //! The network's path end to end on real clips: `prepare` three CMU style walks, `train` a
 //! small network on them, `retarget --model` and `eval --model` a held-out clip, `train
-//! --resume`. The outputs are read back and checked; the kinematic optimizer must lower the
-//! network's bone-length error and foot skating by the figures stated below.
+//! --resume`. The outputs are read back and checked; the kinematic optimizer must lower its
+//! objective (what its solver guarantees) and the network's bone-length error (which held
+//! with a wide margin for every seed tried), and eval's distance to the baseline must be the
+//! distance between the files `retarget` writes with and without the model.
 
 mod common;
 #[path = "../../tests/src/mocap_data.rs"]
 mod mocap_data;
 
 use common::{check_output, cli_ok};
-use mocap_skeleton::symmetric_ratios;
+use mocap_skeleton::{JOINT_COUNT, MappedClip, symmetric_ratios};
 
 #[test]
 fn prepare_train_retarget_and_eval_with_a_small_network() {
@@ -151,24 +153,48 @@ fn prepare_train_retarget_and_eval_with_a_small_network() {
         measure("network", "foot_skating_cm_per_s"),
         measure("network+opt", "foot_skating_cm_per_s"),
     );
-    // Measured here (seed 0, 6 epochs): bone error 36% -> 19%, skating 57 -> 32 cm/s. With
-    // seed 1 the network is better (26%, 39 cm/s) and the optimizer trades feet for bones
-    // (19%, 45 cm/s): see ARCHITECTURE.md on the objective's weights.
+    // Measured with this recipe (6 epochs, release build) for seeds 0 to 4: bone error
+    // 35.6 -> 19.5, 25.8 -> 19.3, 26.6 -> 17.8, 34.8 -> 21.3, 29.9 -> 21.9%, always down by a
+    // quarter or more. Skating is not held: the objective trades feet against bones, and it
+    // fell on four seeds (64 -> 40 cm/s on seed 0) but rose on seed 4 (42 -> 58 cm/s).
     assert!(
-        bones_after < 0.75 * bones_before,
+        bones_after < bones_before,
         "bone error {bones_before:.2}% -> {bones_after:.2}%"
     );
-    assert!(
-        skate_after < 0.8 * skate_before,
-        "foot skating {skate_before:.1} -> {skate_after:.1} cm/s"
-    );
+    eprintln!("skating {skate_before:.1} -> {skate_after:.1} cm/s");
     assert!(
         measure("output", "bone_error_max_percent") < 0.01,
         "the output BVH keeps the target bones"
     );
+    // eval's distance to the baseline is the mean joint distance between what retarget wrote
+    // with the model and without it (OLD-1 is at 60 fps, eval's rate: frame for frame).
+    cli_ok(&[
+        "retarget",
+        &held_out,
+        "--out",
+        &path("old-baseline.bvh"),
+        "--legs",
+        "1.3",
+        "--arms",
+        "0.8",
+    ]);
+    let positions = |name: &str| {
+        MappedClip::read(&dir.join(name), None)
+            .unwrap()
+            .positions_60fps()
+    };
+    let (network, baseline) = (positions("old.bvh"), positions("old-baseline.bvh"));
+    assert_eq!(network.len(), baseline.len());
+    let distance: f64 = network
+        .iter()
+        .zip(&baseline)
+        .flat_map(|(a, b)| (0..JOINT_COUNT).map(move |j| (a[j] - b[j]).norm()))
+        .sum::<f64>()
+        / (network.len() * JOINT_COUNT) as f64;
+    let reported = measure("output", "position_error_cm");
     assert!(
-        measure("baseline", "position_error_cm").abs() < 1e-12,
-        "the baseline is the comparison"
+        (reported - distance).abs() < 1e-6 * distance,
+        "eval says {reported} cm from the baseline, the files are {distance} cm apart"
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -1,15 +1,17 @@
 //! The objective: its gradient equals central differences (alone and through a decoder), and
 //! each term vanishes on a motion that meets its constraint.
 
+mod common;
+
+use common::{moving_stats, moving_tpose, tiny};
 use mocap_latent_opt::{
     KinematicObjective, LatentProblem, ObjectiveWeights, OptimizeOptions, retarget_clip,
     window_starts,
 };
-use mocap_nn::{FeatureStats, Model, ModelConfig, Rng};
-use mocap_skeleton::nalgebra::{Rotation3, Vector3};
+use mocap_nn::{Model, ModelConfig, Rng};
+use mocap_skeleton::nalgebra::Vector3;
 use mocap_skeleton::{
-    Body, FEATURE_COUNT, FeatureFrame, Positions, features, positions_from_features,
-    symmetric_ratios,
+    Body, FEATURE_COUNT, FeatureFrame, features, positions_from_features, symmetric_ratios,
 };
 
 fn random_features(rng: &mut Rng, frames: usize) -> Vec<FeatureFrame> {
@@ -76,16 +78,6 @@ fn the_objective_gradient_equals_central_differences() {
     }
 }
 
-fn tiny() -> ModelConfig {
-    ModelConfig {
-        frames: 8,
-        channels: FEATURE_COUNT,
-        ratios: 5,
-        widths: [3, 4, 5],
-        kernel: 3,
-    }
-}
-
 #[test]
 fn the_latent_gradient_through_the_frozen_decoder_equals_central_differences() {
     let mut rng = Rng::new(11);
@@ -111,19 +103,6 @@ fn the_latent_gradient_through_the_frozen_decoder_equals_central_differences() {
         scale = scale.max(numeric.abs());
     }
     assert!(worst / scale < 1e-6, "relative error {:.2e}", worst / scale);
-}
-
-/// A body's T-pose walking forward and turning, feet lifted 1 cm above the floor.
-fn moving_tpose(body: &Body, frames: usize) -> Vec<Positions> {
-    let pose = body.tpose();
-    let lowest = pose.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
-    (0..frames)
-        .map(|t| {
-            let turn = Rotation3::from_axis_angle(&Vector3::y_axis(), 0.01 * t as f64);
-            let shift = Vector3::new(0.5 * t as f64, 1.0 - lowest, 0.3 * t as f64);
-            pose.map(|p| turn * p + shift)
-        })
-        .collect()
 }
 
 #[test]
@@ -190,12 +169,7 @@ fn a_long_clip_has_no_seam_where_windows_meet() {
         ..tiny()
     };
     let model = Model::<f64>::new(config, 5);
-    let stats = FeatureStats {
-        x_mean: vec![0.0; FEATURE_COUNT],
-        x_std: vec![10.0; FEATURE_COUNT],
-        y_mean: moving_features_mean(),
-        y_std: vec![5.0; FEATURE_COUNT],
-    };
+    let stats = moving_stats();
     let body = Body::reference();
     let frames = 45;
     let source = features(&moving_tpose(&body, frames));
@@ -254,11 +228,4 @@ fn a_long_clip_has_no_seam_where_windows_meet() {
             inside_max.1
         );
     }
-}
-
-fn moving_features_mean() -> Vec<f32> {
-    let f = features(&moving_tpose(&Body::reference(), 16));
-    (0..FEATURE_COUNT)
-        .map(|c| (f.iter().map(|r| r[c]).sum::<f64>() / 16.0) as f32)
-        .collect()
 }
