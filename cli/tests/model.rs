@@ -179,7 +179,7 @@ fn prepare_train_retarget_and_eval_with_a_small_network() {
         "0.8",
     ]);
     let positions = |name: &str| {
-        MappedClip::read(&dir.join(name), None)
+        MappedClip::read(dir.join(name), None)
             .unwrap()
             .positions_60fps()
     };

@@ -85,7 +85,7 @@ fn retargeted_clips_have_the_target_body_and_planted_feet() {
             "{clip}: {feet:?} against a plain copy's {copied:?}"
         );
         assert!(feet.deepest < 0.1, "{clip}: {feet:?}");
-        if ratios[2] == ratios[3] {
+        if (ratios[2] - ratios[3]).abs() < 1e-12 {
             // Legs of one length hold every contact (unequal legs travel by their mean, so
             // the shorter one's foot must slide: ARCHITECTURE.md, augment).
             assert!(feet.worst_step < 0.5, "{clip}: {feet:?}");
