@@ -31,6 +31,7 @@ impl MappedClip {
         let unit = map.unit_for(&file_skeleton);
         let motion = Motion::from_bvh(bvh, unit)?;
         let resolved = map.resolve(motion.skeleton())?;
+        check_body(&map, &motion, &resolved)?;
         Ok(MappedClip {
             map,
             unit,
@@ -51,4 +52,52 @@ impl MappedClip {
     pub fn positions_60fps(&self) -> Vec<Positions> {
         self.resolved.motion_positions(&self.motion.resample(60.0))
     }
+}
+
+/// A rig whose canonical bones have no length would retarget "successfully" into garbage (and
+/// be put into datasets): refuse it, saying what was found. Checked on the first frame, since
+/// position channels may replace zero offsets (Bandai's 6-channel joints).
+/// (BVH values are finite: mocap-io refuses NaN and infinities.)
+fn check_body(
+    map: &JointMap,
+    motion: &Motion,
+    resolved: &ResolvedMap,
+) -> Result<(), SkeletonError> {
+    use crate::canonical::{PARENTS, joint};
+    let (positions, rotations) = if motion.frame_count() > 0 {
+        motion.pose(0)
+    } else {
+        let rest = motion.skeleton().rest_positions();
+        let rotations = vec![nalgebra::UnitQuaternion::identity(); rest.len()];
+        (rest, rotations)
+    };
+    let p = resolved.canonical_positions(&positions, &rotations);
+    let bone = |child: usize| (p[child] - p[PARENTS[child].expect("a bone")]).norm();
+    let total: f64 = (1..p.len()).map(bone).sum();
+    let no_body = |what: String| SkeletonError::NoBody {
+        map: map.name.clone(),
+        what,
+    };
+    if total <= 1e-6 {
+        return Err(no_body(format!(
+            "all {} of its joints stand at one point{} (every offset zero?)",
+            motion.skeleton().len(),
+            if motion.frame_count() > 0 {
+                " on the first frame"
+            } else {
+                ""
+            }
+        )));
+    }
+    for (name, [up_leg, leg, foot, _]) in [("left", joint::LEGS[0]), ("right", joint::LEGS[1])] {
+        let length = bone(leg) + bone(foot);
+        if length <= 1e-3 * total {
+            return Err(no_body(format!(
+                "its {name} leg (`{}` to `{}`) has length {length:.3} cm, against {total:.1} cm \
+                 of bones in all",
+                resolved.points[up_leg].source, resolved.points[foot].source
+            )));
+        }
+    }
+    Ok(())
 }

@@ -26,6 +26,14 @@ pub enum SkeletonError {
         /// Every joint name of the skeleton.
         available: Vec<String>,
     },
+    /// The mapped rig is no body to retarget (every bone of length zero, legs of no length).
+    #[error("joint map `{map}` places no body on this rig: {what}")]
+    NoBody {
+        /// The map's name.
+        map: String,
+        /// What was found.
+        what: String,
+    },
     /// A joint map file is not valid.
     #[error("joint map {source_name}: {what}")]
     MapFile {

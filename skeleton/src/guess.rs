@@ -1,9 +1,13 @@
 //! Guessing a joint map from a rig's joint names and structure.
 //!
 //! First the built-in maps are tried; a rig none of them fits is read by name (foot, knee,
-//! hand, elbow, head, neck, spine, with left/right in any of the usual spellings) and by
-//! structure: the thigh is the knee's parent, the hips the common ancestor of the thighs, the
-//! upper spine the common ancestor of the arms.
+//! hand, elbow, head, neck, spine, with left/right in any of the usual spellings: `Left`,
+//! `L_`, `_l`, `.L`, `_L_`, `LThigh`, `lThigh`) and by structure: the knee is the foot's
+//! parent and the thigh the knee's (twist, share and roll helpers passed over), the hips the
+//! common ancestor of the thighs, the upper spine the common ancestor of the arms, the head
+//! the end of the unsided chain above it. Missing joints become virtual points: no hand, the
+//! forearm's End Site; no neck, halfway from the upper spine to the head; a single spine
+//! joint, a Spine halfway from the hips.
 
 use crate::canonical::{JOINT_COUNT, joint};
 use crate::joint_map::{JointMap, SourcePoint, Unit};
@@ -33,22 +37,45 @@ fn side(name: &str) -> Option<Side> {
     if lower.contains("right") {
         return Some(Side::Right);
     }
+    const SEPARATORS: [char; 4] = ['_', '.', ' ', '-'];
     for (mark, side) in [('l', Side::Left), ('r', Side::Right)] {
-        let suffixed = ['_', '.', ' ', '-']
+        let suffixed = SEPARATORS
             .iter()
             .any(|sep| lower.ends_with(&format!("{sep}{mark}")));
-        let prefixed = ['_', '.', ' ', '-']
+        let prefixed = SEPARATORS
             .iter()
             .any(|sep| lower.starts_with(&format!("{mark}{sep}")));
-        // `LHipJoint`, `RThumb`: a capital L or R before another capital.
+        // `CC_Base_L_Thigh`, `thigh.L.001`: the mark between separators.
+        let infixed = SEPARATORS.iter().any(|a| {
+            SEPARATORS
+                .iter()
+                .any(|b| lower.contains(&format!("{a}{mark}{b}")))
+        });
+        // `LHipJoint`, `RThumb` (CMU, OptiTrack), `lThigh`, `rShin` (DAZ): L or R in either
+        // case before a capital.
         let mut chars = base.chars();
-        let capital = chars.next() == Some(mark.to_ascii_uppercase())
+        let marked = chars.next().is_some_and(|c| c.to_ascii_lowercase() == mark)
             && chars.next().is_some_and(char::is_uppercase);
-        if suffixed || prefixed || capital {
+        if suffixed || prefixed || infixed || marked {
             return Some(side);
         }
     }
     None
+}
+
+/// Joints that sit in a limb's chain without being one of its canonical joints.
+fn is_helper(n: &str) -> bool {
+    ["twist", "share", "roll"].iter().any(|k| n.contains(k))
+}
+
+/// The joint between the upper arm and the hand, by name: `forearm`, `lowerarm`, `elbow`,
+/// OptiTrack's `LFArm`.
+fn is_forearm(n: &str) -> bool {
+    !is_helper(n)
+        && (n.contains("forearm")
+            || n.contains("lowerarm")
+            || n.contains("elbow")
+            || n.ends_with("farm"))
 }
 
 fn is_finger(n: &str) -> bool {
@@ -85,6 +112,15 @@ impl Rig<'_> {
         self.skeleton.parents()[j]
     }
 
+    /// The next joint up a limb's chain: the parent, past twist, share and roll helpers.
+    fn limb_parent(&self, j: usize) -> Option<usize> {
+        let mut up = self.parent(j)?;
+        while is_helper(&self.normalized[up]) {
+            up = self.parent(up)?;
+        }
+        Some(up)
+    }
+
     fn common_ancestor(&self, a: usize, b: usize) -> Option<usize> {
         let above_a: Vec<usize> = self.skeleton.ancestors(a).collect();
         self.skeleton.ancestors(b).find(|j| above_a.contains(j))
@@ -115,7 +151,8 @@ impl Rig<'_> {
             .iter()
             .copied()
             .find(|&c| {
-                self.normalized[c].contains("middle") || self.normalized[c].contains("index")
+                // `middle`, Character Creator's `Mid1`, or the index finger.
+                self.normalized[c].contains("mid") || self.normalized[c].contains("index")
             })
             .or_else(|| children.first().copied());
         if let Some(mut child) = preferred {
@@ -170,8 +207,8 @@ fn guess_from_names(skeleton: &Skeleton) -> Result<JointMap, SkeletonError> {
         let [up_leg, leg, foot, toe] = joint::LEGS[s];
         match rig.find(side_wanted, is_foot) {
             Some(f) => {
-                let knee = rig.parent(f);
-                let hip = knee.and_then(|k| rig.parent(k));
+                let knee = rig.limb_parent(f);
+                let hip = knee.and_then(|k| rig.limb_parent(k));
                 if let (Some(k), Some(h)) = (knee, hip) {
                     points[foot] = vec![SourcePoint::Joint(rig.name(f))];
                     points[leg] = vec![SourcePoint::Joint(rig.name(k))];
@@ -190,8 +227,8 @@ fn guess_from_names(skeleton: &Skeleton) -> Result<JointMap, SkeletonError> {
         let [arm, fore_arm, hand, hand_end] = joint::ARMS[s];
         match rig.find(side_wanted, is_hand) {
             Some(h) => {
-                let elbow = rig.parent(h);
-                let shoulder = elbow.and_then(|e| rig.parent(e));
+                let elbow = rig.limb_parent(h);
+                let shoulder = elbow.and_then(|e| rig.limb_parent(e));
                 if let (Some(e), Some(a)) = (elbow, shoulder) {
                     points[hand] = vec![SourcePoint::Joint(rig.name(h))];
                     points[fore_arm] = vec![SourcePoint::Joint(rig.name(e))];
@@ -205,7 +242,28 @@ fn guess_from_names(skeleton: &Skeleton) -> Result<JointMap, SkeletonError> {
                     ));
                 }
             }
-            None => problems.push(format!("no {side_wanted:?} hand or wrist")),
+            // No hand (a rig cut at the wrist): the forearm's End Site is the wrist.
+            None => match rig.find(side_wanted, is_forearm) {
+                Some(e) => match (rig.limb_parent(e), rig.skeleton.end_sites()[e]) {
+                    (Some(a), Some(wrist)) if wrist.norm() > 1e-9 => {
+                        points[hand] = vec![SourcePoint::EndSite(rig.name(e))];
+                        points[fore_arm] = vec![SourcePoint::Joint(rig.name(e))];
+                        points[arm] = vec![SourcePoint::Joint(rig.name(a))];
+                        // The reference's hand is 0.2 of its forearm: continue that far.
+                        points[hand_end] = vec![SourcePoint::Virtual {
+                            joint: rig.name(e),
+                            offset: (wrist * 1.2).into(),
+                        }];
+                        arms[s] = Some(a);
+                    }
+                    _ => problems.push(format!(
+                        "no {side_wanted:?} hand or wrist, and the forearm `{}` has no End Site \
+                         or no upper arm above it",
+                        rig.name(e)
+                    )),
+                },
+                None => problems.push(format!("no {side_wanted:?} hand, wrist or forearm")),
+            },
         }
     }
     let hips = match ups {
@@ -233,11 +291,26 @@ fn guess_from_names(skeleton: &Skeleton) -> Result<JointMap, SkeletonError> {
                 offset: (skeleton.offsets()[chest] * 0.5).into(),
             },
         }];
-        let head = (chest + 1..skeleton.len()).find(|&j| {
-            rig.normalized[j].contains("head")
-                && skeleton.ancestors(j).any(|a| a == chest)
+        let above_chest = |j: usize| {
+            skeleton.ancestors(j).skip(1).any(|a| a == chest)
                 && side(&skeleton.names()[j]).is_none()
-        });
+        };
+        let upper_arms: Vec<usize> = arms.iter().flatten().copied().collect();
+        // On an arm's path: above an upper arm (a clavicle) or in the arm (an unsided finger).
+        let on_an_arm = |j: usize| {
+            upper_arms.iter().any(|&a| {
+                skeleton.ancestors(a).any(|x| x == j) || skeleton.ancestors(j).any(|x| x == a)
+            })
+        };
+        let head = (chest + 1..skeleton.len())
+            .find(|&j| rig.normalized[j].contains("head") && above_chest(j))
+            // Not named (a metarig's `spine.006`): the deepest unsided joint above the chest,
+            // off the arms' paths: the end of the neck and head chain.
+            .or_else(|| {
+                (chest + 1..skeleton.len())
+                    .filter(|&j| above_chest(j) && !on_an_arm(j) && rig.has_length(j))
+                    .max_by_key(|&j| (skeleton.ancestors(j).count(), std::cmp::Reverse(j)))
+            });
         match head {
             Some(head) => {
                 points[joint::HEAD] = vec![SourcePoint::Joint(rig.name(head))];
@@ -248,14 +321,14 @@ fn guess_from_names(skeleton: &Skeleton) -> Result<JointMap, SkeletonError> {
                     .copied()
                     .find(|&j| rig.normalized[j].contains("neck"))
                     .or_else(|| neck_path.last().copied());
-                match neck {
-                    Some(n) => points[joint::NECK] = vec![SourcePoint::Joint(rig.name(n))],
-                    None => problems.push(format!(
-                        "no neck between `{}` and `{}`",
-                        rig.name(chest),
-                        rig.name(head)
-                    )),
-                }
+                points[joint::NECK] = vec![match neck {
+                    Some(n) => SourcePoint::Joint(rig.name(n)),
+                    // The head sits on the chest: a virtual neck halfway up to it.
+                    None => SourcePoint::Virtual {
+                        joint: rig.name(chest),
+                        offset: (skeleton.offsets()[head] * 0.5).into(),
+                    },
+                }];
             }
             None => problems.push(format!("no head below `{}`", rig.name(chest))),
         }
@@ -300,13 +373,37 @@ mod tests {
             "hand.l",
             "l_hand",
             "LHipJoint",
+            "CC_Base_L_Thigh",
+            "thigh.L.001",
+            "lThigh",
+            "LUArm",
+            "thigh_l",
+            "KneeLeft",
         ] {
             assert_eq!(side(name), Some(Side::Left), "{name}");
         }
-        for name in ["RightArm", "Foot_R", "r_foot", "RThumb", "foot.R"] {
+        for name in [
+            "RightArm",
+            "Foot_R",
+            "r_foot",
+            "RThumb",
+            "foot.R",
+            "CC_Base_R_Calf",
+            "rShin",
+        ] {
             assert_eq!(side(name), Some(Side::Right), "{name}");
         }
-        for name in ["Hips", "Spine1", "LowerBack", "Neck", "Head"] {
+        for name in [
+            "Hips",
+            "Spine1",
+            "LowerBack",
+            "Neck",
+            "Head",
+            "L5",
+            "lowerarm",
+            "Ab",
+            "CC_Base_Hip",
+        ] {
             assert_eq!(side(name), None, "{name}");
         }
     }
