@@ -141,14 +141,13 @@ fn augmented_bodies_keep_their_bones_and_identity_keeps_the_upper_body() {
         &[1.0; 5],
         leg_ik(),
     );
-    let legs = BENT_BY_LEG_IK;
     let mut sunk = 0;
     for (a, b) in same.positions.iter().zip(&normalized.positions) {
         let drop = b[0].y - a[0].y;
         assert!((-1e-9..=mocap_dataset::PLANT_DROP_CM + 1e-9).contains(&drop));
         sunk += usize::from(drop > 1e-9);
         let down = mocap_skeleton::nalgebra::Vector3::new(0.0, drop, 0.0);
-        for j in (0..JOINT_COUNT).filter(|j| !legs.contains(j)) {
+        for j in (0..JOINT_COUNT).filter(|j| !BENT_BY_LEG_IK.contains(j)) {
             assert!((a[j] + down - b[j]).norm() < 1e-9, "joint {j} moved");
         }
     }
