@@ -183,7 +183,8 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
             baseline.retargeted.motion.to_bvh(1.0).to_text().as_bytes(),
             true,
         )?;
-        let result = retarget_with_model(&trained, &baseline, &ratios, &args.optimizer, true)?;
+        let body = Body::reference().scaled(&ratios);
+        let result = retarget_with_model(&trained, &baseline, &body, &args.optimizer, true)?;
         let model_path = out.join(format!("{name}.bvh"));
         write_output(
             &model_path,

@@ -71,7 +71,10 @@ pub(crate) fn evaluate_clip(
     let baseline = retarget_baseline(&clip.mapped.motion, &clip.mapped.map, ratios)
         .with_context(|| format!("{}", path.display()))?;
     let result = trained
-        .map(|trained| retarget_with_model(trained, &baseline, ratios, optimizer, false))
+        .map(|trained| {
+            let body = Body::reference().scaled(ratios);
+            retarget_with_model(trained, &baseline, &body, optimizer, false)
+        })
         .transpose()?;
     let rows = measure_stages(&baseline, ratios, result.as_ref());
     Ok(ClipEval {

@@ -10,6 +10,7 @@ mod demo;
 mod eval;
 mod inspect;
 mod model;
+mod onto;
 mod output;
 mod prepare;
 mod render;

@@ -13,8 +13,8 @@ use mocap_latent_opt::{
 use mocap_nn::{Checkpoint, FeatureStats, Model};
 use mocap_skeleton::nalgebra::{Rotation3, Vector3};
 use mocap_skeleton::{
-    Body, FEATURE_COUNT, FeatureFrame, JOINT_COUNT, Motion, Positions, Ratios, body_positions,
-    features, positions_from_features, trajectory,
+    Body, FEATURE_COUNT, FeatureFrame, JOINT_COUNT, Motion, Positions, body_positions, features,
+    positions_from_features, trajectory,
 };
 
 /// A trained network with the statistics of its data.
@@ -165,10 +165,13 @@ fn place(frames: &[FeatureFrame], start: &[Positions]) -> Vec<Positions> {
 pub(crate) fn retarget_with_model(
     trained: &TrainedModel,
     baseline: &Baseline,
-    ratios: &Ratios,
+    body: &Body,
     optimizer: &OptimizerArgs,
     show_progress: bool,
 ) -> anyhow::Result<ModelRetarget> {
+    // The network knows a body by its five ratios; the fit after it gives every bone the
+    // body's own length.
+    let ratios = &body.ratios_to(&Body::reference());
     let source = features(&baseline.normalized.positions);
     let frames = source.len();
     let window = trained.model.config.frames;
@@ -199,15 +202,14 @@ pub(crate) fn retarget_with_model(
     let start = &baseline.retargeted.positions;
     let optimized_positions = place(&result.optimized, start);
     let first_positions = place(&result.first, start);
-    let body = Body::reference().scaled(ratios);
     let (mut motion, fit) = fit_body(
-        &body,
+        body,
         &optimized_positions,
         &[1.0; JOINT_COUNT],
         fitting_ik(),
     );
     if optimizer.plant_feet {
-        motion = plant_feet(body, ratios, motion, &baseline.contacts, leg_ik()).motion;
+        motion = plant_feet(body.clone(), ratios, motion, &baseline.contacts, leg_ik()).motion;
     }
     Ok(ModelRetarget {
         positions: body_positions(&motion),

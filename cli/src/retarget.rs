@@ -5,12 +5,13 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use mocap_dataset::{FootSummary, copy_to_body, retarget_baseline};
+use mocap_dataset::{FootSummary, copy_onto, retarget_baseline_onto};
 use mocap_skeleton::{Body, BoneGroup, MappedClip, Ratios, body_positions};
 use serde_json::json;
 
 use crate::clip::{Clip, choose_map};
 use crate::model::{NetworkArgs, retarget_with_model};
+use crate::onto::{OntoRig, RestPose, UpAxis};
 use crate::output::{print_result, write_output};
 
 /// Arguments of `retarget`.
@@ -26,6 +27,21 @@ pub(crate) struct RetargetArgs {
     map: String,
     #[command(flatten)]
     body: BodyArgs,
+    /// Write the motion on this rig (BVH; a bare skeleton with no frames will do): its
+    /// hierarchy, joint names, offsets, channel layout, units and rest pose, every bone its
+    /// length. Joints outside its map (fingers, twist bones) keep the rest pose.
+    #[arg(long, value_name = "RIG_BVH", conflicts_with_all = ["arms", "legs", "spine", "right_arm", "left_arm", "right_leg", "left_leg", "target"])]
+    onto: Option<PathBuf>,
+    /// Joint map of the --onto rig: a built-in name, a TOML file, or `guess`.
+    #[arg(long, default_value = "guess", requires = "onto")]
+    onto_map: String,
+    /// The --onto rig's rest pose: what joints outside the map keep, and what the bones turn
+    /// from (their roll about themselves is the rest pose's).
+    #[arg(long, value_enum, default_value_t = RestPose::FirstFrame, requires = "onto")]
+    rest: RestPose,
+    /// The --onto rig's up axis.
+    #[arg(long, value_enum, default_value_t = UpAxis::Auto, requires = "onto")]
+    onto_up: UpAxis,
     #[command(flatten)]
     network: NetworkArgs,
     /// Replace the output if it exists.
@@ -68,17 +84,22 @@ pub(crate) struct BodyArgs {
 impl BodyArgs {
     /// The five ratios from the flags: a group left out keeps the reference's length (1).
     pub(crate) fn ratios(&self) -> anyhow::Result<Ratios> {
-        ratios_from(self)
+        Ok(self.body()?.ratios_to(&Body::reference()))
+    }
+
+    /// The target body: the reference scaled by the ratios, or the `--target` rig's own
+    /// lengths (the median over its frames, every bone its own).
+    pub(crate) fn body(&self) -> anyhow::Result<Body> {
+        if let Some(rig) = &self.target {
+            let target = MappedClip::read(rig, None)
+                .with_context(|| format!("target rig {}", rig.display()))?;
+            return Ok(Body::measure_median(&target.positions_60fps()));
+        }
+        Ok(Body::reference().scaled(&ratios_from(self)?))
     }
 }
 
 fn ratios_from(args: &BodyArgs) -> anyhow::Result<Ratios> {
-    if let Some(rig) = &args.target {
-        let target =
-            MappedClip::read(rig, None).with_context(|| format!("target rig {}", rig.display()))?;
-        let body = Body::measure_median(&target.positions_60fps());
-        return Ok(body.ratios_to(&Body::reference()));
-    }
     let given = [
         args.right_arm.or(args.arms),
         args.left_arm.or(args.arms),
@@ -88,7 +109,8 @@ fn ratios_from(args: &BodyArgs) -> anyhow::Result<Ratios> {
     ];
     if given.iter().all(Option::is_none) {
         bail!(
-            "say which body: --arms, --legs, --spine (or --right-arm ... --left-leg), or --target rig.bvh"
+            "say which body: --arms, --legs, --spine (or --right-arm ... --left-leg), --target \
+             rig.bvh, or (retarget) --onto rig.bvh"
         );
     }
     let ratios = given.map(|r| r.unwrap_or(1.0));
@@ -102,12 +124,21 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
     if args.out.exists() && !args.force {
         bail!("{} exists; pass --force to replace it", args.out.display());
     }
-    let ratios = args.body.ratios()?;
     choose_map(&args.map)?;
-    let trained = args.network.load()?;
     let start = Instant::now();
+    let rig = args
+        .onto
+        .as_ref()
+        .map(|rig| OntoRig::load(rig, &args.onto_map, args.rest, args.onto_up))
+        .transpose()?;
+    let body = match &rig {
+        Some(rig) => rig.body(),
+        None => args.body.body()?,
+    };
+    let ratios = body.ratios_to(&Body::reference());
+    let trained = args.network.load()?;
     let clip = Clip::load(&args.clip, &args.map)?;
-    let baseline = retarget_baseline(&clip.mapped.motion, &clip.mapped.map, &ratios)
+    let baseline = retarget_baseline_onto(&clip.mapped.motion, &clip.mapped.map, &body)
         .with_context(|| format!("retargeting {}", args.clip.display()))?;
     let fps = clip.mapped.motion.fps();
     let (motion, positions, method, optimizer) = match &trained {
@@ -121,7 +152,7 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
             let result = retarget_with_model(
                 trained,
                 &baseline,
-                &ratios,
+                &body,
                 &args.network.optimizer,
                 !args.json,
             )?;
@@ -156,17 +187,40 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
         }
     };
     // The source's own rate and frame count.
-    let output = motion.resample_frames(fps, clip.mapped.motion.frame_count());
-    let bvh = output.to_bvh(1.0);
+    let frames = clip.mapped.motion.frame_count();
+    let (bvh, written_points, onto) = match &rig {
+        None => {
+            let bvh = motion.resample_frames(fps, frames).to_bvh(1.0);
+            (bvh, positions, serde_json::Value::Null)
+        }
+        Some(rig) => {
+            let posed = rig.pose(&positions, fps, frames);
+            let report = json!({
+                "rig": args.onto.as_ref().map(|p| p.display().to_string()),
+                "map": rig.mapped.map.name,
+                "joints": rig.mapped.motion.skeleton().len(),
+                "cm_per_unit": rig.mapped.unit,
+                "up": rig.up,
+                "rest": format!("{:?}", rig.rest),
+                "fit_mean_cm": posed.fit_mean,
+                "fit_worst_cm": posed.fit_worst,
+                "feet_worst_cm": posed.feet_worst,
+                "hips_worst_cm": posed.hips_worst,
+                "frames_feet_not_reached": posed.frames_not_reached,
+            });
+            (posed.bvh, posed.points, report)
+        }
+    };
     write_output(&args.out, bvh.to_text().as_bytes(), args.force)?;
     let seconds = start.elapsed().as_secs_f64();
 
-    let mut feet = FootSummary::measure(&positions, &baseline.contacts);
+    // Measured on what was written: on the rig, its mapped points.
+    let mut feet = FootSummary::measure(&written_points, &baseline.contacts);
     // The baseline's output is the planted motion itself; a network's is fitted anew.
     if trained.is_none() {
         feet.add_sinks(&baseline.retargeted.hip_sinks);
     }
-    let (_, copy) = copy_to_body(&baseline.normalized.motion, &Body::reference(), &ratios);
+    let copy = copy_onto(&baseline.normalized.motion, &Body::reference(), &body);
     let copied = FootSummary::measure(&body_positions(&copy), &baseline.contacts);
     let body = &baseline.retargeted.body;
     let report = json!({
@@ -188,6 +242,7 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
         "frames_hips_lowered": trained.is_none().then_some(feet.sunk_frames),
         "deepest_hip_sink_cm": trained.is_none().then_some(feet.deepest_sink),
         "optimizer": optimizer,
+        "onto": onto.clone(),
         "seconds": seconds,
     });
     let text = if args.json {
@@ -215,6 +270,25 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
                 String::new()
             }
         )
+    };
+    let text = match &rig {
+        Some(rig) => format!(
+            "{text}  on the rig {} ({} joints, map {}, {} cm per unit, {} up, rest pose {:?}): ankles and \
+             toes within {:.3} cm of the answer, hips {:.2} cm at most (sunk where the rig's pelvis \
+             leaves a leg short), every point {:.2} cm on average ({:.2} cm at most: the rig's own \
+             pelvis and shoulders)\n",
+            args.onto.as_ref().expect("a rig").display(),
+            rig.mapped.motion.skeleton().len(),
+            rig.mapped.map.name,
+            rig.mapped.unit,
+            rig.up,
+            rig.rest,
+            onto["feet_worst_cm"].as_f64().unwrap_or(f64::NAN),
+            onto["hips_worst_cm"].as_f64().unwrap_or(f64::NAN),
+            onto["fit_mean_cm"].as_f64().unwrap_or(f64::NAN),
+            onto["fit_worst_cm"].as_f64().unwrap_or(f64::NAN),
+        ),
+        None => text,
     };
     print_result(&text)?;
     Ok(ExitCode::SUCCESS)

@@ -35,12 +35,21 @@ pub struct Augmented {
 /// what [`augment`] starts from, and what its feet are measured against.
 pub fn copy_to_body(normalized: &Motion, reference: &Body, ratios: &Ratios) -> (Body, Motion) {
     let body = reference.scaled(ratios);
+    let motion = copy_onto(normalized, reference, &body);
+    (body, motion)
+}
+
+/// [`copy_to_body`] for any body: one measured from a rig has its own length for every bone,
+/// not only its groups' (the leg ratio that scales the travel is its legs' over the
+/// reference's).
+pub fn copy_onto(normalized: &Motion, reference: &Body, body: &Body) -> Motion {
     let skeleton = body.skeleton();
     assert_eq!(
         normalized.skeleton().len(),
         skeleton.len(),
         "the normalized motion must be of a body's skeleton"
     );
+    let ratios = body.ratios_to(reference);
     let legs = 0.5 * (ratios[BoneGroup::LeftLeg as usize] + ratios[BoneGroup::RightLeg as usize]);
     // Horizontal travel scales with the legs (SPEC.md). The height scales with the hips'
     // height in the T-pose, which also counts the hip links the spine ratio scales: by the
@@ -56,8 +65,7 @@ pub fn copy_to_body(normalized: &Motion, reference: &Body, ratios: &Ratios) -> (
         translations.extend(t);
         rotations.extend_from_slice(normalized.rotations(f));
     }
-    let motion = Motion::new(skeleton, normalized.fps(), translations, rotations);
-    (body, motion)
+    Motion::new(skeleton, normalized.fps(), translations, rotations)
 }
 
 /// The normalized motion on the reference body scaled by `ratios` (the paper's augmentation,
@@ -72,8 +80,26 @@ pub fn augment(
     ratios: &Ratios,
     ik: IkConfig,
 ) -> Augmented {
-    let (body, motion) = copy_to_body(normalized, reference, ratios);
-    plant_feet(body, ratios, motion, contacts, ik)
+    augment_onto(
+        normalized,
+        contacts,
+        reference,
+        reference.scaled(ratios),
+        ik,
+    )
+}
+
+/// [`augment`] onto any body (one measured from a rig, say), its ratios those of its groups.
+pub fn augment_onto(
+    normalized: &Motion,
+    contacts: &[[bool; 4]],
+    reference: &Body,
+    body: Body,
+    ik: IkConfig,
+) -> Augmented {
+    let motion = copy_onto(normalized, reference, &body);
+    let ratios = body.ratios_to(reference);
+    plant_feet(body, &ratios, motion, contacts, ik)
 }
 
 /// Everything the baseline retargeter computed for one clip.
@@ -98,12 +124,34 @@ pub fn retarget_baseline(
     if let Some(bad) = ratios.iter().find(|r| !(r.is_finite() && **r > 0.0)) {
         return Err(DatasetError::BadRatio(*bad));
     }
+    retarget_baseline_onto(source, map, &Body::reference().scaled(ratios))
+}
+
+/// [`retarget_baseline`] onto any body, such as one measured from a rig ([`Body::measure`]),
+/// so that every canonical bone has the rig's own length.
+pub fn retarget_baseline_onto(
+    source: &Motion,
+    map: &JointMap,
+    body: &Body,
+) -> Result<Baseline, DatasetError> {
+    if let Some((child, &length)) =
+        (body.lengths().iter().enumerate().skip(1)).find(|(_, l)| !(l.is_finite() && **l > 0.0))
+    {
+        let joint = mocap_skeleton::JOINT_NAMES[child];
+        return Err(DatasetError::BadBone { joint, length });
+    }
     let resolved = map.resolve(source.skeleton()).map_err(DatasetError::Map)?;
     let positions = resolved.motion_positions(&source.resample(60.0));
     let reference = Body::reference();
     let normalized = normalize(&positions, &reference, &[1.0; JOINT_COUNT], fitting_ik())?;
     let contacts = foot_contacts(&normalized.positions);
-    let retargeted = augment(&normalized.motion, &contacts, &reference, ratios, leg_ik());
+    let retargeted = augment_onto(
+        &normalized.motion,
+        &contacts,
+        &reference,
+        body.clone(),
+        leg_ik(),
+    );
     Ok(Baseline {
         normalized,
         contacts,

@@ -24,6 +24,16 @@ pub enum DatasetError {
     /// A bone ratio is not a positive number.
     #[error("bone ratio {0} is not a positive number")]
     BadRatio(f64),
+    /// A target body's bone has no positive length.
+    #[error(
+        "the target body's bone to {joint} is {length} cm long; every bone needs a positive length"
+    )]
+    BadBone {
+        /// The bone's child joint.
+        joint: &'static str,
+        /// Its length.
+        length: f64,
+    },
     /// Reading a clip or writing the dataset failed. The message names the file; the
     /// operating system's error is the `source`.
     #[error("{}", path.display())]

@@ -43,7 +43,10 @@ mod plant;
 mod prepare;
 mod read;
 
-pub use augment::{Augmented, Baseline, augment, copy_to_body, retarget_baseline};
+pub use augment::{
+    Augmented, Baseline, augment, augment_onto, copy_onto, copy_to_body, retarget_baseline,
+    retarget_baseline_onto,
+};
 pub use error::DatasetError;
 pub use normalize::{Normalized, normalize};
 pub use plant::{

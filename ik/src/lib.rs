@@ -45,10 +45,12 @@
 mod body;
 mod cholesky;
 mod motion;
+mod rig;
 mod solver;
 
 pub use body::{fit_body, fitting_ik};
 pub use motion::solve_motion;
+pub use rig::RigPoser;
 pub use solver::{Damping, IkConfig, IkReport, IkSolver, Target};
 
 /// nalgebra, whose types appear in this crate's signatures.

@@ -1,0 +1,251 @@
+//! `retarget --onto rig.bvh`: the retargeted motion written on the user's own rig, with its
+//! hierarchy, joint names, offsets, channel layout, units and rest pose.
+
+use std::path::Path;
+
+use anyhow::{Context, bail};
+use mocap_ik::{IkReport, RigPoser};
+use mocap_io::{Bvh, Channel};
+use mocap_skeleton::nalgebra::{Rotation3, UnitQuaternion, Vector3};
+use mocap_skeleton::{Body, MappedClip, Motion, Positions, Skeleton, joint};
+
+use crate::clip::choose_map;
+
+/// Which pose of the rig is its rest pose: what joints outside the map keep, and what the
+/// mapped ones turn from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum RestPose {
+    /// The rig's first frame (zero rotations when it has no frame).
+    FirstFrame,
+    /// Every rotation zero: the pose of the offsets (a bind pose saved as the hierarchy).
+    Zero,
+}
+
+/// The rig's up axis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum UpAxis {
+    /// From the rest pose: the axis nearest the direction from the feet to the head.
+    Auto,
+    /// Y up (BVH's usual convention, and this project's).
+    Y,
+    /// Z up (as Blender can export).
+    Z,
+}
+
+/// A rig to write onto, read and placed.
+pub(crate) struct OntoRig {
+    /// The rig's file, read onto the canonical body (cm).
+    pub(crate) mapped: MappedClip,
+    /// Its rest pose, local translations and rotations (cm).
+    rest_translations: Vec<Vector3<f64>>,
+    rest_rotations: Vec<UnitQuaternion<f64>>,
+    /// Turns this project's Y-up world into the rig's.
+    pub(crate) to_rig: Rotation3<f64>,
+    /// The up axis found or given, for the report.
+    pub(crate) up: &'static str,
+    pub(crate) rest: RestPose,
+}
+
+/// How a rig's pose came out: the motion at the source's rate and the fit at 60 fps.
+pub(crate) struct OntoResult {
+    /// The BVH, in the rig's units and layout.
+    pub(crate) bvh: Bvh,
+    /// The rig's mapped points at 60 fps, in this project's Y-up world (cm).
+    pub(crate) points: Vec<Positions>,
+    /// Mean and worst distance (cm) of the mapped points from the canonical answer, 60 fps.
+    pub(crate) fit_mean: f64,
+    pub(crate) fit_worst: f64,
+    /// The worst distance of an ankle or toe from the answer's (cm).
+    pub(crate) feet_worst: f64,
+    /// The worst distance of the hips from the answer's (cm): how far they sank where the
+    /// rig's pelvis left a straight leg short.
+    pub(crate) hips_worst: f64,
+    /// Frames whose ankles and toes did not all come within 1e-3 cm of the answer's.
+    pub(crate) frames_not_reached: usize,
+}
+
+impl OntoRig {
+    pub(crate) fn load(
+        path: &Path,
+        map: &str,
+        rest: RestPose,
+        up: UpAxis,
+    ) -> anyhow::Result<OntoRig> {
+        let (map, _) = choose_map(map)?;
+        let what = || format!("rig {}", path.display());
+        let bvh = Bvh::read_file(path).with_context(what)?;
+        let mapped = MappedClip::new(&bvh, map).with_context(what)?;
+        let motion = &mapped.motion;
+        let skeleton = motion.skeleton();
+        let (rest_translations, rest_rotations) = match rest {
+            RestPose::FirstFrame if motion.frame_count() > 0 => (
+                motion.translations(0).to_vec(),
+                motion.rotations(0).to_vec(),
+            ),
+            _ => (
+                skeleton.offsets().to_vec(),
+                vec![UnitQuaternion::identity(); skeleton.len()],
+            ),
+        };
+        let (positions, rotations) =
+            skeleton.forward_kinematics(&rest_translations, &rest_rotations);
+        let points = mapped.resolved.canonical_positions(&positions, &rotations);
+        let (to_rig, up) = match up {
+            UpAxis::Y => (Rotation3::identity(), "y"),
+            UpAxis::Z => (z_up(), "z"),
+            UpAxis::Auto => find_up(&points).with_context(what)?,
+        };
+        Ok(OntoRig {
+            mapped,
+            rest_translations,
+            rest_rotations,
+            to_rig,
+            up,
+            rest,
+        })
+    }
+
+    /// The rig's canonical body, measured in its rest pose: every bone its own length.
+    pub(crate) fn body(&self) -> Body {
+        let skeleton = self.mapped.motion.skeleton();
+        let (positions, rotations) =
+            skeleton.forward_kinematics(&self.rest_translations, &self.rest_rotations);
+        Body::measure(
+            &self
+                .mapped
+                .resolved
+                .canonical_positions(&positions, &rotations),
+        )
+    }
+
+    /// Poses the rig on `targets` (canonical positions at 60 fps, this project's world) and
+    /// writes it at `fps` with `frames` frames, as the source has.
+    pub(crate) fn pose(&self, targets: &[Positions], fps: f64, frames: usize) -> OntoResult {
+        let skeleton = self.mapped.motion.skeleton();
+        let mut poser = RigPoser::new(
+            skeleton,
+            &self.mapped.resolved,
+            &self.rest_translations,
+            &self.rest_rotations,
+        )
+        .with_up_axis(self.up_axis());
+        let on_rig: Vec<Positions> = targets
+            .iter()
+            .map(|frame| frame.map(|p| self.to_rig * p))
+            .collect();
+        let (motion, reports) = poser.pose_motion(&on_rig, 60.0);
+        let from_rig = self.to_rig.inverse();
+        let mut points = Vec::with_capacity(targets.len());
+        let (mut sum, mut worst, mut feet_worst, mut hips_worst) = (0.0, 0.0_f64, 0.0_f64, 0.0_f64);
+        for (f, target) in on_rig.iter().enumerate() {
+            let reached = poser.mapped_points(motion.translations(f), motion.rotations(f));
+            for (j, (a, b)) in reached.iter().zip(target).enumerate() {
+                let distance = (a - b).norm();
+                sum += distance;
+                worst = worst.max(distance);
+                if [
+                    joint::LEFT_FOOT,
+                    joint::LEFT_TOE,
+                    joint::RIGHT_FOOT,
+                    joint::RIGHT_TOE,
+                ]
+                .contains(&j)
+                {
+                    feet_worst = feet_worst.max(distance);
+                } else if j == joint::HIPS {
+                    hips_worst = hips_worst.max(distance);
+                }
+            }
+            points.push(reached.map(|p| from_rig * p));
+        }
+        let fit_mean = sum / (targets.len() * targets[0].len()).max(1) as f64;
+        let frames_not_reached = reports.iter().filter(|r: &&IkReport| !r.converged).count();
+        let output = Motion::new(
+            with_root_positions(skeleton),
+            motion.fps(),
+            (0..motion.frame_count())
+                .flat_map(|f| motion.translations(f).to_vec())
+                .collect(),
+            (0..motion.frame_count())
+                .flat_map(|f| motion.rotations(f).to_vec())
+                .collect(),
+        )
+        .resample_frames(fps, frames);
+        OntoResult {
+            bvh: output.to_bvh(self.mapped.unit),
+            points,
+            fit_mean,
+            fit_worst: worst,
+            feet_worst,
+            hips_worst,
+            frames_not_reached,
+        }
+    }
+}
+
+impl OntoRig {
+    /// The rig's up axis as an index (0 x, 1 y, 2 z).
+    fn up_axis(&self) -> usize {
+        let up = self.to_rig * Vector3::y();
+        (0..3)
+            .max_by(|&a, &b| up[a].abs().total_cmp(&up[b].abs()))
+            .expect("three axes")
+    }
+}
+
+/// Y up to Z up: a quarter turn about X (our +Y becomes +Z, our forward +Z becomes -Y).
+fn z_up() -> Rotation3<f64> {
+    Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2)
+}
+
+/// The world axis nearest the direction from the feet to the head in the rest pose, and the
+/// turn from this project's Y up to it.
+fn find_up(points: &Positions) -> anyhow::Result<(Rotation3<f64>, &'static str)> {
+    let feet = 0.5 * (points[joint::LEFT_FOOT] + points[joint::RIGHT_FOOT]);
+    let up = points[joint::HEAD] - feet;
+    let axis = (0..3)
+        .max_by(|&a, &b| up[a].abs().total_cmp(&up[b].abs()))
+        .expect("three axes");
+    let quarter = std::f64::consts::FRAC_PI_2;
+    let found = match (axis, up[axis] > 0.0) {
+        (1, true) => (Rotation3::identity(), "y"),
+        (2, true) => (z_up(), "z"),
+        (2, false) => (
+            Rotation3::from_axis_angle(&Vector3::x_axis(), -quarter),
+            "-z",
+        ),
+        (0, true) => (
+            Rotation3::from_axis_angle(&Vector3::z_axis(), -quarter),
+            "x",
+        ),
+        (0, false) => (
+            Rotation3::from_axis_angle(&Vector3::z_axis(), quarter),
+            "-x",
+        ),
+        _ => (
+            Rotation3::from_axis_angle(&Vector3::z_axis(), 2.0 * quarter),
+            "-y",
+        ),
+    };
+    if up.norm() < 1e-6 {
+        bail!("its head stands where its feet are in the rest pose: no up axis (pass --onto-up)");
+    }
+    Ok(found)
+}
+
+/// The rig's skeleton, its root given position channels if it had none (the motion travels).
+fn with_root_positions(skeleton: &Skeleton) -> Skeleton {
+    let mut channels = skeleton.channels().to_vec();
+    if !channels[0].iter().any(|c| !c.is_rotation()) {
+        let mut root = vec![Channel::Xposition, Channel::Yposition, Channel::Zposition];
+        root.extend_from_slice(&channels[0]);
+        channels[0] = root;
+    }
+    Skeleton::new(
+        skeleton.names().to_vec(),
+        skeleton.parents().to_vec(),
+        skeleton.offsets().to_vec(),
+        skeleton.end_sites().to_vec(),
+        channels,
+    )
+}
