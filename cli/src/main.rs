@@ -1,5 +1,6 @@
-//! `cli`: the motion-retargeting pipeline from the command line.
+//! `mocap`: the motion-retargeting pipeline from the command line.
 //!
+//! `mocap <command>` once installed (`cargo install --path cli`), or
 //! `cargo run --release -p cli -- <command>`; `--help` on any command says what it takes.
 //! Results go to stdout (`--json` where a program reads them), messages and progress to
 //! stderr. Exit codes: 0 success, 1 failure, 2 usage error.
@@ -26,7 +27,7 @@ use clap::{Parser, Subcommand};
 /// Deep-learning motion retargeting (Jang et al. 2018): fit captured motion to other bodies.
 #[derive(Debug, Parser)]
 #[command(
-    name = "cli",
+    name = "mocap",
     version,
     about = "Deep-learning motion retargeting (Jang et al. 2018): fit captured motion to other bodies",
     long_about = None

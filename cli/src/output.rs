@@ -17,7 +17,7 @@ pub(crate) fn write_output(path: &Path, bytes: &[u8], force: bool) -> anyhow::Re
     mocap_io::write_atomically(path, bytes).context("cannot write the output")
 }
 
-/// Prints a command's result to stdout. A reader that stops early (`cli inspect ... | head`)
+/// Prints a command's result to stdout. A reader that stops early (`mocap inspect ... | head`)
 /// closes the pipe; that ends the output quietly instead of failing the command.
 pub(crate) fn print_result(text: &str) -> anyhow::Result<()> {
     use std::io::Write as _;

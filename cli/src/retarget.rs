@@ -272,7 +272,7 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
         )
     };
     let text = match &rig {
-        Some(rig) => format!(
+        Some(rig) if !args.json => format!(
             "{text}  on the rig {} ({} joints, map {}, {} cm per unit, {} up, rest pose {:?}): ankles and \
              toes within {:.3} cm of the answer, hips {:.2} cm at most (sunk where the rig's pelvis \
              leaves a leg short), every point {:.2} cm on average ({:.2} cm at most: the rig's own \
@@ -288,7 +288,7 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
             onto["fit_mean_cm"].as_f64().unwrap_or(f64::NAN),
             onto["fit_worst_cm"].as_f64().unwrap_or(f64::NAN),
         ),
-        None => text,
+        _ => text,
     };
     print_result(&text)?;
     Ok(ExitCode::SUCCESS)

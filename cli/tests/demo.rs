@@ -113,7 +113,7 @@ fn check_pictures(dir: &Path, named: &[PathBuf]) {
 #[test]
 fn demo_writes_every_file_it_names_and_the_eval_table() {
     let dir = std::env::temp_dir().join(format!("mocap-cli-demo-{}", std::process::id()));
-    let out = Command::new(env!("CARGO_BIN_EXE_cli"))
+    let out = Command::new(env!("CARGO_BIN_EXE_mocap"))
         .args(["demo", "--out", dir.to_str().unwrap()])
         .args(["--epochs", "3", "--seconds", "5", "--iterations", "10"])
         .output()
@@ -148,7 +148,7 @@ fn demo_writes_every_file_it_names_and_the_eval_table() {
     );
 
     // A second demo into the same folder keeps the first unless --force.
-    let again = Command::new(env!("CARGO_BIN_EXE_cli"))
+    let again = Command::new(env!("CARGO_BIN_EXE_mocap"))
         .args(["demo", "--out", dir.to_str().unwrap()])
         .output()
         .unwrap();

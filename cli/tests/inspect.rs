@@ -1,4 +1,4 @@
-//! `cli inspect` as a user runs it: on real clips of every skeleton, on a rig no built-in map
+//! `mocap inspect` as a user runs it: on real clips of every skeleton, on a rig no built-in map
 //! knows, and on broken input.
 
 #[path = "../../tests/src/mocap_data.rs"]
@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn cli(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_cli"))
+    Command::new(env!("CARGO_BIN_EXE_mocap"))
         .args(args)
         .output()
         .expect("the cli binary runs")
@@ -404,7 +404,7 @@ fn a_reader_that_stops_early_is_no_failure() {
     // 10,000 frames at 30 fps give 80 kB of contact flags, more than a pipe holds, so the
     // writer meets the closed pipe.
     let path = mixamo_file_of(&dir, 10_000);
-    let mut child = Command::new(env!("CARGO_BIN_EXE_cli"))
+    let mut child = Command::new(env!("CARGO_BIN_EXE_mocap"))
         .args(["inspect", path.to_str().unwrap(), "--json"])
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())

@@ -1,4 +1,4 @@
-//! `cli prepare` as a user runs it: a dataset from real clips, a bad clip skipped and
+//! `mocap prepare` as a user runs it: a dataset from real clips, a bad clip skipped and
 //! reported, outputs never replaced unasked.
 
 #[path = "../../tests/src/mocap_data.rs"]
@@ -36,7 +36,7 @@ fn prepare_writes_a_dataset_and_reports_what_it_skipped() {
         a
     };
     let run = |force: bool| {
-        Command::new(env!("CARGO_BIN_EXE_cli"))
+        Command::new(env!("CARGO_BIN_EXE_mocap"))
             .arg("prepare")
             .args(args(force))
             .output()
@@ -111,7 +111,7 @@ fn prepare_writes_a_dataset_and_reports_what_it_skipped() {
 
 #[test]
 fn prepare_without_an_output_is_a_usage_error() {
-    let out = Command::new(env!("CARGO_BIN_EXE_cli"))
+    let out = Command::new(env!("CARGO_BIN_EXE_mocap"))
         .args(["prepare", "clip.bvh"])
         .output()
         .unwrap();
@@ -125,7 +125,7 @@ fn prepare_with_nothing_usable_fails_and_writes_nothing() {
     let broken = dir.join("broken.bvh");
     std::fs::write(&broken, "not a bvh").unwrap();
     let out = dir.join("dataset");
-    let result = Command::new(env!("CARGO_BIN_EXE_cli"))
+    let result = Command::new(env!("CARGO_BIN_EXE_mocap"))
         .args([
             "prepare",
             broken.to_str().unwrap(),

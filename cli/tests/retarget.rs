@@ -1,4 +1,4 @@
-//! `cli retarget` as an animator runs it: real clips onto other bodies, read back and checked.
+//! `mocap retarget` as an animator runs it: real clips onto other bodies, read back and checked.
 
 mod common;
 #[path = "../../tests/src/mocap_data.rs"]
@@ -10,7 +10,7 @@ use common::{FeetInFile, check_output};
 use mocap_skeleton::{Body, MappedClip, Ratios, body_positions};
 
 fn retarget(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_cli"))
+    Command::new(env!("CARGO_BIN_EXE_mocap"))
         .arg("retarget")
         .args(args)
         .output()

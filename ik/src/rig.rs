@@ -65,7 +65,7 @@ const FEET: [usize; 4] = [LEFT_FOOT, LEFT_TOE, RIGHT_FOOT, RIGHT_TOE];
 
 /// The knees' weight in the second pass: enough to keep each leg's bend in the answer's
 /// plane, too little to pull a foot off its place.
-const KNEE_WEIGHT: f64 = 1e-3;
+const KNEE_WEIGHT: f64 = 1e-4;
 
 /// The canonical joints of the spine's chain, met exactly where a joint moves several points.
 const SPINE_CHAIN: [usize; 4] = [SPINE, SPINE1, NECK, HEAD];
@@ -73,7 +73,7 @@ const SPINE_CHAIN: [usize; 4] = [SPINE, SPINE1, NECK, HEAD];
 /// The weight of the hips' height against the feet's 1 in the second pass: where the rig's
 /// pelvis leaves a straight leg short of its planted foot, the hips sink (as the baseline's
 /// do); across, they stay on the answer's.
-const SINK_WEIGHT: f64 = 0.01;
+const SINK_WEIGHT: f64 = 1e-4;
 
 /// Whether a joint's channels can write any rotation.
 fn rotates_freely(skeleton: &Skeleton, joint: usize) -> bool {

@@ -50,7 +50,7 @@ pub(crate) fn worst_difference(bvh: &Path, theirs: &[PositionRow]) -> f64 {
 
 /// Runs `cli` with these arguments and returns its stdout; fails the test if it fails.
 pub(crate) fn cli_ok(args: &[&str]) -> Vec<u8> {
-    let out = Command::new(env!("CARGO_BIN_EXE_cli"))
+    let out = Command::new(env!("CARGO_BIN_EXE_mocap"))
         .args(args)
         .output()
         .unwrap();
