@@ -10,6 +10,9 @@
 //!
 //! Units are the skeleton's (cm in this project); rotations are `UnitQuaternion<f64>`.
 //!
+//! [`RigPoser`] puts canonical positions back onto any rig with a joint map (a user's own
+//! character): bones turned from the rig's rest pose, ankles and toes planted by leg IK.
+//!
 //! ```
 //! use mocap_ik::{Damping, IkConfig, IkSolver, Target};
 //! use mocap_skeleton::{Body, SKELETON_INDEX, joint, nalgebra::{UnitQuaternion, Vector3}};
