@@ -183,6 +183,16 @@ impl OntoRig {
     }
 }
 
+impl RestPose {
+    /// The flag's value, for reports.
+    pub(crate) fn name(self) -> &'static str {
+        match self {
+            RestPose::FirstFrame => "first-frame",
+            RestPose::Zero => "zero",
+        }
+    }
+}
+
 impl OntoRig {
     /// The rig's up axis as an index (0 x, 1 y, 2 z).
     fn up_axis(&self) -> usize {

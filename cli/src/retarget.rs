@@ -201,7 +201,7 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
                 "joints": rig.mapped.motion.skeleton().len(),
                 "cm_per_unit": rig.mapped.unit,
                 "up": rig.up,
-                "rest": format!("{:?}", rig.rest),
+                "rest": rig.rest.name(),
                 "fit_mean_cm": posed.fit_mean,
                 "fit_worst_cm": posed.fit_worst,
                 "feet_worst_cm": posed.feet_worst,
@@ -273,7 +273,7 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
     };
     let text = match &rig {
         Some(rig) if !args.json => format!(
-            "{text}  on the rig {} ({} joints, map {}, {} cm per unit, {} up, rest pose {:?}): ankles and \
+            "{text}  on the rig {} ({} joints, map {}, {} cm per unit, {} up, rest pose {}): ankles and \
              toes within {:.3} cm of the answer, hips {:.2} cm at most (sunk where the rig's pelvis \
              leaves a leg short), every point {:.2} cm on average ({:.2} cm at most: the rig's own \
              pelvis and shoulders)\n",
@@ -282,7 +282,7 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
             rig.mapped.map.name,
             rig.mapped.unit,
             rig.up,
-            rig.rest,
+            rig.rest.name(),
             onto["feet_worst_cm"].as_f64().unwrap_or(f64::NAN),
             onto["hips_worst_cm"].as_f64().unwrap_or(f64::NAN),
             onto["fit_mean_cm"].as_f64().unwrap_or(f64::NAN),

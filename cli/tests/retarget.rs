@@ -6,7 +6,7 @@ mod mocap_data;
 
 use std::process::Command;
 
-use common::{FeetInFile, check_output};
+use common::{FeetInFile, check_output, check_output_on};
 use mocap_skeleton::{Body, MappedClip, Ratios, body_positions};
 
 fn retarget(args: &[&str]) -> std::process::Output {
@@ -122,9 +122,13 @@ fn a_target_rig_gives_the_body() {
         "{}",
         String::from_utf8_lossy(&result.stderr)
     );
+    // Every bone the rig's own length (the median over its frames), not only its groups'.
     let target = MappedClip::read(&rig, None).unwrap();
-    let ratios = Body::measure_median(&target.positions_60fps()).ratios_to(&Body::reference());
-    check_output(&source, &out, &ratios);
+    check_output_on(
+        &source,
+        &out,
+        &Body::measure_median(&target.positions_60fps()),
+    );
     // The output is not replaced unasked.
     let again = retarget(&[
         source.to_str().unwrap(),

@@ -64,6 +64,11 @@ pub(crate) fn cli_ok(args: &[&str]) -> Vec<u8> {
 
 /// Reads the output back and checks its frames, rate and every bone against `ratios`.
 pub(crate) fn check_output(source: &Path, out: &Path, ratios: &Ratios) {
+    check_output_on(source, out, &Body::reference().scaled(ratios));
+}
+
+/// [`check_output`] for any body: every bone of the output has that body's length.
+pub(crate) fn check_output_on(source: &Path, out: &Path, body: &Body) {
     let source = MappedClip::read(source, None).unwrap();
     let result = MappedClip::read(out, None).unwrap();
     assert_eq!(
@@ -72,7 +77,6 @@ pub(crate) fn check_output(source: &Path, out: &Path, ratios: &Ratios) {
     );
     assert_eq!(result.motion.frame_count(), source.motion.frame_count());
     assert!((result.motion.fps() - source.motion.fps()).abs() < 1e-9);
-    let body = Body::reference().scaled(ratios);
     for (f, p) in result
         .resolved
         .motion_positions(&result.motion)
