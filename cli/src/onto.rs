@@ -7,7 +7,7 @@ use anyhow::{Context, bail};
 use mocap_ik::{IkReport, RigPoser};
 use mocap_io::{Bvh, Channel};
 use mocap_skeleton::nalgebra::{Rotation3, UnitQuaternion, Vector3};
-use mocap_skeleton::{Body, MappedClip, Motion, Positions, Skeleton, joint};
+use mocap_skeleton::{Body, CONTACT_JOINTS, JOINT_COUNT, MappedClip, Positions, Skeleton, joint};
 
 use crate::clip::choose_map;
 
@@ -39,6 +39,8 @@ pub(crate) struct OntoRig {
     /// Its rest pose, local translations and rotations (cm).
     rest_translations: Vec<Vector3<f64>>,
     rest_rotations: Vec<UnitQuaternion<f64>>,
+    /// Its canonical joints in the rest pose (cm, the rig's world).
+    rest_points: Positions,
     /// Turns this project's Y-up world into the rig's.
     pub(crate) to_rig: Rotation3<f64>,
     /// The up axis found or given, for the report.
@@ -52,16 +54,60 @@ pub(crate) struct OntoResult {
     pub(crate) bvh: Bvh,
     /// The rig's mapped points at 60 fps, in this project's Y-up world (cm).
     pub(crate) points: Vec<Positions>,
-    /// Mean and worst distance (cm) of the mapped points from the canonical answer, 60 fps.
-    pub(crate) fit_mean: f64,
-    pub(crate) fit_worst: f64,
-    /// The worst distance of an ankle or toe from the answer's (cm).
-    pub(crate) feet_worst: f64,
-    /// The worst distance of the hips from the answer's (cm): how far they sank where the
-    /// rig's pelvis left a straight leg short.
-    pub(crate) hips_worst: f64,
+    pub(crate) fit: OntoFit,
+}
+
+/// How near the rig's mapped points came to the canonical answer, at 60 fps.
+pub(crate) struct OntoFit {
+    /// Mean and worst distance (cm) of all mapped points.
+    mean: f64,
+    worst: f64,
+    /// The worst distance of an ankle or toe (cm).
+    feet_worst: f64,
+    /// The worst distance of the hips (cm): how far they sank where the rig's pelvis left a
+    /// straight leg short.
+    hips_worst: f64,
     /// Frames whose ankles and toes did not all come within 1e-3 cm of the answer's.
-    pub(crate) frames_not_reached: usize,
+    frames_not_reached: usize,
+}
+
+impl OntoFit {
+    /// The fit and the rig it was on, for `--json`.
+    pub(crate) fn to_json(&self, rig: &OntoRig, path: &Path) -> serde_json::Value {
+        serde_json::json!({
+            "rig": path.display().to_string(),
+            "map": rig.mapped.map.name,
+            "joints": rig.mapped.motion.skeleton().len(),
+            "cm_per_unit": rig.mapped.unit,
+            "up": rig.up,
+            "rest": rig.rest.name(),
+            "fit_mean_cm": self.mean,
+            "fit_worst_cm": self.worst,
+            "feet_worst_cm": self.feet_worst,
+            "hips_worst_cm": self.hips_worst,
+            "frames_feet_not_reached": self.frames_not_reached,
+        })
+    }
+
+    /// The fit and the rig it was on, as a line of the text summary.
+    pub(crate) fn line(&self, rig: &OntoRig, path: &Path) -> String {
+        format!(
+            "  on the rig {} ({} joints, map {}, {} cm per unit, {} up, rest pose {}): ankles and \
+             toes within {:.3} cm of the answer, hips {:.2} cm at most (sunk where the rig's pelvis \
+             leaves a leg short), every point {:.2} cm on average ({:.2} cm at most: the rig's own \
+             pelvis and shoulders)\n",
+            path.display(),
+            rig.mapped.motion.skeleton().len(),
+            rig.mapped.map.name,
+            rig.mapped.unit,
+            rig.up,
+            rig.rest.name(),
+            self.feet_worst,
+            self.hips_worst,
+            self.mean,
+            self.worst,
+        )
+    }
 }
 
 impl OntoRig {
@@ -89,16 +135,17 @@ impl OntoRig {
         };
         let (positions, rotations) =
             skeleton.forward_kinematics(&rest_translations, &rest_rotations);
-        let points = mapped.resolved.canonical_positions(&positions, &rotations);
+        let rest_points = mapped.resolved.canonical_positions(&positions, &rotations);
         let (to_rig, up) = match up {
             UpAxis::Y => (Rotation3::identity(), "y"),
             UpAxis::Z => (z_up(), "z"),
-            UpAxis::Auto => find_up(&points).with_context(what)?,
+            UpAxis::Auto => find_up(&rest_points).with_context(what)?,
         };
         Ok(OntoRig {
             mapped,
             rest_translations,
             rest_rotations,
+            rest_points,
             to_rig,
             up,
             rest,
@@ -107,23 +154,17 @@ impl OntoRig {
 
     /// The rig's canonical body, measured in its rest pose: every bone its own length.
     pub(crate) fn body(&self) -> Body {
-        let skeleton = self.mapped.motion.skeleton();
-        let (positions, rotations) =
-            skeleton.forward_kinematics(&self.rest_translations, &self.rest_rotations);
-        Body::measure(
-            &self
-                .mapped
-                .resolved
-                .canonical_positions(&positions, &rotations),
-        )
+        Body::measure(&self.rest_points)
     }
 
     /// Poses the rig on `targets` (canonical positions at 60 fps, this project's world) and
     /// writes it at `fps` with `frames` frames, as the source has.
     pub(crate) fn pose(&self, targets: &[Positions], fps: f64, frames: usize) -> OntoResult {
-        let skeleton = self.mapped.motion.skeleton();
+        // Posed on the skeleton it is written with (position channels only added), so the
+        // motion needs no copy.
+        let skeleton = with_root_positions(self.mapped.motion.skeleton());
         let mut poser = RigPoser::new(
-            skeleton,
+            &skeleton,
             &self.mapped.resolved,
             &self.rest_translations,
             &self.rest_rotations,
@@ -143,14 +184,7 @@ impl OntoRig {
                 let distance = (a - b).norm();
                 sum += distance;
                 worst = worst.max(distance);
-                if [
-                    joint::LEFT_FOOT,
-                    joint::LEFT_TOE,
-                    joint::RIGHT_FOOT,
-                    joint::RIGHT_TOE,
-                ]
-                .contains(&j)
-                {
+                if CONTACT_JOINTS.contains(&j) {
                     feet_worst = feet_worst.max(distance);
                 } else if j == joint::HIPS {
                     hips_worst = hips_worst.max(distance);
@@ -158,28 +192,26 @@ impl OntoRig {
             }
             points.push(reached.map(|p| from_rig * p));
         }
-        let fit_mean = sum / (targets.len() * targets[0].len()).max(1) as f64;
         let frames_not_reached = reports.iter().filter(|r: &&IkReport| !r.converged).count();
-        let output = Motion::new(
-            with_root_positions(skeleton),
-            motion.fps(),
-            (0..motion.frame_count())
-                .flat_map(|f| motion.translations(f).to_vec())
-                .collect(),
-            (0..motion.frame_count())
-                .flat_map(|f| motion.rotations(f).to_vec())
-                .collect(),
-        )
-        .resample_frames(fps, frames);
         OntoResult {
-            bvh: output.to_bvh(self.mapped.unit),
+            bvh: motion.resample_frames(fps, frames).to_bvh(self.mapped.unit),
             points,
-            fit_mean,
-            fit_worst: worst,
-            feet_worst,
-            hips_worst,
-            frames_not_reached,
+            fit: OntoFit {
+                mean: sum / (targets.len() * JOINT_COUNT).max(1) as f64,
+                worst,
+                feet_worst,
+                hips_worst,
+                frames_not_reached,
+            },
         }
+    }
+
+    /// The rig's up axis as an index (0 x, 1 y, 2 z).
+    fn up_axis(&self) -> usize {
+        let up = self.to_rig * Vector3::y();
+        (0..3)
+            .max_by(|&a, &b| up[a].abs().total_cmp(&up[b].abs()))
+            .expect("three axes")
     }
 }
 
@@ -193,16 +225,6 @@ impl RestPose {
     }
 }
 
-impl OntoRig {
-    /// The rig's up axis as an index (0 x, 1 y, 2 z).
-    fn up_axis(&self) -> usize {
-        let up = self.to_rig * Vector3::y();
-        (0..3)
-            .max_by(|&a, &b| up[a].abs().total_cmp(&up[b].abs()))
-            .expect("three axes")
-    }
-}
-
 /// Y up to Z up: a quarter turn about X (our +Y becomes +Z, our forward +Z becomes -Y).
 fn z_up() -> Rotation3<f64> {
     Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2)
@@ -213,6 +235,9 @@ fn z_up() -> Rotation3<f64> {
 fn find_up(points: &Positions) -> anyhow::Result<(Rotation3<f64>, &'static str)> {
     let feet = 0.5 * (points[joint::LEFT_FOOT] + points[joint::RIGHT_FOOT]);
     let up = points[joint::HEAD] - feet;
+    if up.norm() < 1e-6 {
+        bail!("its head stands where its feet are in the rest pose: no up axis (pass --onto-up)");
+    }
     let axis = (0..3)
         .max_by(|&a, &b| up[a].abs().total_cmp(&up[b].abs()))
         .expect("three axes");
@@ -237,9 +262,6 @@ fn find_up(points: &Positions) -> anyhow::Result<(Rotation3<f64>, &'static str)>
             "-y",
         ),
     };
-    if up.norm() < 1e-6 {
-        bail!("its head stands where its feet are in the rest pose: no up axis (pass --onto-up)");
-    }
     Ok(found)
 }
 

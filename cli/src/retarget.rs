@@ -188,29 +188,18 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
     };
     // The source's own rate and frame count.
     let frames = clip.mapped.motion.frame_count();
-    let (bvh, written_points, onto) = match &rig {
+    let (bvh, written_points, fit) = match &rig {
         None => {
             let bvh = motion.resample_frames(fps, frames).to_bvh(1.0);
-            (bvh, positions, serde_json::Value::Null)
+            (bvh, positions, None)
         }
         Some(rig) => {
             let posed = rig.pose(&positions, fps, frames);
-            let report = json!({
-                "rig": args.onto.as_ref().map(|p| p.display().to_string()),
-                "map": rig.mapped.map.name,
-                "joints": rig.mapped.motion.skeleton().len(),
-                "cm_per_unit": rig.mapped.unit,
-                "up": rig.up,
-                "rest": rig.rest.name(),
-                "fit_mean_cm": posed.fit_mean,
-                "fit_worst_cm": posed.fit_worst,
-                "feet_worst_cm": posed.feet_worst,
-                "hips_worst_cm": posed.hips_worst,
-                "frames_feet_not_reached": posed.frames_not_reached,
-            });
-            (posed.bvh, posed.points, report)
+            (posed.bvh, posed.points, Some(posed.fit))
         }
     };
+    // Where `rig` is some, so are `fit` and `--onto`.
+    let onto = rig.as_ref().zip(fit.as_ref()).zip(args.onto.as_deref());
     write_output(&args.out, bvh.to_text().as_bytes(), args.force)?;
     let seconds = start.elapsed().as_secs_f64();
 
@@ -242,7 +231,7 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
         "frames_hips_lowered": trained.is_none().then_some(feet.sunk_frames),
         "deepest_hip_sink_cm": trained.is_none().then_some(feet.deepest_sink),
         "optimizer": optimizer,
-        "onto": onto.clone(),
+        "onto": onto.map(|((rig, fit), path)| fit.to_json(rig, path)),
         "seconds": seconds,
     });
     let text = if args.json {
@@ -271,23 +260,8 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
             }
         )
     };
-    let text = match &rig {
-        Some(rig) if !args.json => format!(
-            "{text}  on the rig {} ({} joints, map {}, {} cm per unit, {} up, rest pose {}): ankles and \
-             toes within {:.3} cm of the answer, hips {:.2} cm at most (sunk where the rig's pelvis \
-             leaves a leg short), every point {:.2} cm on average ({:.2} cm at most: the rig's own \
-             pelvis and shoulders)\n",
-            args.onto.as_ref().expect("a rig").display(),
-            rig.mapped.motion.skeleton().len(),
-            rig.mapped.map.name,
-            rig.mapped.unit,
-            rig.up,
-            rig.rest.name(),
-            onto["feet_worst_cm"].as_f64().unwrap_or(f64::NAN),
-            onto["hips_worst_cm"].as_f64().unwrap_or(f64::NAN),
-            onto["fit_mean_cm"].as_f64().unwrap_or(f64::NAN),
-            onto["fit_worst_cm"].as_f64().unwrap_or(f64::NAN),
-        ),
+    let text = match onto {
+        Some(((rig, fit), path)) if !args.json => text + &fit.line(rig, path),
         _ => text,
     };
     print_result(&text)?;

@@ -179,6 +179,13 @@ fn humanoid(mixamo: bool) -> Vec<RigJoint> {
     reorder_depth_first(joints)
 }
 
+/// The upper arm in either vocabulary (`upperarm_l`, `mixamorig:LeftArm`; not the twist bone
+/// or the forearm).
+fn is_upper_arm(name: &str) -> bool {
+    (name.contains("upperarm_") && !name.contains("twist"))
+        || (name.ends_with("Arm") && !name.contains("Fore"))
+}
+
 /// BVH lists joints depth first; the builder above adds them side by side.
 fn reorder_depth_first(joints: Vec<RigJoint>) -> Vec<RigJoint> {
     let mut order = Vec::new();
@@ -529,9 +536,7 @@ fn written_rigs_get_the_motion_in_their_own_skeleton_whatever_their_rest_axes_an
             .map(|(j, r)| (j, r.name.clone()))
             .collect::<Vec<_>>()
         {
-            let (turn, angles) = if roll.contains("upperarm_") && !roll.contains("twist")
-                || roll.ends_with("Arm") && !roll.contains("Fore")
-            {
+            let (turn, angles) = if is_upper_arm(&roll) {
                 (
                     Rotation3::from_axis_angle(&Vector3::x_axis(), 90f64.to_radians()),
                     [0.0, 0.0, 90.0],
@@ -589,9 +594,7 @@ fn written_rigs_get_the_motion_in_their_own_skeleton_whatever_their_rest_axes_an
         for j in 0..apose.len() {
             let name = apose[j].name.clone();
             let left = name.ends_with("_l") || name.contains("Left");
-            if (name.contains("upperarm_") && !name.contains("twist"))
-                || (name.ends_with("Arm") && !name.contains("Fore"))
-            {
+            if is_upper_arm(&name) {
                 let angle = if left { -40f64 } else { 40.0 };
                 turn_below(
                     &mut apose,

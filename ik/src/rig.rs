@@ -1,14 +1,13 @@
 //! Posing any rig so that the canonical points its joint map places on it follow canonical
 //! positions: how a retargeted motion goes back onto a user's own character.
 
-use mocap_skeleton::joint::{
-    HEAD, HIPS, LEFT_FOOT, LEFT_LEG, LEFT_TOE, NECK, RIGHT_FOOT, RIGHT_LEG, RIGHT_TOE, SPINE,
-    SPINE1,
-};
+use mocap_skeleton::joint::{HEAD, HIPS, LEFT_LEG, NECK, RIGHT_LEG, SPINE, SPINE1};
 use mocap_skeleton::nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
-use mocap_skeleton::{JOINT_COUNT, Motion, Positions, ResolvedMap, Skeleton, SourcePoint};
+use mocap_skeleton::{
+    CONTACT_JOINTS, JOINT_COUNT, Motion, Positions, ResolvedMap, Skeleton, SourcePoint,
+};
 
-use crate::{Damping, IkConfig, IkReport, IkSolver, Target};
+use crate::{IkReport, IkSolver, Target, fitting_ik};
 
 /// Poses a rig, frame by frame, on canonical positions (an answer of the retargeter for a body
 /// measured from this rig), keeping the rig's own shape and rest pose wherever they differ.
@@ -59,9 +58,6 @@ pub struct RigPoser {
     /// Plants the feet: the legs' joints below the hips, the ankles and toes as targets.
     solver: IkSolver,
 }
-
-/// The points the second pass holds: ankles and toes.
-const FEET: [usize; 4] = [LEFT_FOOT, LEFT_TOE, RIGHT_FOOT, RIGHT_TOE];
 
 /// The knees' weight in the second pass: enough to keep each leg's bend in the answer's
 /// plane, too little to pull a foot off its place.
@@ -164,21 +160,11 @@ impl RigPoser {
             for (k, &j) in turning.iter().enumerate() {
                 controls[j].push((i, turning.len() - k));
             }
-            if FEET.contains(&i) || [LEFT_LEG, RIGHT_LEG].contains(&i) {
+            if CONTACT_JOINTS.contains(&i) || [LEFT_LEG, RIGHT_LEG].contains(&i) {
                 leg_joints.extend(turning);
             }
             paths[i] = path;
         }
-        let config = IkConfig {
-            damping: Damping::Adaptive {
-                initial: 0.1,
-                min: 1e-6,
-                max: 1e8,
-            },
-            max_iterations: 50,
-            tolerance: 1e-3,
-            move_root: true,
-        };
         RigPoser {
             skeleton: skeleton.clone(),
             rest_translations: rest_translations.to_vec(),
@@ -189,7 +175,7 @@ impl RigPoser {
             anchors,
             hips,
             up: 1,
-            solver: IkSolver::new(skeleton, config).with_movable_joints(&leg_joints),
+            solver: IkSolver::new(skeleton, fitting_ik()).with_movable_joints(&leg_joints),
         }
     }
 
@@ -309,10 +295,10 @@ impl RigPoser {
         let list = [
             target(HIPS, 1.0).on_axes(!up[0], !up[1], !up[2]),
             target(HIPS, SINK_WEIGHT).on_axes(up[0], up[1], up[2]),
-            target(FEET[0], 1.0),
-            target(FEET[1], 1.0),
-            target(FEET[2], 1.0),
-            target(FEET[3], 1.0),
+            target(CONTACT_JOINTS[0], 1.0),
+            target(CONTACT_JOINTS[1], 1.0),
+            target(CONTACT_JOINTS[2], 1.0),
+            target(CONTACT_JOINTS[3], 1.0),
             // The knees only keep the bend's plane near the answer's.
             target(LEFT_LEG, KNEE_WEIGHT),
             target(RIGHT_LEG, KNEE_WEIGHT),
