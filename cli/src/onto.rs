@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use anyhow::{Context, bail};
-use mocap_ik::{IkReport, RigPoser};
+use mocap_ik::{RigPoser, fitting_ik};
 use mocap_io::{Bvh, Channel};
 use mocap_skeleton::nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use mocap_skeleton::{Body, CONTACT_JOINTS, JOINT_COUNT, MappedClip, Positions, Skeleton, joint};
@@ -67,7 +67,8 @@ pub(crate) struct OntoFit {
     /// The worst distance of the hips (cm): how far they sank where the rig's pelvis left a
     /// straight leg short.
     hips_worst: f64,
-    /// Frames whose ankles and toes did not all come within 1e-3 cm of the answer's.
+    /// Frames whose ankles and toes did not all come within the IK's tolerance (1e-3 cm) of
+    /// the answer's.
     frames_not_reached: usize,
 }
 
@@ -174,25 +175,30 @@ impl OntoRig {
             .iter()
             .map(|frame| frame.map(|p| self.to_rig * p))
             .collect();
-        let (motion, reports) = poser.pose_motion(&on_rig, 60.0);
+        let (motion, _) = poser.pose_motion(&on_rig, 60.0);
         let from_rig = self.to_rig.inverse();
         let mut points = Vec::with_capacity(targets.len());
         let (mut sum, mut worst, mut feet_worst, mut hips_worst) = (0.0, 0.0_f64, 0.0_f64, 0.0_f64);
+        // Counted from the feet themselves: the solver's report also counts the knees and the
+        // hips' height, which it is not meant to reach.
+        let mut frames_not_reached = 0;
         for (f, target) in on_rig.iter().enumerate() {
+            let mut frame_feet = 0.0_f64;
             let reached = poser.mapped_points(motion.translations(f), motion.rotations(f));
             for (j, (a, b)) in reached.iter().zip(target).enumerate() {
                 let distance = (a - b).norm();
                 sum += distance;
                 worst = worst.max(distance);
                 if CONTACT_JOINTS.contains(&j) {
-                    feet_worst = feet_worst.max(distance);
+                    frame_feet = frame_feet.max(distance);
                 } else if j == joint::HIPS {
                     hips_worst = hips_worst.max(distance);
                 }
             }
+            feet_worst = feet_worst.max(frame_feet);
+            frames_not_reached += usize::from(frame_feet > fitting_ik().tolerance);
             points.push(reached.map(|p| from_rig * p));
         }
-        let frames_not_reached = reports.iter().filter(|r: &&IkReport| !r.converged).count();
         OntoResult {
             bvh: motion.resample_frames(fps, frames).to_bvh(self.mapped.unit),
             points,

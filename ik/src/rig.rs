@@ -277,8 +277,9 @@ impl RigPoser {
         p + r * self.points[i].1
     }
 
-    /// Both passes for one frame: local translations and rotations, and how near the ankles
-    /// and toes came (the solver's report).
+    /// Both passes for one frame: local translations and rotations, and the second pass's
+    /// report (over its targets: ankles and toes, the hips across and up, the knees, which it
+    /// does not mean to reach; measure the feet with [`RigPoser::mapped_points`]).
     pub fn pose(
         &mut self,
         targets: &Positions,
