@@ -1,17 +1,18 @@
 //! `inspect`: what a clip holds and how the pipeline reads it.
 
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
-use mocap_io::Channel;
+use mocap_io::{Bvh, Channel};
 use mocap_skeleton::{
-    Body, BoneGroup, CONTACT_NAMES, JOINT_COUNT, JOINT_NAMES, Motion, foot_contacts,
+    Body, BoneGroup, CONTACT_NAMES, JOINT_COUNT, JOINT_NAMES, JointMap, MapDraft, MappedClip,
+    Motion, Skeleton, foot_contacts,
 };
 use serde_json::json;
 
-use crate::clip::{Clip, MapOrigin};
+use crate::clip::{Clip, MapOrigin, choose_map};
 use crate::output::{print_result, write_output};
 
 /// Arguments of `inspect`.
@@ -38,18 +39,52 @@ pub(crate) struct InspectArgs {
 }
 
 pub(crate) fn run(args: &InspectArgs) -> anyhow::Result<ExitCode> {
-    let clip = Clip::load(&args.clip, &args.map)?;
+    let (map, origin) = choose_map(&args.map)?;
+    let bvh = Bvh::read_file(&args.clip)?;
+    // What needs no map comes first, so a rig that does not map still shows itself.
+    let file_motion =
+        Motion::from_bvh(&bvh, 1.0).with_context(|| format!("{}", args.clip.display()))?;
     if let Some(csv) = &args.positions {
-        let text = positions_csv(&clip)?;
+        let text = positions_csv(&file_motion)?;
         write_output(csv, text.as_bytes(), args.force)?;
         eprintln!(
             "wrote {} ({} frames x {} joints)",
             csv.display(),
-            clip.bvh.frame_count(),
-            clip.bvh.joints().len()
+            bvh.frame_count(),
+            bvh.joints().len()
         );
     }
-    let report = Report::new(&clip);
+    let mapped = match MappedClip::new(&bvh, map) {
+        Ok(mapped) => mapped,
+        Err(error) => {
+            let unmapped = Unmapped {
+                path: &args.clip,
+                bvh: &bvh,
+                motion: &file_motion,
+                draft: JointMap::draft(file_motion.skeleton()),
+                error: error.to_string(),
+            };
+            let mut out = if args.json {
+                serde_json::to_string_pretty(&unmapped.json())? + "\n"
+            } else {
+                unmapped.text()
+            };
+            if args.print_map {
+                out.push('\n');
+                out.push_str(&unmapped.draft.to_toml());
+            }
+            print_result(&out)?;
+            eprintln!("error: {}: {error}", args.clip.display());
+            return Ok(ExitCode::FAILURE);
+        }
+    };
+    let clip = Clip {
+        path: args.clip.clone(),
+        bvh,
+        origin,
+        mapped,
+    };
+    let report = Report::new(&clip, file_motion.skeleton());
     let mut out = if args.json {
         serde_json::to_string_pretty(&report.json(&clip))? + "\n"
     } else {
@@ -64,8 +99,7 @@ pub(crate) fn run(args: &InspectArgs) -> anyhow::Result<ExitCode> {
 }
 
 /// World positions in the file's own units and frame rate, joints by their names.
-fn positions_csv(clip: &Clip) -> anyhow::Result<String> {
-    let motion = Motion::from_bvh(&clip.bvh, 1.0).context("reading the clip in file units")?;
+fn positions_csv(motion: &Motion) -> anyhow::Result<String> {
     let names = motion.skeleton().names();
     let mut out = String::with_capacity(64 * names.len() * motion.frame_count() + 32);
     out.push_str("frame,joint,x,y,z\n");
@@ -90,14 +124,22 @@ fn csv_field(name: &str) -> String {
 struct Report {
     body: Body,
     contacts: Vec<[bool; 4]>,
+    /// How the guess made the points the rig has no joint for (empty for other maps).
+    virtual_points: Vec<String>,
 }
 
 impl Report {
-    fn new(clip: &Clip) -> Report {
+    fn new(clip: &Clip, file_skeleton: &Skeleton) -> Report {
         let positions = clip.mapped.positions_60fps();
+        let virtual_points = if clip.mapped.map.name == "guess" {
+            JointMap::draft(file_skeleton).virtual_points
+        } else {
+            Vec::new()
+        };
         Report {
             body: Body::measure_median(&positions),
             contacts: foot_contacts(&positions),
+            virtual_points,
         }
     }
 
@@ -127,23 +169,8 @@ impl Report {
             bvh.channel_count()
         );
         let _ = writeln!(out, "  units      {} cm per file unit", clip.mapped.unit);
-        out.push_str("  hierarchy\n");
         let skeleton = motion.skeleton();
-        for (j, joint) in bvh.joints().iter().enumerate() {
-            let depth = skeleton.ancestors(j).count() - 1;
-            let end = if joint.end_site.is_some() {
-                " + End Site"
-            } else {
-                ""
-            };
-            let _ = writeln!(
-                out,
-                "    {}{} [{}]{end}",
-                "  ".repeat(depth),
-                joint.name,
-                channel_summary(&joint.channels)
-            );
-        }
+        out.push_str(&hierarchy_text(bvh, skeleton));
         let _ = writeln!(
             out,
             "  joint map  {} ({})",
@@ -152,6 +179,12 @@ impl Report {
         );
         for (i, point) in clip.mapped.resolved.points.iter().enumerate() {
             let _ = writeln!(out, "    {:<13} <- {}", JOINT_NAMES[i], point.source);
+        }
+        if !self.virtual_points.is_empty() {
+            out.push_str("    virtual points (the rig has no joint there):\n");
+            for how in &self.virtual_points {
+                let _ = writeln!(out, "      {how}");
+            }
         }
         let unmapped = clip.mapped.resolved.unmapped_joints(skeleton);
         if !unmapped.is_empty() {
@@ -189,18 +222,7 @@ impl Report {
 
     fn json(&self, clip: &Clip) -> serde_json::Value {
         let bvh = &clip.bvh;
-        let joints: Vec<_> = bvh
-            .joints()
-            .iter()
-            .map(|j| {
-                json!({
-                    "name": j.name,
-                    "parent": j.parent.map(|p| bvh.joints()[p].name.clone()),
-                    "channels": j.channels.iter().map(|c| c.name()).collect::<Vec<_>>(),
-                    "end_site": j.end_site,
-                })
-            })
-            .collect();
+        let joints = joints_json(bvh);
         let map: serde_json::Map<String, serde_json::Value> = clip
             .mapped
             .resolved
@@ -235,6 +257,7 @@ impl Report {
                 "origin": Report::origin(clip),
                 "points": map,
                 "unmapped": clip.mapped.resolved.unmapped_joints(clip.mapped.motion.skeleton()),
+                "virtual": self.virtual_points,
                 "not_rigid": (1..JOINT_COUNT).filter(|&c| !clip.mapped.resolved.rigid[c]).map(|c| JOINT_NAMES[c]).collect::<Vec<_>>(),
             },
             "body": {
@@ -286,6 +309,139 @@ fn contact_timeline(contacts: &[[bool; 4]]) -> String {
         }
     }
     out
+}
+
+/// The joint tree, indented by depth, with each joint's channels.
+fn hierarchy_text(bvh: &Bvh, skeleton: &Skeleton) -> String {
+    let mut out = String::from("  hierarchy\n");
+    for (j, joint) in bvh.joints().iter().enumerate() {
+        let depth = skeleton.ancestors(j).count() - 1;
+        let end = if joint.end_site.is_some() {
+            " + End Site"
+        } else {
+            ""
+        };
+        let _ = writeln!(
+            out,
+            "    {}{} [{}]{end}",
+            "  ".repeat(depth),
+            joint.name,
+            channel_summary(&joint.channels)
+        );
+    }
+    out
+}
+
+fn joints_json(bvh: &Bvh) -> Vec<serde_json::Value> {
+    bvh.joints()
+        .iter()
+        .map(|j| {
+            json!({
+                "name": j.name,
+                "parent": j.parent.map(|p| bvh.joints()[p].name.clone()),
+                "channels": j.channels.iter().map(|c| c.name()).collect::<Vec<_>>(),
+                "end_site": j.end_site,
+            })
+        })
+        .collect()
+}
+
+/// A rig that does not map onto the canonical body: what the file is, and in place of the map
+/// what the guess found, what is missing and how to write a map.
+struct Unmapped<'a> {
+    path: &'a Path,
+    bvh: &'a Bvh,
+    /// The motion in file units.
+    motion: &'a Motion,
+    draft: MapDraft,
+    error: String,
+}
+
+impl Unmapped<'_> {
+    fn text(&self) -> String {
+        let (bvh, motion) = (self.bvh, self.motion);
+        let mut out = String::new();
+        let _ = writeln!(out, "{}", self.path.display());
+        let _ = writeln!(
+            out,
+            "  frames     {} at {} fps ({:.2} s), {} joints, {} channels",
+            bvh.frame_count(),
+            motion.fps(),
+            motion.duration(),
+            bvh.joints().len(),
+            bvh.channel_count()
+        );
+        match self.draft.unit {
+            Some(cm) => {
+                let _ = writeln!(
+                    out,
+                    "  units      {cm} cm per file unit (guessed from a leg)"
+                );
+            }
+            None => out.push_str("  units      not known (no leg found to measure)\n"),
+        }
+        out.push_str(&hierarchy_text(bvh, motion.skeleton()));
+        out.push_str("  joint map  none (the error below says why)\n");
+        out.push_str("    what the joint names and structure give:\n");
+        for (i, points) in self.draft.points.iter().enumerate() {
+            match points.first() {
+                Some(point) => {
+                    let _ = writeln!(out, "      {:<13} <- {point}", JOINT_NAMES[i]);
+                }
+                None => {
+                    let _ = writeln!(out, "      {:<13} <- not found", JOINT_NAMES[i]);
+                }
+            }
+        }
+        for problem in &self.draft.problems {
+            let _ = writeln!(out, "    missing: {problem}");
+        }
+        for how in &self.draft.virtual_points {
+            let _ = writeln!(out, "    virtual: {how}");
+        }
+        let _ = writeln!(
+            out,
+            "  to map it  mocap inspect {} --print-map > my-rig.toml, replace each `# TODO` line \
+             with the rig's joint for it (a joint name, {{ end_site = \"joint\" }}, or \
+             {{ joint = \"joint\", offset = [x, y, z] }} in cm), then pass --map my-rig.toml",
+            self.path.display()
+        );
+        out
+    }
+
+    fn json(&self) -> serde_json::Value {
+        let found: serde_json::Map<String, serde_json::Value> = self
+            .draft
+            .points
+            .iter()
+            .enumerate()
+            .filter_map(|(i, p)| {
+                p.first()
+                    .map(|p| (JOINT_NAMES[i].to_string(), json!(p.to_string())))
+            })
+            .collect();
+        let missing: Vec<&str> = (0..JOINT_COUNT)
+            .filter(|&i| self.draft.points[i].is_empty())
+            .map(|i| JOINT_NAMES[i])
+            .collect();
+        json!({
+            "file": self.path.display().to_string(),
+            "frames": self.bvh.frame_count(),
+            "fps": self.motion.fps(),
+            "duration_s": self.motion.duration(),
+            "channels": self.bvh.channel_count(),
+            "unit_cm": self.draft.unit,
+            "joints": joints_json(self.bvh),
+            "map": null,
+            "map_error": self.error,
+            "draft": {
+                "found": found,
+                "missing": missing,
+                "problems": self.draft.problems,
+                "virtual": self.draft.virtual_points,
+            },
+        })
+    }
 }
 
 fn clip_name(clip: &Clip) -> String {

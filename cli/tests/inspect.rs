@@ -78,7 +78,9 @@ fn reference_positions(bvh_text: &str) -> Vec<Vec<[f64; 3]>> {
         .collect()
 }
 
-fn check_positions_csv(clip: &Path) {
+/// `inspect --positions` on `clip` writes what an independent FK finds; `maps`: whether the
+/// clip maps onto the canonical body (the positions need no map, and are written either way).
+fn check_positions_csv(clip: &Path, maps: bool) {
     let dir = scratch_dir("csv");
     let csv = dir.join(format!(
         "{}.csv",
@@ -91,8 +93,9 @@ fn check_positions_csv(clip: &Path) {
         csv.to_str().unwrap(),
         "--force",
     ]);
-    assert!(
+    assert_eq!(
         out.status.success(),
+        maps,
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
@@ -136,7 +139,7 @@ fn positions_csv_matches_an_independent_forward_kinematics_on_every_skeleton() {
         "fixtures/cmu21_walk.bvh",
         "fixtures/mocapbank19_test.bvh",
     ] {
-        check_positions_csv(&data.join(clip));
+        check_positions_csv(&data.join(clip), true);
     }
 }
 
@@ -341,6 +344,52 @@ fn a_rig_no_built_in_map_knows_is_guessed_from_its_names() {
         "{}",
         String::from_utf8_lossy(&again.stderr)
     );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A rig the guess cannot read (its feet named as no vocabulary names them) is still shown:
+/// frames, hierarchy and positions need no map, and in place of the map inspect says what it
+/// found, what is missing and how to write the map, with a draft to complete.
+#[test]
+fn a_rig_that_does_not_map_still_shows_itself_and_how_to_map_it() {
+    let dir = scratch_dir("unmapped");
+    let path = dir.join("odd-feet.bvh");
+    let frame = vec!["0"; 6 + 3 * 21].join(" ") + "\n";
+    let text = MIXAMO_LIKE
+        .replace("mixamorig:LeftFoot", "mixamorig:LeftTarsus")
+        .replace("mixamorig:RightFoot", "mixamorig:RightTarsus")
+        + &frame.repeat(2);
+    std::fs::write(&path, text).unwrap();
+    let out = cli(&["inspect", path.to_str().unwrap(), "--print-map"]);
+    assert_eq!(out.status.code(), Some(1));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("no Left foot or ankle"), "{stderr}");
+    for expected in [
+        "frames     2 at 30 fps",
+        "22 joints",
+        "units      not known",
+        "      mixamorig:LeftTarsus [rot zxy]",
+        "joint map  none",
+        "LeftHand      <- mixamorig:LeftHand\n",
+        "LeftFoot      <- not found",
+        "missing: no Left foot or ankle",
+        "--print-map > my-rig.toml",
+        "# TODO LeftFoot = ",
+        "LeftArm = \"mixamorig:LeftArm\"",
+    ] {
+        assert!(stdout.contains(expected), "no `{expected}` in\n{stdout}");
+    }
+    let json = cli(&["inspect", path.to_str().unwrap(), "--json"]);
+    assert_eq!(json.status.code(), Some(1));
+    let report: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    assert!(report["map"].is_null(), "{report}");
+    assert_eq!(report["frames"], 2);
+    assert_eq!(report["joints"].as_array().unwrap().len(), 22);
+    let missing = report["draft"]["missing"].as_array().unwrap();
+    assert!(missing.iter().any(|m| m == "LeftFoot"), "{report}");
+    assert_eq!(report["draft"]["found"]["RightHand"], "mixamorig:RightHand");
+    check_positions_csv(&path, false);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -7,10 +7,12 @@
 //! common ancestor of the thighs, the upper spine the common ancestor of the arms, the head
 //! the end of the unsided chain above it. Missing joints become virtual points: no hand, the
 //! forearm's End Site; no neck, halfway from the upper spine to the head; a single spine
-//! joint, a Spine halfway from the hips.
+//! joint, a Spine halfway from the hips; no toe, a point ahead of the ankle at the reference's
+//! foot proportion. A rig the guess cannot read whole still gets a [`MapDraft`]: what was
+//! found, what is missing, and a TOML map to complete.
 
-use crate::canonical::{JOINT_COUNT, joint};
-use crate::joint_map::{JointMap, SourcePoint, Unit};
+use crate::canonical::{JOINT_COUNT, JOINT_NAMES, joint};
+use crate::joint_map::{JointMap, SourcePoint, Unit, nearest_unit, point_to_toml};
 use crate::{Skeleton, SkeletonError};
 
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -143,9 +145,8 @@ impl Rig<'_> {
     }
 
     /// Where a limb ends beyond `joint` (a foot or a hand): its first child with length (a
-    /// middle or index finger preferred), else its End Site, else a virtual point continuing
-    /// the bone into it by `fraction` of its length.
-    fn limb_end(&self, joint: usize, fraction: f64) -> SourcePoint {
+    /// middle or index finger preferred), else its End Site; `None` for a leaf with no length.
+    fn limb_end(&self, joint: usize) -> Option<SourcePoint> {
         let children: Vec<usize> = self.skeleton.children(joint).collect();
         let preferred = children
             .iter()
@@ -163,17 +164,109 @@ impl Rig<'_> {
                 }
             }
             if self.has_length(child) {
-                return SourcePoint::Joint(self.name(child));
+                return Some(SourcePoint::Joint(self.name(child)));
             }
         }
         if self.skeleton.end_sites()[joint].is_some_and(|e| e.norm() > 1e-9) {
-            return SourcePoint::EndSite(self.name(joint));
+            return Some(SourcePoint::EndSite(self.name(joint)));
         }
-        let offset = self.skeleton.offsets()[joint] * fraction;
+        None
+    }
+
+    /// A virtual point continuing the bone into `joint` by `fraction` of its length.
+    fn continued(&self, joint: usize, fraction: f64) -> SourcePoint {
         SourcePoint::Virtual {
             joint: self.name(joint),
-            offset: offset.into(),
+            offset: (self.skeleton.offsets()[joint] * fraction).into(),
         }
+    }
+}
+
+/// The reference body's hand (wrist to finger) over its forearm, both sides' mean (0.19):
+/// how far beyond the wrist a rig with no finger and no hand End Site ends its hand.
+fn reference_hand_over_forearm() -> f64 {
+    let reference = crate::Body::reference();
+    let side =
+        |[_, _, hand, hand_end]: [usize; 4]| reference.length(hand_end) / reference.length(hand);
+    0.5 * (side(joint::ARMS[0]) + side(joint::ARMS[1]))
+}
+
+/// The reference body's foot (ankle to toe) over its shin: how far ahead of the ankle a rig
+/// with no toe gets its virtual one.
+fn reference_foot_over_shin() -> f64 {
+    let reference = crate::Body::reference();
+    reference.length(joint::LEFT_TOE) / reference.length(joint::LEFT_FOOT)
+}
+
+/// What the guess read from a rig, whole or not: for each canonical joint the source point
+/// found (empty where none was), and what is missing. A complete draft is a map
+/// ([`MapDraft::into_map`]); an incomplete one is the starting point of a map file
+/// ([`MapDraft::to_toml`]), which `inspect --print-map` prints.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MapDraft {
+    /// The point found per canonical joint (at most one), in canonical order; virtual
+    /// offsets in centimetres when [`MapDraft::unit`] is known, else in file units.
+    pub points: [Vec<SourcePoint>; JOINT_COUNT],
+    /// Centimetres per file unit, guessed from a leg's length when a leg was found.
+    pub unit: Option<f64>,
+    /// What could not be found, one sentence each.
+    pub problems: Vec<String>,
+    /// Virtual points the draft made where the rig has no joint, with how: `Spine halfway
+    /// from Hips to Chest`.
+    pub virtual_points: Vec<String>,
+}
+
+impl MapDraft {
+    /// The map, if nothing is missing; else the error that lists what is.
+    pub fn into_map(self) -> Result<JointMap, SkeletonError> {
+        if !self.problems.is_empty() {
+            return Err(SkeletonError::MapFile {
+                source_name: "guess".to_string(),
+                what: format!(
+                    "no built-in map fits and the joint names do not say enough: {}; write a \
+                     TOML map (`mocap inspect CLIP --print-map` prints a draft to complete)",
+                    self.problems.join("; ")
+                ),
+            });
+        }
+        Ok(JointMap {
+            name: "guess".to_string(),
+            unit: Unit::Auto,
+            points: self.points,
+        })
+    }
+
+    /// The draft as a TOML map file: the joints found as they would be written, the missing
+    /// ones as commented `TODO` lines to fill in with one of the rig's joint names.
+    pub fn to_toml(&self) -> String {
+        let mut out = String::from("name = \"my-rig\"\n");
+        match self.unit {
+            Some(cm) => out.push_str(&format!("unit = {cm:?}\n")),
+            None => out.push_str("unit = \"auto\"\n"),
+        }
+        if !self.problems.is_empty() {
+            out.push_str("# Not found by the guess:\n");
+            for problem in &self.problems {
+                out.push_str(&format!("#   {problem}\n"));
+            }
+        }
+        out.push_str("\n[joints]\n");
+        for (index, candidates) in self.points.iter().enumerate() {
+            match candidates.first() {
+                Some(point) => {
+                    out.push_str(&format!(
+                        "{} = {}\n",
+                        JOINT_NAMES[index],
+                        point_to_toml(point)
+                    ));
+                }
+                None => out.push_str(&format!(
+                    "# TODO {} = \"a joint of the rig\"\n",
+                    JOINT_NAMES[index]
+                )),
+            }
+        }
+        out
     }
 }
 
@@ -189,17 +282,30 @@ impl JointMap {
                 return Ok(map);
             }
         }
-        guess_from_names(skeleton)
+        JointMap::guess_from_names(skeleton)
+    }
+
+    /// The map read from the joint names and structure alone, built-in maps not tried.
+    pub fn guess_from_names(skeleton: &Skeleton) -> Result<JointMap, SkeletonError> {
+        JointMap::draft(skeleton).into_map()
+    }
+
+    /// What the names and structure of a rig (read in file units) say, complete or not.
+    pub fn draft(skeleton: &Skeleton) -> MapDraft {
+        draft_from_names(skeleton)
     }
 }
 
-fn guess_from_names(skeleton: &Skeleton) -> Result<JointMap, SkeletonError> {
+fn draft_from_names(skeleton: &Skeleton) -> MapDraft {
     let rig = Rig {
         skeleton,
         normalized: skeleton.names().iter().map(|n| normalized(n)).collect(),
     };
     let mut points: [Vec<SourcePoint>; JOINT_COUNT] = Default::default();
     let mut problems: Vec<String> = Vec::new();
+    let mut virtual_points: Vec<String> = Vec::new();
+    let mut legs = [None; 2];
+    let mut toeless = [None; 2];
     let mut ups = [None; 2];
     let mut arms = [None; 2];
     let sides = [(Side::Left, 0usize), (Side::Right, 1usize)];
@@ -213,8 +319,12 @@ fn guess_from_names(skeleton: &Skeleton) -> Result<JointMap, SkeletonError> {
                     points[foot] = vec![SourcePoint::Joint(rig.name(f))];
                     points[leg] = vec![SourcePoint::Joint(rig.name(k))];
                     points[up_leg] = vec![SourcePoint::Joint(rig.name(h))];
-                    points[toe] = vec![rig.limb_end(f, 0.3)];
+                    match rig.limb_end(f) {
+                        Some(end) => points[toe] = vec![end],
+                        None => toeless[s] = Some(f),
+                    }
                     ups[s] = Some(h);
+                    legs[s] = Some((h, k, f));
                 } else {
                     problems.push(format!(
                         "the {side_wanted:?} foot `{}` has no knee and hip above it",
@@ -233,7 +343,15 @@ fn guess_from_names(skeleton: &Skeleton) -> Result<JointMap, SkeletonError> {
                     points[hand] = vec![SourcePoint::Joint(rig.name(h))];
                     points[fore_arm] = vec![SourcePoint::Joint(rig.name(e))];
                     points[arm] = vec![SourcePoint::Joint(rig.name(a))];
-                    points[hand_end] = vec![rig.limb_end(h, 0.2)];
+                    points[hand_end] = vec![rig.limb_end(h).unwrap_or_else(|| {
+                        virtual_points.push(format!(
+                            "{}: the forearm continued {:.2} of its length beyond `{}`",
+                            JOINT_NAMES[hand_end],
+                            reference_hand_over_forearm(),
+                            rig.name(h)
+                        ));
+                        rig.continued(h, reference_hand_over_forearm())
+                    })];
                     arms[s] = Some(a);
                 } else {
                     problems.push(format!(
@@ -247,12 +365,19 @@ fn guess_from_names(skeleton: &Skeleton) -> Result<JointMap, SkeletonError> {
                 Some(e) => match (rig.limb_parent(e), rig.skeleton.end_sites()[e]) {
                     (Some(a), Some(wrist)) if wrist.norm() > 1e-9 => {
                         points[hand] = vec![SourcePoint::EndSite(rig.name(e))];
+                        virtual_points.push(format!(
+                            "{}: the End Site of `{}` (the rig has no hand); {}: {:.2} of the \
+                             forearm beyond it",
+                            JOINT_NAMES[hand],
+                            rig.name(e),
+                            JOINT_NAMES[hand_end],
+                            reference_hand_over_forearm()
+                        ));
                         points[fore_arm] = vec![SourcePoint::Joint(rig.name(e))];
                         points[arm] = vec![SourcePoint::Joint(rig.name(a))];
-                        // The reference's hand is 0.2 of its forearm: continue that far.
                         points[hand_end] = vec![SourcePoint::Virtual {
                             joint: rig.name(e),
-                            offset: (wrist * 1.2).into(),
+                            offset: (wrist * (1.0 + reference_hand_over_forearm())).into(),
                         }];
                         arms[s] = Some(a);
                     }
@@ -286,10 +411,17 @@ fn guess_from_names(skeleton: &Skeleton) -> Result<JointMap, SkeletonError> {
         points[joint::SPINE] = vec![match spine {
             Some(j) => SourcePoint::Joint(rig.name(j)),
             // No joint between: a virtual point halfway up to the chest.
-            None => SourcePoint::Virtual {
-                joint: rig.name(hips),
-                offset: (skeleton.offsets()[chest] * 0.5).into(),
-            },
+            None => {
+                virtual_points.push(format!(
+                    "Spine: halfway from `{}` to `{}` (no joint between)",
+                    rig.name(hips),
+                    rig.name(chest)
+                ));
+                SourcePoint::Virtual {
+                    joint: rig.name(hips),
+                    offset: (skeleton.offsets()[chest] * 0.5).into(),
+                }
+            }
         }];
         let above_chest = |j: usize| {
             skeleton.ancestors(j).skip(1).any(|a| a == chest)
@@ -324,10 +456,17 @@ fn guess_from_names(skeleton: &Skeleton) -> Result<JointMap, SkeletonError> {
                 points[joint::NECK] = vec![match neck {
                     Some(n) => SourcePoint::Joint(rig.name(n)),
                     // The head sits on the chest: a virtual neck halfway up to it.
-                    None => SourcePoint::Virtual {
-                        joint: rig.name(chest),
-                        offset: (skeleton.offsets()[head] * 0.5).into(),
-                    },
+                    None => {
+                        virtual_points.push(format!(
+                            "Neck: halfway from `{}` to `{}` (no joint between)",
+                            rig.name(chest),
+                            rig.name(head)
+                        ));
+                        SourcePoint::Virtual {
+                            joint: rig.name(chest),
+                            offset: (skeleton.offsets()[head] * 0.5).into(),
+                        }
+                    }
                 }];
             }
             None => problems.push(format!("no head below `{}`", rig.name(chest))),
@@ -335,29 +474,64 @@ fn guess_from_names(skeleton: &Skeleton) -> Result<JointMap, SkeletonError> {
     } else {
         problems.push("no common hips above both thighs, or no chest above both arms".to_string());
     }
-    if !problems.is_empty() {
-        return Err(SkeletonError::MapFile {
-            source_name: "guess".to_string(),
-            what: format!(
-                "no built-in map fits and the joint names do not say enough: {}; write a TOML map \
-                 (see `JointMap::builtin_toml`)",
-                problems.join("; ")
-            ),
-        });
-    }
-    let mut map = JointMap {
-        name: "guess".to_string(),
-        unit: Unit::Auto,
-        points,
-    };
-    // Virtual points were measured in the file's units; maps hold them in centimetres.
-    let unit = map.unit_for(skeleton);
-    for point in map.points.iter_mut().flatten() {
-        if let SourcePoint::Virtual { offset, .. } = point {
-            *offset = offset.map(|v| v * unit);
+    let rest = skeleton.rest_positions();
+    // No toe (an ankle that ends the leg): a point ahead of the ankle, level with it, at the
+    // reference's foot-to-shin proportion, as the canonical T-pose has it. Ahead is the
+    // rest pose's left (thigh to thigh) crossed with its up (ankle to knee).
+    if let [Some((left_hip, _, _)), Some((right_hip, _, _))] = legs {
+        let up: nalgebra::Vector3<f64> = legs
+            .iter()
+            .flatten()
+            .map(|&(_, k, f)| rest[k] - rest[f])
+            .sum();
+        let ahead = (rest[left_hip] - rest[right_hip]).cross(&up);
+        if ahead.norm() > 1e-9 {
+            let ahead = ahead.normalize();
+            for (s, foot) in toeless.iter().enumerate() {
+                let Some(f) = *foot else { continue };
+                let toe = joint::LEGS[s][3];
+                let shin = skeleton.offsets()[f].norm();
+                points[toe] = vec![SourcePoint::Virtual {
+                    joint: rig.name(f),
+                    offset: (ahead * shin * reference_foot_over_shin()).into(),
+                }];
+                virtual_points.push(format!(
+                    "{}: ahead of `{}` by {:.2} of its shin (the rig has no toe)",
+                    JOINT_NAMES[toe],
+                    rig.name(f),
+                    reference_foot_over_shin()
+                ));
+            }
         }
     }
-    Ok(map)
+    // No way ahead (a rig with no width: refused later as no body): the shin continued.
+    for (s, foot) in toeless.iter().enumerate() {
+        let toe = joint::LEGS[s][3];
+        if let Some(f) = *foot {
+            if points[toe].is_empty() {
+                points[toe] = vec![rig.continued(f, 0.3)];
+            }
+        }
+    }
+    // The unit from the leg, as `estimate_unit` finds it; virtual points were measured in
+    // the file's units and maps hold them in centimetres.
+    let unit =
+        legs.iter().flatten().next().map(|&(h, k, f)| {
+            nearest_unit((rest[k] - rest[h]).norm() + (rest[f] - rest[k]).norm())
+        });
+    if let Some(unit) = unit {
+        for point in points.iter_mut().flatten() {
+            if let SourcePoint::Virtual { offset, .. } = point {
+                *offset = offset.map(|v| v * unit);
+            }
+        }
+    }
+    MapDraft {
+        points,
+        unit,
+        problems,
+        virtual_points,
+    }
 }
 
 #[cfg(test)]

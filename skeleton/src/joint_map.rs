@@ -275,7 +275,7 @@ fn point_from_toml(value: &toml::Value) -> Result<SourcePoint, String> {
     }
 }
 
-fn point_to_toml(point: &SourcePoint) -> String {
+pub(crate) fn point_to_toml(point: &SourcePoint) -> String {
     match point {
         SourcePoint::Joint(name) => format!("{name:?}"),
         SourcePoint::EndSite(name) => format!("{{ end_site = {name:?} }}"),
@@ -454,7 +454,6 @@ impl ResolvedMap {
 /// Guesses centimetres per file unit from the rest pose's thigh plus shin length, against an
 /// adult's 85 cm: the nearest of cm, m, mm, inches and CMU units (5.6444 cm).
 pub fn estimate_unit(map: &JointMap, skeleton_in_file_units: &Skeleton) -> f64 {
-    const CANDIDATES: [f64; 5] = [1.0, 100.0, 0.1, 2.54, 5.6444];
     // Only joints' positions are used, so the file's units do not matter here.
     let Ok(resolved) = map.resolve(skeleton_in_file_units) else {
         return 1.0;
@@ -463,16 +462,19 @@ pub fn estimate_unit(map: &JointMap, skeleton_in_file_units: &Skeleton) -> f64 {
     let rotations = vec![UnitQuaternion::identity(); skeleton_in_file_units.len()];
     let p = resolved.canonical_positions(&rest, &rotations);
     use crate::canonical::joint::*;
-    let leg = (p[LEFT_LEG] - p[LEFT_UP_LEG]).norm() + (p[LEFT_FOOT] - p[LEFT_LEG]).norm();
+    nearest_unit((p[LEFT_LEG] - p[LEFT_UP_LEG]).norm() + (p[LEFT_FOOT] - p[LEFT_LEG]).norm())
+}
+
+/// The unit (cm per file unit) among cm, m, mm, inches and CMU units that makes a thigh plus
+/// shin of `leg` file units nearest an adult's 85 cm; 1 when `leg` is no length.
+pub(crate) fn nearest_unit(leg: f64) -> f64 {
+    const CANDIDATES: [f64; 5] = [1.0, 100.0, 0.1, 2.54, 5.6444];
     if !(leg > 0.0 && leg.is_finite()) {
         return 1.0;
     }
-    let best = CANDIDATES
+    let score = |u: f64| (leg * u / 85.0).ln().abs();
+    *CANDIDATES
         .iter()
-        .min_by(|a, b| {
-            let score = |u: f64| (leg * u / 85.0).ln().abs();
-            score(**a).total_cmp(&score(**b))
-        })
-        .expect("candidates");
-    *best
+        .min_by(|a, b| score(**a).total_cmp(&score(**b)))
+        .expect("candidates")
 }

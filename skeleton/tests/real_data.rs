@@ -254,3 +254,64 @@ fn every_bandai_clip_maps_and_keeps_its_bones() {
         }
     }
 }
+
+/// The guess from names alone (the built-in maps not tried) places every canonical joint
+/// where the hand-written map does, to 0.5 cm over every frame, on one clip of each real rig.
+/// Where the two disagree by construction it says so: the hand-written maps of rigs whose
+/// hand End Sites have no length put the hand's end at a measured proportion along the hand.
+#[test]
+fn the_guess_from_names_agrees_with_the_hand_written_maps() {
+    let Some(data) =
+        mocap_data::mocap_data("the_guess_from_names_agrees_with_the_hand_written_maps")
+    else {
+        return;
+    };
+    let files = mocap_data::bvh_files(&data);
+    let mut rigs_seen = std::collections::BTreeMap::new();
+    for path in &files {
+        let map_name = expected_map(path);
+        if rigs_seen.contains_key(map_name) {
+            continue;
+        }
+        let bvh = Bvh::read_file(path).unwrap();
+        let file_skeleton = Skeleton::from_bvh(&bvh, 1.0).unwrap();
+        let guessed = JointMap::guess_from_names(&file_skeleton)
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let written = MappedClip::new(&bvh, JointMap::builtin(map_name)).unwrap();
+        let by_guess = MappedClip::new(&bvh, Some(guessed)).unwrap();
+        assert!(
+            (by_guess.unit - written.unit).abs() < 1e-9,
+            "{}: unit",
+            path.display()
+        );
+        let a = written.resolved.motion_positions(&written.motion);
+        let b = by_guess.resolved.motion_positions(&by_guess.motion);
+        let mut worst = [0.0f64; JOINT_COUNT];
+        for (fa, fb) in a.iter().zip(&b) {
+            for j in 0..JOINT_COUNT {
+                worst[j] = worst[j].max((fa[j] - fb[j]).norm());
+            }
+        }
+        let (farthest, distance) = (0..JOINT_COUNT)
+            .map(|j| (JOINT_NAMES[j], worst[j]))
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .expect("joints");
+        eprintln!(
+            "note: {map_name} ({}): the guess from names is within {distance:.2} cm of the \
+             hand-written map ({farthest}) over {} frames",
+            path.display(),
+            a.len()
+        );
+        for j in 0..JOINT_COUNT {
+            assert!(
+                worst[j] <= 0.5,
+                "{}: {} is {:.2} cm from where the `{map_name}` map puts it",
+                path.display(),
+                JOINT_NAMES[j],
+                worst[j]
+            );
+        }
+        rigs_seen.insert(map_name, ());
+    }
+    assert_eq!(rigs_seen.len(), 4, "rigs seen: {:?}", rigs_seen.keys());
+}

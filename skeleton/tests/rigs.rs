@@ -440,12 +440,16 @@ fn expected(
         p[arm] = at(UpperArm(side));
         p[fore_arm] = at(ForeArm(side));
         p[hand] = at(Hand(side));
-        // The finger, or the hand's End Site where the finger would be; no hand: 0.2 of the
-        // forearm beyond the wrist.
+        // The finger, or the hand's End Site where the finger would be; no hand: beyond the
+        // wrist by the reference's hand-to-forearm proportion (both sides' mean).
         p[hand_end] = if names(Hand(side)).is_some() {
             at(Finger(side))
         } else {
-            at(ForeArm(side)) + 1.2 * (at(Hand(side)) - at(ForeArm(side)))
+            let reference = mocap_skeleton::Body::reference();
+            let ratio =
+                |[_, _, hand, end]: [usize; 4]| reference.length(end) / reference.length(hand);
+            let hand_over_forearm = 0.5 * (ratio(joint::ARMS[0]) + ratio(joint::ARMS[1]));
+            at(ForeArm(side)) + (1.0 + hand_over_forearm) * (at(Hand(side)) - at(ForeArm(side)))
         };
     }
     p
@@ -532,5 +536,136 @@ fn a_rig_with_no_length_is_refused_with_what_was_found() {
             }
             other => panic!("a rig of zero length must be refused: {other:?}"),
         }
+    }
+}
+
+/// Mixamo without toe joints, each foot ending in an End Site of no length, as game rigs cut at
+/// the ankle export.
+fn mixamo_no_toes(role: Role) -> Option<String> {
+    match role {
+        Toe(_) => None,
+        other => mixamo(other),
+    }
+}
+
+#[test]
+fn a_rig_with_no_toes_gets_them_ahead_of_the_ankles() {
+    let reference = mocap_skeleton::Body::reference();
+    let foot_over_shin = reference.length(joint::LEFT_TOE) / reference.length(joint::LEFT_FOOT);
+    for (seed, scale) in [(0, 1.0), (3, 0.01)] {
+        let (text, world) = write_rig(mixamo_no_toes, scale, seed);
+        // The End Site the writer gives a leaf foot (where the toe would be), made no length.
+        let toe_end = Vector3::new(0.0, -6.0, 13.0) * scale;
+        let written = format!("OFFSET {} {} {}", toe_end.x, toe_end.y, toe_end.z);
+        assert_eq!(text.matches(&written).count(), 2, "{text}");
+        let text = text.replace(&written, "OFFSET 0 0 0");
+        let bvh = Bvh::parse(&text).unwrap();
+        let draft = mocap_skeleton::JointMap::draft(
+            &mocap_skeleton::Skeleton::from_bvh(&bvh, 1.0).unwrap(),
+        );
+        assert!(draft.problems.is_empty(), "{:?}", draft.problems);
+        for toe in ["LeftToe", "RightToe"] {
+            assert!(
+                draft.virtual_points.iter().any(|v| v.starts_with(toe)),
+                "{toe} is virtual: {:?}",
+                draft.virtual_points
+            );
+        }
+        let clip = MappedClip::new(&bvh, None).unwrap();
+        let found = clip.resolved.motion_positions(&clip.motion)[0];
+        let want = expected(mixamo_no_toes, Some(SpineA), &world);
+        for j in 0..JOINT_COUNT {
+            if j == joint::LEFT_TOE || j == joint::RIGHT_TOE {
+                continue;
+            }
+            assert!((found[j] - want[j]).norm() < 1e-6, "{}", JOINT_NAMES[j]);
+        }
+        for [_, leg, foot, toe] in joint::LEGS {
+            let shin = (found[foot] - found[leg]).norm();
+            let ahead = found[toe] - found[foot];
+            assert!(
+                (ahead.norm() - foot_over_shin * shin).abs() < 1e-6,
+                "{}: {} cm ahead of the ankle, shin {shin}",
+                JOINT_NAMES[toe],
+                ahead.norm()
+            );
+            // Ahead is +Z (the template faces +Z); the shins lean 1.4 degrees, and so may it.
+            let angle = ahead.angle(&Vector3::z()).to_degrees();
+            assert!(
+                angle < 2.0,
+                "{}: {angle} degrees off ahead",
+                JOINT_NAMES[toe]
+            );
+        }
+    }
+}
+
+/// Mixamo with feet named as no vocabulary names them.
+fn mixamo_odd_feet(role: Role) -> Option<String> {
+    match role {
+        Foot(x) => Some(sided(x, "LeftTarsus", "RightTarsus")),
+        other => mixamo(other),
+    }
+}
+
+#[test]
+fn a_rig_the_guess_cannot_read_gets_a_draft_map_to_complete() {
+    let (text, world) = write_rig(mixamo_odd_feet, 1.0, 0);
+    let bvh = Bvh::parse(&text).unwrap();
+    let error = MappedClip::new(&bvh, None).unwrap_err().to_string();
+    assert!(error.contains("no Left foot or ankle"), "{error}");
+    assert!(error.contains("--print-map"), "{error}");
+    let draft =
+        mocap_skeleton::JointMap::draft(&mocap_skeleton::Skeleton::from_bvh(&bvh, 1.0).unwrap());
+    let toml = draft.to_toml();
+    // What was found is written as a map has it; the rest is marked to fill in.
+    assert!(toml.contains("LeftHand = \"mixamorig:LeftHand\""), "{toml}");
+    for missing in ["Hips", "LeftFoot", "RightUpLeg", "Head"] {
+        assert!(
+            toml.contains(&format!("# TODO {missing} = ")),
+            "{missing}:\n{toml}"
+        );
+    }
+    // The user fills each TODO line with the rig's joint, and the map reads and places it.
+    let role_of = |canonical: &str| -> Role {
+        let side = if canonical.starts_with("Left") {
+            Side::L
+        } else {
+            Side::R
+        };
+        match canonical
+            .trim_start_matches("Left")
+            .trim_start_matches("Right")
+        {
+            "Hips" => Hips,
+            "Spine" => SpineA,
+            "Spine1" => Chest,
+            "Neck" => Neck,
+            "Head" => Head,
+            "UpLeg" => Thigh(side),
+            "Leg" => Shin(side),
+            "Foot" => Foot(side),
+            "Toe" => Toe(side),
+            other => panic!("{other} was found by the guess"),
+        }
+    };
+    let filled: String = toml
+        .lines()
+        .map(|line| match line.strip_prefix("# TODO ") {
+            Some(todo) => {
+                let canonical = todo.split(' ').next().unwrap();
+                let name = mixamo_odd_feet(role_of(canonical)).unwrap();
+                format!("{canonical} = {name:?}\n")
+            }
+            None => format!("{line}\n"),
+        })
+        .collect();
+    let map = mocap_skeleton::JointMap::from_toml(&filled, "filled draft")
+        .unwrap_or_else(|e| panic!("{e}\n{filled}"));
+    let clip = MappedClip::new(&bvh, Some(map)).unwrap();
+    let found = clip.resolved.motion_positions(&clip.motion)[0];
+    let want = expected(mixamo_odd_feet, Some(SpineA), &world);
+    for j in 0..JOINT_COUNT {
+        assert!((found[j] - want[j]).norm() < 0.5, "{}", JOINT_NAMES[j]);
     }
 }
