@@ -296,11 +296,14 @@ fn the_guess_from_names_agrees_with_the_hand_written_maps() {
             .map(|j| (JOINT_NAMES[j], worst[j]))
             .max_by(|a, b| a.1.total_cmp(&b.1))
             .expect("joints");
-        eprintln!(
-            "note: {map_name} ({}): the guess from names is within {distance:.2} cm of the \
-             hand-written map ({farthest}) over {} frames",
-            path.display(),
-            a.len()
+        mocap_data::note(
+            "the_guess_from_names_agrees_with_the_hand_written_maps",
+            &format!(
+                "{map_name} ({}): the guess from names is within {distance:.2} cm of the \
+                 hand-written map ({farthest}) over {} frames",
+                path.display(),
+                a.len()
+            ),
         );
         for j in 0..JOINT_COUNT {
             assert!(
