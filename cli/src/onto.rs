@@ -4,10 +4,12 @@
 use std::path::Path;
 
 use anyhow::{Context, bail};
-use mocap_ik::{RigPoser, fitting_ik};
+use mocap_ik::{RigPoser, SegmentTurns, TURNED_JOINTS, fitting_ik};
 use mocap_io::{Bvh, Channel};
 use mocap_skeleton::nalgebra::{Rotation3, UnitQuaternion, Vector3};
-use mocap_skeleton::{Body, CONTACT_JOINTS, JOINT_COUNT, MappedClip, Positions, Skeleton, joint};
+use mocap_skeleton::{
+    Body, CONTACT_JOINTS, JOINT_COUNT, MappedClip, Positions, Skeleton, SourcePoint, joint,
+};
 
 use crate::clip::choose_map;
 
@@ -158,9 +160,62 @@ impl OntoRig {
         Body::measure(&self.rest_points)
     }
 
-    /// Poses the rig on `targets` (canonical positions at 60 fps, this project's world) and
-    /// writes it at `fps` with `frames` frames, as the source has.
-    pub(crate) fn pose(&self, targets: &[Positions], fps: f64, frames: usize) -> OntoResult {
+    /// The turns of the rig's head, hands and feet from their rest orientations that give
+    /// them the source's, one per frame of the source at 60 fps (in the rig's world).
+    ///
+    /// Each is the source joint's world turn from its zero pose, after the turn that faces the
+    /// rig's rest the way the source's zero pose faces: a rig in the source's zero pose would
+    /// have the source's orientations. `RigPoser` takes the head's whole and the hands' and
+    /// feet's twist about their bones.
+    pub(crate) fn source_turns(&self, source: &MappedClip) -> Vec<SegmentTurns> {
+        let motion = source.motion.resample(60.0);
+        let skeleton = motion.skeleton();
+        let zero = vec![UnitQuaternion::identity(); skeleton.len()];
+        let source_rest = source
+            .resolved
+            .canonical_positions(&skeleton.rest_positions(), &zero);
+        let rig_rest = self.rest_points.map(|p| self.to_rig.inverse() * p);
+        // From the rig's rest facing to the source's zero pose's, about the up axis.
+        // Ahead: left crossed with up.
+        let facing = |p: &Positions| {
+            let left = p[joint::LEFT_UP_LEG] - p[joint::RIGHT_UP_LEG];
+            Vector3::new(-left.z, 0.0, left.x)
+        };
+        let face_source =
+            UnitQuaternion::rotation_between(&facing(&rig_rest), &facing(&source_rest))
+                .unwrap_or_else(|| {
+                    // Facing the opposite way: a half turn about up.
+                    UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::PI)
+                });
+        let to_rig = UnitQuaternion::from_rotation_matrix(&self.to_rig);
+        let carriers: Vec<(usize, usize)> = TURNED_JOINTS
+            .iter()
+            .filter(|&&c| matches!(source.resolved.points[c].source, SourcePoint::Joint(_)))
+            .map(|&c| (c, source.resolved.points[c].joint))
+            .collect();
+        (0..motion.frame_count())
+            .map(|f| {
+                let (_, world) =
+                    skeleton.forward_kinematics(motion.translations(f), motion.rotations(f));
+                let mut turns: SegmentTurns = [None; JOINT_COUNT];
+                for &(c, j) in &carriers {
+                    turns[c] = Some(to_rig * world[j] * face_source * to_rig.inverse());
+                }
+                turns
+            })
+            .collect()
+    }
+
+    /// Poses the rig on `targets` (canonical positions at 60 fps, this project's world), its
+    /// head, hands and feet turned by `turns` (see [`OntoRig::source_turns`]), and writes it at
+    /// `fps` with `frames` frames, as the source has.
+    pub(crate) fn pose(
+        &self,
+        targets: &[Positions],
+        turns: &[SegmentTurns],
+        fps: f64,
+        frames: usize,
+    ) -> OntoResult {
         // Posed on the skeleton it is written with (position channels only added), so the
         // motion needs no copy.
         let skeleton = with_root_positions(self.mapped.motion.skeleton());
@@ -175,7 +230,7 @@ impl OntoRig {
             .iter()
             .map(|frame| frame.map(|p| self.to_rig * p))
             .collect();
-        let (motion, _) = poser.pose_motion(&on_rig, 60.0);
+        let (motion, _) = poser.pose_motion_turned(&on_rig, turns, 60.0);
         let from_rig = self.to_rig.inverse();
         let mut points = Vec::with_capacity(targets.len());
         let (mut sum, mut worst, mut feet_worst, mut hips_worst) = (0.0, 0.0_f64, 0.0_f64, 0.0_f64);

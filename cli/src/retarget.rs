@@ -194,7 +194,8 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
             (bvh, positions, None)
         }
         Some(rig) => {
-            let posed = rig.pose(&positions, fps, frames);
+            let turns = rig.source_turns(&clip.mapped);
+            let posed = rig.pose(&positions, &turns, fps, frames);
             (posed.bvh, posed.points, Some(posed.fit))
         }
     };

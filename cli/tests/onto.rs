@@ -588,8 +588,8 @@ fn written_rigs_get_the_motion_in_their_own_skeleton_whatever_their_rest_axes_an
         );
 
         // An A-pose: arms 40 degrees down at rest. The mapped points and the bones follow the
-        // answer as from the T-pose, and no arm turns about itself by more than the rest poses
-        // differ (the thumb shows it).
+        // answer as from the T-pose, and the hands take the source's twist as the T-pose rig's
+        // do (the thumb shows it; 15 degrees apart before the source's twist was carried).
         let mut apose = humanoid(mixamo);
         for j in 0..apose.len() {
             let name = apose[j].name.clone();
@@ -642,7 +642,7 @@ fn written_rigs_get_the_motion_in_their_own_skeleton_whatever_their_rest_axes_an
             "{vocabulary}: A-pose hands turned {twist:.1} degrees about themselves from the T-pose rig's"
         );
         assert!(
-            twist < 40.0,
+            twist < 5.0,
             "{vocabulary}: an A-pose hand turned {twist} degrees about itself"
         );
     }
@@ -687,5 +687,123 @@ fn real_rigs_take_each_others_motion() {
             &what,
             feet_bound,
         );
+    }
+}
+
+/// World rotations of every joint of a file, per frame, in its own world.
+fn world_rotations(path: &Path) -> Vec<Vec<UnitQuaternion<f64>>> {
+    let motion = mocap_skeleton::Motion::from_bvh(&Bvh::read_file(path).unwrap(), 1.0).unwrap();
+    (0..motion.frame_count())
+        .map(|f| {
+            let (_, world) = motion
+                .skeleton()
+                .forward_kinematics(motion.translations(f), motion.rotations(f));
+            world
+        })
+        .collect()
+}
+
+/// Positions fix no turn of the head (its point is its joint) and no twist of a hand or foot
+/// about its bone; the source knows them. A source whose head looks 60 degrees aside, whose
+/// hands twist 45 degrees and whose feet roll 20 degrees about their bones (turns that move
+/// no mapped point, so the answer's positions do not show them) must give the rig the same.
+#[test]
+fn the_head_hands_and_feet_turn_as_the_source_turns_them() {
+    let Some(data) =
+        mocap_data::mocap_data("the_head_hands_and_feet_turn_as_the_source_turns_them")
+    else {
+        return;
+    };
+    let walk = MappedClip::read(data.join("fixtures/cmu21_walk.bvh"), None).unwrap();
+    let mut motion = walk.motion.clone();
+    let skeleton = motion.skeleton().clone();
+    let index = |name: &str| skeleton.names().iter().position(|n| n == name).unwrap();
+    // Each turn about the bone the point beyond it lies along (the hand's virtual end is on
+    // its x, the toe where its offset says), or about the head's up.
+    let along = |joint: &str, child: Option<&str>| match child {
+        Some(c) => skeleton.offsets()[index(c)],
+        None => Vector3::x() * if joint.starts_with("Left") { 1.0 } else { -1.0 },
+    };
+    let turns = [
+        ("Head", Vector3::y(), 60.0),
+        ("LeftHand", along("LeftHand", None), 45.0),
+        ("RightHand", along("RightHand", None), -45.0),
+        ("LeftFoot", along("LeftFoot", Some("LeftToeBase")), 20.0),
+        ("RightFoot", along("RightFoot", Some("RightToeBase")), -20.0),
+    ];
+    for f in 0..motion.frame_count() {
+        for (name, axis, degrees) in &turns {
+            let turn = UnitQuaternion::from_axis_angle(
+                &mocap_skeleton::nalgebra::Unit::new_normalize(*axis),
+                f64::to_radians(*degrees),
+            );
+            let r = &mut motion.rotations_mut(f)[index(name)];
+            *r *= turn;
+        }
+    }
+    let source_path = write("turned-source", &motion.to_bvh(1.0).to_text());
+    let turned = MappedClip::read(&source_path, None).unwrap();
+    // The turns move no mapped point.
+    let (a, b) = (
+        walk.resolved.motion_positions(&walk.motion),
+        turned.resolved.motion_positions(&turned.motion),
+    );
+    let moved = a
+        .iter()
+        .zip(&b)
+        .flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (p - q).norm()))
+        .fold(0.0, f64::max);
+    assert!(moved < 1e-6, "the turns moved a mapped point {moved} cm");
+
+    let rig_path = write(
+        "turned-rig",
+        &rig_text(&humanoid(false), 1.0, &Rotation3::identity(), 1, &[]),
+    );
+    let (out, _) = onto(&source_path, &rig_path, "turned", &[]);
+    let rig = MappedClip::read(&rig_path, None).unwrap();
+    let (rig_world, source_world) = (world_rotations(&out), world_rotations(&source_path));
+    let positions = world(&out, 1.0, &Rotation3::identity());
+    assert_eq!(rig_world.len(), source_world.len());
+    let rig_joint = |c: usize| rig.resolved.points[c].joint;
+    let source_joint = |c: usize| turned.resolved.points[c].joint;
+    // The rig's rest is zero rotations facing +Z, as the source's zero pose: the rig's world
+    // rotations should be the source's. The head whole; a hand or foot about its bone only
+    // (the twist of the turn between the two, by swing-twist decomposition: the quaternion's
+    // axis part along the bone), since its bone points where the answer has it.
+    let mut worst = [0.0_f64; 5];
+    for (f, (r, s)) in rig_world.iter().zip(&source_world).enumerate() {
+        let head = (r[rig_joint(joint::HEAD)] * s[source_joint(joint::HEAD)].inverse()).angle();
+        worst[0] = worst[0].max(head.to_degrees());
+        for (k, (c, end)) in [
+            (joint::LEFT_HAND, joint::LEFT_HAND_END),
+            (joint::RIGHT_HAND, joint::RIGHT_HAND_END),
+            (joint::LEFT_FOOT, joint::LEFT_TOE),
+            (joint::RIGHT_FOOT, joint::RIGHT_TOE),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let (j, p) = (rig_joint(c), &positions[f]);
+            let bone = match rig.resolved.points[end].source {
+                mocap_skeleton::SourcePoint::Joint(_) => p[rig.resolved.points[end].joint] - p[j],
+                _ => r[j] * rig.resolved.points[end].offset,
+            }
+            .normalize();
+            let between = r[j] * s[source_joint(c)].inverse();
+            let q = between.quaternion();
+            let twist = 2.0 * q.imag().dot(&bone).abs().atan2(q.w.abs());
+            worst[1 + k] = worst[1 + k].max(twist.to_degrees());
+        }
+    }
+    eprintln!(
+        "turned source: the rig's head is {:.2} degrees from the source's, its hands and feet \
+         {:.2} / {:.2} / {:.2} / {:.2} degrees about their bones",
+        worst[0], worst[1], worst[2], worst[3], worst[4]
+    );
+    for (what, w) in ["head", "left hand", "right hand", "left foot", "right foot"]
+        .iter()
+        .zip(worst)
+    {
+        assert!(w < 0.5, "the rig's {what} is {w} degrees from the source's");
     }
 }

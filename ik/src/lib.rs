@@ -53,7 +53,7 @@ mod solver;
 
 pub use body::{fit_body, fitting_ik};
 pub use motion::solve_motion;
-pub use rig::RigPoser;
+pub use rig::{RigPoser, SegmentTurns, TURNED_JOINTS};
 pub use solver::{Damping, IkConfig, IkReport, IkSolver, Target};
 
 /// nalgebra, whose types appear in this crate's signatures.

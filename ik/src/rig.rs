@@ -1,7 +1,10 @@
 //! Posing any rig so that the canonical points its joint map places on it follow canonical
 //! positions: how a retargeted motion goes back onto a user's own character.
 
-use mocap_skeleton::joint::{HEAD, HIPS, LEFT_LEG, NECK, RIGHT_LEG, SPINE, SPINE1};
+use mocap_skeleton::joint::{
+    HEAD, HIPS, LEFT_FOOT, LEFT_HAND, LEFT_LEG, NECK, RIGHT_FOOT, RIGHT_HAND, RIGHT_LEG, SPINE,
+    SPINE1,
+};
 use mocap_skeleton::nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use mocap_skeleton::{
     CONTACT_JOINTS, JOINT_COUNT, Motion, Positions, ResolvedMap, Skeleton, SourcePoint,
@@ -32,7 +35,11 @@ use crate::{IkReport, IkSolver, Target, fitting_ik};
 ///
 /// Positions fix each bone's direction, not its roll about itself: the first pass adds no
 /// roll, so every bone keeps the roll of its rest pose (a rig whose local axes are rolled
-/// differently gets the same world pose). Joints that move no mapped point (fingers, face,
+/// differently gets the same world pose). Where the source's orientation is known beyond its
+/// positions ([`SegmentTurns`]: the head, the hands, the feet), [`RigPoser::pose_turned`]
+/// gives the head joint the source's turn whole and the hands and feet its twist about their
+/// bones (after the second pass too, which turns the ankles: a twist about the ankle-to-toe
+/// bone leaves the toe where it is). Joints that move no mapped point (fingers, face,
 /// twist and prop joints off the chains) keep their rest rotations, as do joints above the
 /// hips and joints with fewer than three rotation channels (their axes could not write the
 /// answer).
@@ -52,12 +59,25 @@ pub struct RigPoser {
     /// Per canonical joint: the canonical joint at the top of its path, whose place on the rig
     /// its target is taken relative to (`None` where the path has no mapped top).
     anchors: [Option<usize>; JOINT_COUNT],
+    /// Per rig joint: the canonical joint of [`TURNED_JOINTS`] it is, if any.
+    turned: Vec<Option<usize>>,
+    /// World rotations of the rest pose.
+    rest_world: Vec<UnitQuaternion<f64>>,
     hips: usize,
     /// The rig's up axis (0, 1 or 2).
     up: usize,
     /// Plants the feet: the legs' joints below the hips, the ankles and toes as targets.
     solver: IkSolver,
 }
+
+/// Per canonical joint, the world turn (in the rig's world) that the rig joint carrying it
+/// should make from its rest orientation, where the source says: see [`TURNED_JOINTS`].
+pub type SegmentTurns = [Option<UnitQuaternion<f64>>; JOINT_COUNT];
+
+/// The canonical joints whose orientation a source gives beyond their positions: the head
+/// (positions fix none of its turn: its point is the joint), and the hands and feet (positions
+/// fix their bone's direction, not its twist).
+pub const TURNED_JOINTS: [usize; 5] = [HEAD, LEFT_HAND, RIGHT_HAND, LEFT_FOOT, RIGHT_FOOT];
 
 /// The knees' weight in the second pass: enough to keep each leg's bend in the answer's
 /// plane, too little to pull a foot off its place.
@@ -165,6 +185,10 @@ impl RigPoser {
             }
             paths[i] = path;
         }
+        let turned = (0..n)
+            .map(|j| canonical[j].filter(|c| TURNED_JOINTS.contains(c)))
+            .collect();
+        let (_, rest_world) = skeleton.forward_kinematics(rest_translations, rest_rotations);
         RigPoser {
             skeleton: skeleton.clone(),
             rest_translations: rest_translations.to_vec(),
@@ -173,6 +197,8 @@ impl RigPoser {
             paths,
             controls,
             anchors,
+            turned,
+            rest_world,
             hips,
             up: 1,
             solver: IkSolver::new(skeleton, fitting_ik()).with_movable_joints(&leg_joints),
@@ -198,6 +224,15 @@ impl RigPoser {
 
     /// The first pass alone (see [`RigPoser`]): local translations and rotations.
     pub fn aim(&self, targets: &Positions) -> (Vec<Vector3<f64>>, Vec<UnitQuaternion<f64>>) {
+        self.aim_turned(targets, &[None; JOINT_COUNT])
+    }
+
+    /// The first pass with the source's turns of the head, hands and feet.
+    pub fn aim_turned(
+        &self,
+        targets: &Positions,
+        turns: &SegmentTurns,
+    ) -> (Vec<Vector3<f64>>, Vec<UnitQuaternion<f64>>) {
         let n = self.skeleton.len();
         let parents = self.skeleton.parents();
         let mut translations = self.rest_translations.clone();
@@ -247,6 +282,19 @@ impl RigPoser {
                 }
                 let turn = best_turn(&vectors, primary);
                 world = turn.powf(1.0 / fewest_left as f64) * default;
+            }
+            if let Some(wanted) = self.turned[j].and_then(|c| turns[c]) {
+                let wanted = wanted * self.rest_world[j];
+                world = match vectors.first() {
+                    // Aimed: only the twist about the bone it aimed, which the answer leaves
+                    // open.
+                    Some((_, bone)) if !self.controls[j].is_empty() => {
+                        twist_about(&(wanted * world.inverse()), bone) * world
+                    }
+                    _ => wanted,
+                };
+            }
+            if world != default {
                 rotations[j] = match parents[j] {
                     Some(p) => world_rotations[p].inverse() * world,
                     None => world,
@@ -284,7 +332,17 @@ impl RigPoser {
         &mut self,
         targets: &Positions,
     ) -> (Vec<Vector3<f64>>, Vec<UnitQuaternion<f64>>, IkReport) {
-        let (mut translations, mut rotations) = self.aim(targets);
+        self.pose_turned(targets, &[None; JOINT_COUNT])
+    }
+
+    /// Both passes for one frame, the head, hands and feet turned as the source turns them
+    /// (see [`SegmentTurns`]).
+    pub fn pose_turned(
+        &mut self,
+        targets: &Positions,
+        turns: &SegmentTurns,
+    ) -> (Vec<Vector3<f64>>, Vec<UnitQuaternion<f64>>, IkReport) {
+        let (mut translations, mut rotations) = self.aim_turned(targets, turns);
         let target = |i: usize, weight: f64| {
             let (joint, offset) = self.points[i];
             Target {
@@ -305,17 +363,70 @@ impl RigPoser {
             target(RIGHT_LEG, KNEE_WEIGHT),
         ];
         let report = self.solver.solve(&mut translations, &mut rotations, &list);
+        self.twist_again(&translations, &mut rotations, turns);
         (translations, rotations, report)
+    }
+
+    /// The second pass turns the ankles to plant the toes, and with them their twist: turn
+    /// each aimed joint of [`TURNED_JOINTS`] back to the source's twist about the bone to the
+    /// point it aims (which the twist leaves where it is, so the feet stay planted).
+    fn twist_again(
+        &self,
+        translations: &[Vector3<f64>],
+        rotations: &mut [UnitQuaternion<f64>],
+        turns: &SegmentTurns,
+    ) {
+        let parents = self.skeleton.parents();
+        let (mut positions, mut world) = self.skeleton.forward_kinematics(translations, rotations);
+        let mut twisted_joints: Vec<usize> = Vec::new();
+        for j in 0..self.skeleton.len() {
+            let Some(turn) = self.turned[j].and_then(|c| turns[c]) else {
+                continue;
+            };
+            let Some(&(point, _)) = self.controls[j].first() else {
+                continue;
+            };
+            // The head, hands and feet are on separate chains, so one forward pass serves them
+            // all; a rig with one below another is brought up to date.
+            if self
+                .skeleton
+                .ancestors(j)
+                .any(|a| twisted_joints.contains(&a))
+            {
+                (positions, world) = self.skeleton.forward_kinematics(translations, rotations);
+            }
+            let (carrier, offset) = self.points[point];
+            let bone = positions[carrier] + world[carrier] * offset - positions[j];
+            let twisted =
+                twist_about(&(turn * self.rest_world[j] * world[j].inverse()), &bone) * world[j];
+            rotations[j] = match parents[j] {
+                Some(p) => world[p].inverse() * twisted,
+                None => twisted,
+            };
+            twisted_joints.push(j);
+        }
     }
 
     /// Every frame of `targets`, as a motion of the rig at `fps`.
     pub fn pose_motion(&mut self, targets: &[Positions], fps: f64) -> (Motion, Vec<IkReport>) {
+        self.pose_motion_turned(targets, &[], fps)
+    }
+
+    /// Every frame of `targets` with the source's turns of the head, hands and feet, one per
+    /// frame (frames past the end of `turns` are posed without).
+    pub fn pose_motion_turned(
+        &mut self,
+        targets: &[Positions],
+        turns: &[SegmentTurns],
+        fps: f64,
+    ) -> (Motion, Vec<IkReport>) {
         let n = self.skeleton.len();
         let mut translations = Vec::with_capacity(targets.len() * n);
         let mut rotations = Vec::with_capacity(targets.len() * n);
         let mut reports = Vec::with_capacity(targets.len());
-        for frame in targets {
-            let (t, r, report) = self.pose(frame);
+        for (f, frame) in targets.iter().enumerate() {
+            let turn = turns.get(f).copied().unwrap_or([None; JOINT_COUNT]);
+            let (t, r, report) = self.pose_turned(frame, &turn);
             translations.extend(t);
             rotations.extend(r);
             reports.push(report);
@@ -335,6 +446,19 @@ impl RigPoser {
         self.points
             .map(|(joint, offset)| positions[joint] + world[joint] * offset)
     }
+}
+
+/// The part of `rotation` about `axis` (swing-twist decomposition): the turn about the axis
+/// that leaves the rest of `rotation` a pure swing. Identity where `rotation` is a half turn
+/// about a line across the axis (no twist is defined there).
+fn twist_about(rotation: &UnitQuaternion<f64>, axis: &Vector3<f64>) -> UnitQuaternion<f64> {
+    let Some(axis) = axis.try_normalize(1e-12) else {
+        return UnitQuaternion::identity();
+    };
+    let q = rotation.quaternion();
+    let along = axis * q.imag().dot(&axis);
+    let twist = mocap_skeleton::nalgebra::Quaternion::from_parts(q.w, along);
+    UnitQuaternion::try_new(twist, 1e-12).unwrap_or_else(UnitQuaternion::identity)
 }
 
 /// The rotation that best turns each `from` vector onto its `to` vector: the shortest arc for
