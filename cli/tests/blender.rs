@@ -1,4 +1,5 @@
-//! Blender's BVH importer, the reader animators use, on our output and on real clips: the world
+//! Blender's BVH importer, the reader animators use, on our output (the canonical body and
+//! `--onto` the user's rig) and on real clips: the world
 //! positions it computes must be ours.
 //!
 //! `.ci/run` installs Debian's `blender`; elsewhere the test says it was skipped without it.
@@ -91,5 +92,35 @@ fn blender_reads_real_clips_and_our_output_as_we_do() {
     let worst = worst_difference(&out);
     eprintln!("retargeted: Blender and mocap-skeleton agree to {worst:.2e} cm");
     assert!(worst < 1e-3, "Blender reads our output {worst} cm off");
+    // On the user's own rig (`--onto`): the Bandai rig (6 channels on every joint) and the CMU
+    // rest pose (31 joints, CMU units), each taking the other's motion.
+    for (source, rig, name) in [
+        (
+            "fixtures/cmu21_walk.bvh",
+            "fixtures/bandai22_walk_happy_002.bvh",
+            "onto-bandai",
+        ),
+        (
+            "fixtures/bandai22_walk_happy_002.bvh",
+            "fixtures/cmu31_pfnn_rest_pose.bvh",
+            "onto-cmu",
+        ),
+    ] {
+        let out = dir.join(format!("{name}.bvh"));
+        common::cli_ok(&[
+            "retarget",
+            data.join(source).to_str().unwrap(),
+            "--onto",
+            data.join(rig).to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let worst = worst_difference(&out);
+        eprintln!("{name}: Blender and mocap-skeleton agree to {worst:.2e} file units");
+        assert!(
+            worst < 1e-3,
+            "Blender reads the {name} output {worst} units off"
+        );
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
