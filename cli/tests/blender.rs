@@ -1,6 +1,6 @@
-//! Blender's BVH importer, the reader animators use, on our output (the canonical body and
-//! `--onto` the user's rig) and on real clips: the world
-//! positions it computes must be ours.
+//! Blender's BVH importer, the reader animators use, on our output (the canonical body, and
+//! the user's rig with `--onto`) and on real clips: the world positions it computes must be
+//! ours.
 //!
 //! `.ci/run` installs Debian's `blender`; elsewhere the test says it was skipped without it.
 
