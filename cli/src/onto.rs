@@ -161,14 +161,14 @@ impl OntoRig {
     }
 
     /// The turns of the rig's head, hands and feet from their rest orientations that give
-    /// them the source's, one per frame of the source at 60 fps (in the rig's world).
+    /// them the source's, one per frame of the source (in the rig's world).
     ///
     /// Each is the source joint's world turn from its zero pose, after the turn that faces the
     /// rig's rest the way the source's zero pose faces: a rig in the source's zero pose would
     /// have the source's orientations. `RigPoser` takes the head's whole and the hands' and
     /// feet's twist about their bones.
-    pub(crate) fn source_turns(&self, source: &MappedClip) -> Vec<SegmentTurns> {
-        let motion = source.motion.resample(60.0);
+    fn source_turns(&self, source: &MappedClip) -> Vec<SegmentTurns> {
+        let motion = &source.motion;
         let skeleton = motion.skeleton();
         let zero = vec![UnitQuaternion::identity(); skeleton.len()];
         let source_rest = source
@@ -207,15 +207,15 @@ impl OntoRig {
     }
 
     /// Poses the rig on `targets` (canonical positions at 60 fps, this project's world), its
-    /// head, hands and feet turned by `turns` (see [`OntoRig::source_turns`]), and writes it at
-    /// `fps` with `frames` frames, as the source has.
-    pub(crate) fn pose(
-        &self,
-        targets: &[Positions],
-        turns: &[SegmentTurns],
-        fps: f64,
-        frames: usize,
-    ) -> OntoResult {
+    /// head, hands and feet turned as `source`'s (see [`OntoRig::source_turns`]), at the
+    /// source's own rate and frame count.
+    ///
+    /// Each written frame is solved, the answer's positions interpolated to its time: turning
+    /// 60 fps solutions into 120 fps by interpolating rotations slid planted feet (69 of 5,010
+    /// contact steps over 0.5 cm, 1.6 cm at worst, on the mocapbank rig under LocomotionFlat09),
+    /// where the interpolated targets of a planted foot stay on its place.
+    pub(crate) fn pose(&self, targets: &[Positions], source: &MappedClip) -> OntoResult {
+        let (fps, frames) = (source.motion.fps(), source.motion.frame_count());
         // Posed on the skeleton it is written with (position channels only added), so the
         // motion needs no copy.
         let skeleton = with_root_positions(self.mapped.motion.skeleton());
@@ -226,11 +226,17 @@ impl OntoRig {
             &self.rest_rotations,
         )
         .with_up_axis(self.up_axis());
+        let on_rig: Vec<Positions> = positions_at(targets, 60.0, fps, frames)
+            .iter()
+            .map(|frame| frame.map(|p| self.to_rig * p))
+            .collect();
+        let (written, _) = poser.pose_motion_turned(&on_rig, &self.source_turns(source), fps);
+        // The fit and the feet are measured at the answer's 60 fps, on the written motion.
+        let motion = written.resample_frames(60.0, targets.len());
         let on_rig: Vec<Positions> = targets
             .iter()
             .map(|frame| frame.map(|p| self.to_rig * p))
             .collect();
-        let (motion, _) = poser.pose_motion_turned(&on_rig, turns, 60.0);
         let from_rig = self.to_rig.inverse();
         let mut points = Vec::with_capacity(targets.len());
         let (mut sum, mut worst, mut feet_worst, mut hips_worst) = (0.0, 0.0_f64, 0.0_f64, 0.0_f64);
@@ -255,7 +261,7 @@ impl OntoRig {
             points.push(reached.map(|p| from_rig * p));
         }
         OntoResult {
-            bvh: motion.resample_frames(fps, frames).to_bvh(self.mapped.unit),
+            bvh: written.to_bvh(self.mapped.unit),
             points,
             fit: OntoFit {
                 mean: sum / (targets.len() * JOINT_COUNT).max(1) as f64,
@@ -324,6 +330,24 @@ fn find_up(points: &Positions) -> anyhow::Result<(Rotation3<f64>, &'static str)>
         ),
     };
     Ok(found)
+}
+
+/// `count` frames at `fps` of positions given at `from_fps`, each interpolated between the two
+/// nearest (frame k at time k / fps; times past the last frame hold it, as
+/// `Motion::resample_frames` does).
+fn positions_at(positions: &[Positions], from_fps: f64, fps: f64, count: usize) -> Vec<Positions> {
+    let Some(last) = positions.len().checked_sub(1) else {
+        return Vec::new();
+    };
+    (0..count)
+        .map(|k| {
+            let at = (k as f64 * from_fps / fps).min(last as f64);
+            let before = (at.floor() as usize).min(last);
+            let after = (before + 1).min(last);
+            let t = at - before as f64;
+            std::array::from_fn(|j| positions[before][j].lerp(&positions[after][j], t))
+        })
+        .collect()
 }
 
 /// The rig's skeleton, its root given position channels if it had none (the motion travels).

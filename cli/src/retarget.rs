@@ -194,8 +194,7 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
             (bvh, positions, None)
         }
         Some(rig) => {
-            let turns = rig.source_turns(&clip.mapped);
-            let posed = rig.pose(&positions, &turns, fps, frames);
+            let posed = rig.pose(&positions, &clip.mapped);
             (posed.bvh, posed.points, Some(posed.fit))
         }
     };

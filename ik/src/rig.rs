@@ -1,6 +1,7 @@
 //! Posing any rig so that the canonical points its joint map places on it follow canonical
 //! positions: how a retargeted motion goes back onto a user's own character.
 
+use mocap_skeleton::joint::LEGS;
 use mocap_skeleton::joint::{
     HEAD, HIPS, LEFT_FOOT, LEFT_HAND, LEFT_LEG, NECK, RIGHT_FOOT, RIGHT_HAND, RIGHT_LEG, SPINE,
     SPINE1,
@@ -63,6 +64,8 @@ pub struct RigPoser {
     turned: Vec<Option<usize>>,
     /// World rotations of the rest pose.
     rest_world: Vec<UnitQuaternion<f64>>,
+    /// Per leg, thigh to knee plus knee to ankle in the rest pose: how far the leg reaches.
+    leg_reach: [f64; 2],
     hips: usize,
     /// The rig's up axis (0, 1 or 2).
     up: usize,
@@ -78,6 +81,10 @@ pub type SegmentTurns = [Option<UnitQuaternion<f64>>; JOINT_COUNT];
 /// (positions fix none of its turn: its point is the joint), and the hands and feet (positions
 /// fix their bone's direction, not its twist).
 pub const TURNED_JOINTS: [usize; 5] = [HEAD, LEFT_HAND, RIGHT_HAND, LEFT_FOOT, RIGHT_FOOT];
+
+/// How much of a leg's length the hips are lowered to give it before the second pass: a
+/// hair short of straight, where damped least squares converges.
+const REACH_SHARE: f64 = 0.999;
 
 /// The knees' weight in the second pass: enough to keep each leg's bend in the answer's
 /// plane, too little to pull a foot off its place.
@@ -188,7 +195,16 @@ impl RigPoser {
         let turned = (0..n)
             .map(|j| canonical[j].filter(|c| TURNED_JOINTS.contains(c)))
             .collect();
-        let (_, rest_world) = skeleton.forward_kinematics(rest_translations, rest_rotations);
+        let (rest_positions, rest_world) =
+            skeleton.forward_kinematics(rest_translations, rest_rotations);
+        let rest_point = |i: usize| {
+            let (joint, offset): (usize, Vector3<f64>) = points[i];
+            rest_positions[joint] + rest_world[joint] * offset
+        };
+        let leg_reach = LEGS.map(|[up_leg, leg, foot, _]| {
+            (rest_point(leg) - rest_point(up_leg)).norm()
+                + (rest_point(foot) - rest_point(leg)).norm()
+        });
         RigPoser {
             skeleton: skeleton.clone(),
             rest_translations: rest_translations.to_vec(),
@@ -199,6 +215,7 @@ impl RigPoser {
             anchors,
             turned,
             rest_world,
+            leg_reach,
             hips,
             up: 1,
             solver: IkSolver::new(skeleton, fitting_ik()).with_movable_joints(&leg_joints),
@@ -343,6 +360,7 @@ impl RigPoser {
         turns: &SegmentTurns,
     ) -> (Vec<Vector3<f64>>, Vec<UnitQuaternion<f64>>, IkReport) {
         let (mut translations, mut rotations) = self.aim_turned(targets, turns);
+        self.sink_to_reach(&mut translations, &rotations, targets);
         let target = |i: usize, weight: f64| {
             let (joint, offset) = self.points[i];
             Target {
@@ -365,6 +383,38 @@ impl RigPoser {
         let report = self.solver.solve(&mut translations, &mut rotations, &list);
         self.twist_again(&translations, &mut rotations, turns);
         (translations, rotations, report)
+    }
+
+    /// Where the rig's pelvis leaves a leg too short for its ankle's target, lowers the whole
+    /// rig along its up axis until both legs reach (to `REACH_SHARE` of their length), before
+    /// the second pass: a leg straight at its limit is where damped least squares converges
+    /// slowest, and its sink weight alone would need many iterations to bring the hips down.
+    fn sink_to_reach(
+        &self,
+        translations: &mut [Vector3<f64>],
+        rotations: &[UnitQuaternion<f64>],
+        targets: &Positions,
+    ) {
+        let points = self.mapped_points(translations, rotations);
+        let up = Vector3::ith(self.up, 1.0);
+        let mut sink = 0.0_f64;
+        for (s, [up_leg, _, foot, _]) in LEGS.iter().enumerate() {
+            let reach = self.leg_reach[s] * REACH_SHARE;
+            let v = points[*up_leg] - targets[*foot];
+            if v.norm() <= reach {
+                continue;
+            }
+            // The smaller d >= 0 with |v - d up| = reach; where no sink reaches, the nearest.
+            let along = v.dot(&up);
+            let discriminant = along * along - v.norm_squared() + reach * reach;
+            let d = if discriminant >= 0.0 {
+                along - discriminant.sqrt()
+            } else {
+                along
+            };
+            sink = sink.max(d);
+        }
+        translations[0] -= up * sink;
     }
 
     /// The second pass turns the ankles to plant the toes, and with them their twist: turn
