@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use mocap_dataset::{Dataset, DatasetConfig, DatasetWriter, prepare_clip, retarget_baseline};
+use mocap_dataset::{DatasetConfig, DatasetWriter, prepare_clip, retarget_baseline};
 use mocap_ik::{fit_body, fitting_ik};
 use mocap_nn::{AdamConfig, Checkpoint, LossWeights, Model, Trainer, evaluate};
 use mocap_skeleton::{Body, JOINT_COUNT, JointMap, Ratios, symmetric_ratios};
@@ -22,7 +22,7 @@ use crate::model::{OptimizerArgs, TrainedModel, retarget_with_model};
 use crate::output::{print_result, write_output};
 use crate::render::render_files;
 use crate::synthetic::synthetic_walk;
-use crate::train::{feature_stats, model_config, split};
+use crate::train::{feature_stats, model_config, open_datasets, split};
 
 /// Arguments of `demo`.
 #[derive(Debug, clap::Args)]
@@ -63,10 +63,10 @@ fn train_small(
     epochs: usize,
     out: &std::path::Path,
 ) -> anyhow::Result<TrainedModel> {
-    let data = Dataset::read(dataset)?;
-    let stats = feature_stats(&data);
-    let config = model_config(&data, [16, 32, 64], 7);
-    let (training, _) = split(data, None);
+    let datasets = open_datasets(&[dataset.to_path_buf()])?;
+    let stats = feature_stats(&datasets)?;
+    let config = model_config(&datasets[0], [16, 32, 64], 7);
+    let (training, _) = split(&datasets, &stats, None);
     let adam = AdamConfig {
         learning_rate: 1e-3,
         ..AdamConfig::default()
@@ -81,22 +81,16 @@ fn train_small(
         .progress_chars("=> "),
     );
     for _ in 0..epochs {
-        let (loss, _) =
-            trainer.train_epoch(&training.windows(), |_| std::ops::ControlFlow::Continue(()));
+        let (loss, _) = trainer.train_epoch(&training, |_| std::ops::ControlFlow::Continue(()))?;
         bar.set_message(format!("loss {:.4}", loss.total));
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let loss = evaluate(
-        &trainer.model,
-        &training.windows(),
-        16,
-        LossWeights::default(),
-    );
+    let loss = evaluate(&trainer.model, &training, 16, LossWeights::default())?;
     eprintln!(
         "  small network ({} parameters) trained {epochs} epochs on {} windows: loss {:.4}",
         trainer.model.params.count(),
-        training.x.dim().0,
+        training.len(),
         loss.total
     );
     Checkpoint::save_trainer(&trainer, Some(&stats), out)?;

@@ -7,10 +7,10 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use mocap_dataset::Dataset;
+use mocap_dataset::{Dataset, pooled_statistics};
 use mocap_nn::{
-    AdamConfig, Checkpoint, FeatureStats, LossWeights, Losses, Model, ModelConfig, Trainer,
-    Windows, evaluate,
+    AdamConfig, Batch, Checkpoint, FeatureStats, LossWeights, Losses, Model, ModelConfig, Trainer,
+    WindowSource, evaluate,
 };
 use ndarray::{Array2, Array3};
 use serde_json::json;
@@ -20,8 +20,10 @@ use crate::output::{print_result, write_output};
 /// Arguments of `train`.
 #[derive(Debug, clap::Args)]
 pub(crate) struct TrainArgs {
-    /// A dataset folder written by `prepare`.
-    dataset: PathBuf,
+    /// Dataset folders written by `prepare` (several: the shards of `prepare --shard`, or
+    /// corpora to train on together; their statistics are pooled).
+    #[arg(required = true, num_args = 1..)]
+    datasets: Vec<PathBuf>,
     /// The checkpoint to write (`.safetensors`), after every epoch.
     #[arg(long)]
     out: PathBuf,
@@ -60,90 +62,142 @@ pub(crate) struct TrainArgs {
     json: bool,
 }
 
-/// Rows of one split, standardized by the dataset's statistics.
-pub(crate) struct Split {
-    pub(crate) x: Array3<f32>,
-    pub(crate) y: Array3<f32>,
-    pub(crate) z: Array2<f32>,
+/// The rows of one split of one or more datasets, read from disk a batch at a time and
+/// standardized by the statistics the model keeps: memory holds a batch, not the dataset.
+pub(crate) struct StreamedRows<'a> {
+    datasets: &'a [Dataset],
+    /// (dataset, row) of each window of the split.
+    rows: Vec<(u32, u32)>,
+    stats: FeatureStats,
 }
 
-impl Split {
-    pub(crate) fn windows(&self) -> Windows<'_> {
-        Windows {
-            x: self.x.view(),
-            y: self.y.view(),
-            z: self.z.view(),
-        }
+impl StreamedRows<'_> {
+    /// Windows in the split.
+    pub(crate) fn len(&self) -> usize {
+        self.rows.len()
     }
 }
 
-/// The training and validation rows, standardized; consumes the dataset so that each raw
-/// array is freed as soon as its standardized copies exist (Bandai's X and Y are 4.3 GB each).
-pub(crate) fn split(data: Dataset, limit: Option<usize>) -> (Split, Split) {
-    let rows = |validation: bool, limit: Option<usize>| -> Vec<usize> {
-        (0..data.rows)
-            .filter(|&r| data.validation[r] == validation)
+impl WindowSource for StreamedRows<'_> {
+    fn len(&self) -> usize {
+        self.rows.len()
+    }
+
+    fn batch(&self, indices: &[usize]) -> std::io::Result<Batch> {
+        let first = &self.datasets[0];
+        let (frames, channels) = (first.window, first.channels);
+        let mut x = Array3::<f32>::zeros((indices.len(), frames, channels));
+        let mut y = Array3::<f32>::zeros((indices.len(), frames, channels));
+        let mut z = Array2::<f32>::zeros((indices.len(), 5));
+        let mut buffer = vec![0f32; frames * channels];
+        let io = |e: mocap_dataset::DatasetError| std::io::Error::other(e.to_string());
+        let standardize = |out: &mut [f32], values: &[f32], mean: &[f32], std: &[f32]| {
+            for (o, (v, (m, s))) in out.iter_mut().zip(
+                values
+                    .iter()
+                    .zip(mean.iter().cycle().zip(std.iter().cycle())),
+            ) {
+                *o = (v - m) / s;
+            }
+        };
+        for (i, &index) in indices.iter().enumerate() {
+            let (d, row) = self.rows[index];
+            let (data, row) = (&self.datasets[d as usize], row as usize);
+            data.read_x(row, &mut buffer).map_err(io)?;
+            let out = x.index_axis_mut(ndarray::Axis(0), i);
+            standardize(
+                out.into_slice().expect("standard layout"),
+                &buffer,
+                &self.stats.x_mean,
+                &self.stats.x_std,
+            );
+            data.read_y(row, &mut buffer).map_err(io)?;
+            let out = y.index_axis_mut(ndarray::Axis(0), i);
+            standardize(
+                out.into_slice().expect("standard layout"),
+                &buffer,
+                &self.stats.y_mean,
+                &self.stats.y_std,
+            );
+            for (k, r) in data.ratios(row).iter().enumerate() {
+                z[(i, k)] = *r;
+            }
+        }
+        Ok((x.into_dyn(), y.into_dyn(), z.into_dyn()))
+    }
+}
+
+/// Opens dataset folders to read together: their windows must have one shape.
+pub(crate) fn open_datasets(folders: &[PathBuf]) -> anyhow::Result<Vec<Dataset>> {
+    let datasets = folders
+        .iter()
+        .map(|folder| {
+            Dataset::open(folder)
+                .with_context(|| format!("reading the dataset {}", folder.display()))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    if let Some(first) = datasets.first() {
+        for data in &datasets[1..] {
+            if (data.window, data.channels) != (first.window, first.channels) {
+                bail!(
+                    "{} has windows of {} x {}, {} of {} x {}",
+                    data.folder.display(),
+                    data.window,
+                    data.channels,
+                    first.folder.display(),
+                    first.window,
+                    first.channels
+                );
+            }
+        }
+    }
+    Ok(datasets)
+}
+
+/// The training and validation rows of `datasets` (at most `limit` training rows, and a
+/// ninth as many for validation), standardized by `stats` as they are read.
+pub(crate) fn split<'a>(
+    datasets: &'a [Dataset],
+    stats: &FeatureStats,
+    limit: Option<usize>,
+) -> (StreamedRows<'a>, StreamedRows<'a>) {
+    let rows = |validation: bool, limit: Option<usize>| -> Vec<(u32, u32)> {
+        datasets
+            .iter()
+            .enumerate()
+            .flat_map(|(d, data)| {
+                (0..data.rows)
+                    .filter(move |&r| data.validation[r] == validation)
+                    .map(move |r| (d as u32, r as u32))
+            })
             .take(limit.unwrap_or(usize::MAX))
             .collect()
     };
-    let training_rows = rows(false, limit);
-    let validation_rows = rows(true, limit.map(|n| n.div_ceil(9)));
-    let (frames, channels) = (data.window, data.channels);
-    let standardize = |source: &[f32], rows: &[usize], mean: &[f32], std: &[f32]| {
-        let mut out = Array3::<f32>::zeros((rows.len(), frames, channels));
-        for (i, &r) in rows.iter().enumerate() {
-            let block = &source[r * frames * channels..(r + 1) * frames * channels];
-            for (t, frame) in block.chunks_exact(channels).enumerate() {
-                for c in 0..channels {
-                    out[(i, t, c)] = (frame[c] - mean[c]) / std[c];
-                }
-            }
-        }
-        out
+    let streamed = |rows| StreamedRows {
+        datasets,
+        rows,
+        stats: stats.clone(),
     };
-    let ratios =
-        |rows: &[usize]| Array2::from_shape_fn((rows.len(), 5), |(i, k)| data.z[rows[i] * 5 + k]);
-    let (train_z, validation_z) = (ratios(&training_rows), ratios(&validation_rows));
-    let Dataset {
-        x,
-        y,
+    (
+        streamed(rows(false, limit)),
+        streamed(rows(true, limit.map(|n| n.div_ceil(9)))),
+    )
+}
+
+/// The statistics a model trained on `datasets` keeps: their standardization, pooled.
+pub(crate) fn feature_stats(datasets: &[Dataset]) -> anyhow::Result<FeatureStats> {
+    let mocap_dataset::Statistics {
         x_mean,
         x_std,
         y_mean,
         y_std,
-        ..
-    } = data;
-    let (train_x, validation_x) = (
-        standardize(&x, &training_rows, &x_mean, &x_std),
-        standardize(&x, &validation_rows, &x_mean, &x_std),
-    );
-    drop(x);
-    let (train_y, validation_y) = (
-        standardize(&y, &training_rows, &y_mean, &y_std),
-        standardize(&y, &validation_rows, &y_mean, &y_std),
-    );
-    (
-        Split {
-            x: train_x,
-            y: train_y,
-            z: train_z,
-        },
-        Split {
-            x: validation_x,
-            y: validation_y,
-            z: validation_z,
-        },
-    )
-}
-
-/// The statistics a model trained on `data` keeps: its standardization.
-pub(crate) fn feature_stats(data: &Dataset) -> FeatureStats {
-    FeatureStats {
-        x_mean: data.x_mean.clone(),
-        x_std: data.x_std.clone(),
-        y_mean: data.y_mean.clone(),
-        y_std: data.y_std.clone(),
-    }
+    } = pooled_statistics(datasets)?;
+    Ok(FeatureStats {
+        x_mean,
+        x_std,
+        y_mean,
+        y_std,
+    })
 }
 
 /// The paper's architecture at these widths for `data`'s windows (5 ratios).
@@ -192,17 +246,21 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         bail!("--batch must be at least 1");
     }
     let start = Instant::now();
-    let data = Dataset::read(&args.dataset)
-        .with_context(|| format!("reading the dataset {}", args.dataset.display()))?;
-    let stats = feature_stats(&data);
+    let datasets = open_datasets(&args.datasets)?;
+    let stats = feature_stats(&datasets)?;
+    let named = args
+        .datasets
+        .iter()
+        .map(|d| d.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ");
     let (mut trainer, resumed) = match &args.resume {
         Some(path) => {
             let checkpoint = Checkpoint::load(path)?;
             if checkpoint.stats.as_ref() != Some(&stats) {
                 bail!(
-                    "{} was trained on other data (its feature statistics differ from {})",
+                    "{} was trained on other data (its feature statistics differ from {named})",
                     path.display(),
-                    args.dataset.display()
                 );
             }
             let (mut trainer, _) = checkpoint.into_trainer().map_err(anyhow::Error::msg)?;
@@ -211,7 +269,7 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         }
         None => {
             let config = model_config(
-                &data,
+                &datasets[0],
                 [args.widths[0], args.widths[1], args.widths[2]],
                 args.kernel,
             );
@@ -227,9 +285,9 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
             )
         }
     };
-    let (training, validation) = split(data, args.max_windows);
-    if training.x.is_empty() {
-        bail!("{} has no training windows", args.dataset.display());
+    let (training, validation) = split(&datasets, &stats, args.max_windows);
+    if training.len() == 0 {
+        bail!("{named}: no training windows");
     }
     let csv_path = args
         .loss_csv
@@ -242,8 +300,8 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     eprintln!(
         "training {} parameters on {} windows ({} for validation), batch {}, learning rate {}, from epoch {}",
         trainer.model.params.count(),
-        training.x.dim().0,
-        validation.x.dim().0,
+        training.len(),
+        validation.len(),
         trainer.state.batch_size,
         trainer.adam.config.learning_rate,
         trainer.state.epoch + 1
@@ -251,7 +309,7 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     let mut last = (Losses::default(), Losses::default());
     while trainer.state.epoch < args.epochs {
         let epoch = trainer.state.epoch + 1;
-        let batches = training.x.dim().0.div_ceil(trainer.state.batch_size);
+        let batches = training.len().div_ceil(trainer.state.batch_size);
         let bar = ProgressBar::new(batches as u64);
         bar.set_style(
             ProgressStyle::with_template(
@@ -264,7 +322,7 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         bar.set_position(trainer.state.batch_in_epoch as u64);
         let epoch_start = Instant::now();
         let mut windows = 0usize;
-        let (train_loss, _) = trainer.train_epoch(&training.windows(), |report| {
+        let train_loss = trainer.train_epoch(&training, |report| {
             windows += report.windows;
             let rate = windows as f64 / epoch_start.elapsed().as_secs_f64();
             bar.set_position(report.batch as u64);
@@ -275,15 +333,30 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
             ControlFlow::Continue(())
         });
         bar.finish_and_clear();
-        let validation_loss = if validation.x.is_empty() {
+        let train_loss = match train_loss {
+            Ok((loss, _)) => loss,
+            Err(error) => {
+                // Keep the steps taken: the run resumes from here once the data reads.
+                Checkpoint::save_trainer(&trainer, Some(&stats), &args.out)
+                    .with_context(|| format!("saving the checkpoint {}", args.out.display()))?;
+                bail!(
+                    "reading a batch of {named}: {error}; the run so far is saved in {} (go on \
+                     with --resume {})",
+                    args.out.display(),
+                    args.out.display()
+                );
+            }
+        };
+        let validation_loss = if validation.len() == 0 {
             Losses::default()
         } else {
             evaluate(
                 &trainer.model,
-                &validation.windows(),
+                &validation,
                 trainer.state.batch_size,
                 trainer.state.loss_weights,
             )
+            .with_context(|| format!("reading the validation rows of {named}"))?
         };
         Checkpoint::save_trainer(&trainer, Some(&stats), &args.out)
             .with_context(|| format!("saving the checkpoint {}", args.out.display()))?;
@@ -312,8 +385,8 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         "config": trainer.model.config,
         "epochs": trainer.state.epoch,
         "steps": trainer.state.global_step,
-        "training_windows": training.x.dim().0,
-        "validation_windows": validation.x.dim().0,
+        "training_windows": training.len(),
+        "validation_windows": validation.len(),
         "training_loss": last.0,
         "validation_loss": last.1,
         "seconds": start.elapsed().as_secs_f64(),

@@ -135,7 +135,7 @@ fn demo_writes_every_file_it_names_and_the_eval_table() {
     check_table(&stdout);
     check_pictures(&dir, &named);
     // Its dataset and model read back.
-    let dataset = mocap_dataset::Dataset::read(&dir.join("dataset")).unwrap();
+    let dataset = mocap_dataset::Dataset::open(&dir.join("dataset")).unwrap();
     assert_eq!(
         dataset.rows, 27,
         "the walk's window on the 27 training bodies"

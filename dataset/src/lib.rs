@@ -8,7 +8,7 @@
 //!   above the floor. [`retarget_baseline`] chains both for any rig: the baseline retargeter.
 //! - [`prepare_clip`] and [`DatasetWriter`]: windows of the 69 features (X source, Y per body,
 //!   Z ratios, F contacts) written as `.npy` files with their statistics and a manifest;
-//!   [`Dataset::read`] reads such a folder back.
+//!   [`Dataset::open`] reads such a folder back a row at a time.
 //!
 //! Units: centimetres, Y up, floor at y = 0, 60 fps.
 //!
@@ -37,6 +37,7 @@
 mod augment;
 mod error;
 pub mod measures;
+mod moments;
 mod normalize;
 pub mod npy;
 mod plant;
@@ -48,12 +49,13 @@ pub use augment::{
     retarget_baseline_onto,
 };
 pub use error::DatasetError;
+pub use moments::Moments;
 pub use normalize::{Normalized, normalize};
 pub use plant::{
     CONTACT_BLEND_FRAMES, PLANT_CREEP_CM, PLANT_DROP_CM, PLANT_PITCH_CM, leg_ik, plant_feet,
 };
 pub use prepare::{
-    ClipWindows, DatasetConfig, DatasetSummary, DatasetWriter, FootSummary, IkSummary,
+    ClipWindows, DatasetConfig, DatasetSummary, DatasetWriter, FORMAT, FootSummary, IkSummary,
     is_validation, prepare_clip, training_ratios,
 };
-pub use read::Dataset;
+pub use read::{Dataset, Statistics, pooled_statistics};

@@ -18,6 +18,8 @@ pub enum Dtype {
     F32,
     /// Unsigned byte (`|u1`).
     U8,
+    /// Little-endian unsigned 32-bit integer (`<u4`): row indices.
+    U32,
 }
 
 impl Dtype {
@@ -25,6 +27,15 @@ impl Dtype {
         match self {
             Dtype::F32 => "<f4",
             Dtype::U8 => "|u1",
+            Dtype::U32 => "<u4",
+        }
+    }
+
+    /// Bytes per value.
+    pub fn size(self) -> usize {
+        match self {
+            Dtype::F32 | Dtype::U32 => 4,
+            Dtype::U8 => 1,
         }
     }
 }
@@ -128,6 +139,22 @@ impl NpyWriter {
         Ok(())
     }
 
+    /// Appends one row of unsigned 32-bit integers.
+    ///
+    /// # Panics
+    /// When the row has the wrong length or the file holds another type.
+    #[track_caller]
+    pub fn push_u32(&mut self, row: &[u32]) -> Result<(), DatasetError> {
+        assert!(
+            self.dtype == Dtype::U32 && row.len() == self.row_len,
+            "row of the wrong shape or type"
+        );
+        let bytes: Vec<u8> = row.iter().flat_map(|v| v.to_le_bytes()).collect();
+        self.file.write_all(&bytes).map_err(|e| self.io(e))?;
+        self.rows += 1;
+        Ok(())
+    }
+
     /// Writes the final shape into the header, flushes and syncs the file; returns the rows.
     pub fn finish(self) -> Result<usize, DatasetError> {
         let rows = self.rows;
@@ -158,6 +185,14 @@ pub fn write_f32(path: &Path, shape: &[usize], values: &[f32]) -> Result<(), Dat
 /// Opens a `.npy` file (format 1.0, the dtypes of [`Dtype`]) and reads its header: (dtype,
 /// shape, the reader at the first data byte), for streaming the data.
 pub fn open(path: &Path) -> Result<(Dtype, Vec<usize>, std::io::BufReader<File>), DatasetError> {
+    let (dtype, shape, reader, _) = open_at_data(path)?;
+    Ok((dtype, shape, reader))
+}
+
+/// [`open`], with the byte offset of the first value.
+fn open_at_data(
+    path: &Path,
+) -> Result<(Dtype, Vec<usize>, std::io::BufReader<File>, u64), DatasetError> {
     use std::io::Read as _;
     let io = |source| DatasetError::Io {
         path: path.to_path_buf(),
@@ -174,7 +209,127 @@ pub fn open(path: &Path) -> Result<(Dtype, Vec<usize>, std::io::BufReader<File>)
     reader.read_exact(&mut header).map_err(io)?;
     let text = String::from_utf8(header).map_err(|_| bad("header is not text".into()))?;
     let (dtype, shape) = parse_header(&text).map_err(bad)?;
-    Ok((dtype, shape, reader))
+    let data_start = 10 + text.len() as u64;
+    Ok((dtype, shape, reader, data_start))
+}
+
+/// A `.npy` file read one row at a time, at any row: positional reads, so that several
+/// threads may read one file at once and nothing but the rows asked for is held in memory.
+#[derive(Debug)]
+pub struct NpyRows {
+    path: PathBuf,
+    file: File,
+    dtype: Dtype,
+    shape: Vec<usize>,
+    data_start: u64,
+    row_bytes: usize,
+}
+
+impl NpyRows {
+    /// Opens a file and reads its header.
+    pub fn open(path: &Path) -> Result<NpyRows, DatasetError> {
+        let (dtype, shape, reader, data_start) = open_at_data(path)?;
+        let row_bytes = shape.iter().skip(1).product::<usize>() * dtype.size();
+        let file = reader.into_inner();
+        let rows = shape.first().copied().unwrap_or(0);
+        let needed = data_start + (rows * row_bytes) as u64;
+        let length = file
+            .metadata()
+            .map_err(|source| DatasetError::Io {
+                path: path.to_path_buf(),
+                source,
+            })?
+            .len();
+        if length < needed {
+            return Err(DatasetError::Io {
+                path: path.to_path_buf(),
+                source: std::io::Error::new(
+                    std::io::ErrorKind::UnexpectedEof,
+                    format!("truncated: {length} bytes, its header says {needed}"),
+                ),
+            });
+        }
+        Ok(NpyRows {
+            path: path.to_path_buf(),
+            file,
+            dtype,
+            shape,
+            data_start,
+            row_bytes,
+        })
+    }
+
+    /// The value type.
+    pub fn dtype(&self) -> Dtype {
+        self.dtype
+    }
+
+    /// The array's shape (rows first).
+    pub fn shape(&self) -> &[usize] {
+        &self.shape
+    }
+
+    /// Rows in the file.
+    pub fn rows(&self) -> usize {
+        self.shape.first().copied().unwrap_or(0)
+    }
+
+    /// The raw little-endian bytes of row `row` into `out` (of the row's size).
+    ///
+    /// # Panics
+    /// When `out` is not one row long.
+    #[track_caller]
+    pub fn read_row(&self, row: usize, out: &mut [u8]) -> Result<(), DatasetError> {
+        assert_eq!(out.len(), self.row_bytes, "a buffer of one row");
+        let io = |source| DatasetError::Io {
+            path: self.path.clone(),
+            source,
+        };
+        if row >= self.rows() {
+            return Err(io(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                format!("row {row} of {}", self.rows()),
+            )));
+        }
+        let at = self.data_start + (row * self.row_bytes) as u64;
+        read_exact_at(&self.file, out, at).map_err(io)
+    }
+
+    /// Row `row` of a float32 file into `out` (values, not bytes).
+    ///
+    /// # Panics
+    /// When the file is not float32 or `out` is not one row long.
+    #[track_caller]
+    pub fn read_f32_row(&self, row: usize, out: &mut [f32]) -> Result<(), DatasetError> {
+        assert!(self.dtype == Dtype::F32, "a float32 file");
+        let mut bytes = vec![0u8; self.row_bytes];
+        self.read_row(row, &mut bytes)?;
+        for (v, b) in out.iter_mut().zip(bytes.chunks_exact(4)) {
+            *v = f32::from_le_bytes(b.try_into().expect("4 bytes"));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(unix)]
+fn read_exact_at(file: &File, out: &mut [u8], at: u64) -> std::io::Result<()> {
+    std::os::unix::fs::FileExt::read_exact_at(file, out, at)
+}
+
+#[cfg(windows)]
+fn read_exact_at(file: &File, mut out: &mut [u8], mut at: u64) -> std::io::Result<()> {
+    while !out.is_empty() {
+        match std::os::windows::fs::FileExt::seek_read(file, out, at) {
+            Ok(0) => return Err(std::io::ErrorKind::UnexpectedEof.into()),
+            Ok(n) => {
+                out = &mut out[n..];
+                at += n as u64;
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(())
 }
 
 /// Reads a `.npy` file whole: (dtype, shape, raw little-endian bytes of the data).
@@ -197,8 +352,10 @@ pub fn parse_header(text: &str) -> Result<(Dtype, Vec<usize>), String> {
         Dtype::F32
     } else if text.contains("'|u1'") {
         Dtype::U8
+    } else if text.contains("'<u4'") {
+        Dtype::U32
     } else {
-        return Err("unknown dtype (float32 and uint8 are read)".into());
+        return Err("unknown dtype (float32, uint8 and uint32 are read)".into());
     };
     if text.contains("'fortran_order': True") {
         return Err("Fortran-ordered arrays are not read".into());

@@ -11,7 +11,7 @@ use serde_json::json;
 use crate::npy::{Dtype, NpyWriter, write_f32};
 use mocap_ik::fitting_ik;
 
-use crate::{DatasetError, augment, leg_ik, normalize};
+use crate::{DatasetError, Moments, augment, leg_ik, normalize};
 
 /// How clips become training data. Every choice is a field; [`DatasetConfig::paper`] is the
 /// paper's.
@@ -283,49 +283,9 @@ pub fn is_validation(name: &str, seed: u64, fraction: f64) -> bool {
     unit < fraction
 }
 
-/// Per-channel sums for the mean and deviation of the training windows.
-#[derive(Clone, Debug)]
-struct Moments {
-    sum: Vec<f64>,
-    squares: Vec<f64>,
-    count: u64,
-}
-
-impl Moments {
-    fn new(channels: usize) -> Moments {
-        Moments {
-            sum: vec![0.0; channels],
-            squares: vec![0.0; channels],
-            count: 0,
-        }
-    }
-
-    fn add(&mut self, row: &[f64]) {
-        for (k, v) in row.iter().enumerate() {
-            self.sum[k] += v;
-            self.squares[k] += v * v;
-        }
-        self.count += 1;
-    }
-
-    /// Means and deviations, each deviation floored at 1e-3 of the largest (SPEC.md), so that
-    /// constant channels (the reference point) standardize to zero, not to infinity.
-    fn mean_and_deviation(&self) -> (Vec<f32>, Vec<f32>) {
-        let n = self.count.max(1) as f64;
-        let mean: Vec<f64> = self.sum.iter().map(|s| s / n).collect();
-        let deviation: Vec<f64> = self
-            .squares
-            .iter()
-            .zip(&mean)
-            .map(|(q, m)| (q / n - m * m).max(0.0).sqrt())
-            .collect();
-        let floor = 1e-3 * deviation.iter().copied().fold(0.0, f64::max);
-        (
-            mean.iter().map(|&m| m as f32).collect(),
-            deviation.iter().map(|&d| d.max(floor) as f32).collect(),
-        )
-    }
-}
+/// The dataset format [`DatasetWriter`] writes: 2 stores X once per window with `X_index.npy`
+/// (format 1, one X row per Y row, is still read).
+pub const FORMAT: &str = "mocap-retarget dataset 2";
 
 /// What a finished dataset holds.
 #[derive(Clone, Debug, PartialEq)]
@@ -340,10 +300,12 @@ pub struct DatasetSummary {
     pub clips: usize,
 }
 
-/// Writes a dataset folder as clips come: `X.npy`, `Y.npy` (float32, rows x window x 69),
-/// `Z.npy` (rows x 5), `F.npy` (uint8, rows x window x 4), `split.npy` (uint8, 1 =
-/// validation), the training statistics `X_mean.npy`, `X_std.npy`, `Y_mean.npy`, `Y_std.npy`
-/// (69 each), and `manifest.json`. Everything goes to a temporary folder beside the target,
+/// Writes a dataset folder as clips come: `X.npy` (float32, windows x window x 69: each
+/// source window once, the same for every body), `X_index.npy` (uint32, per row the row of X
+/// it takes), `Y.npy` (float32, rows x window x 69), `Z.npy` (rows x 5), `F.npy` (uint8, rows
+/// x window x 4), `split.npy` (uint8, 1 = validation), the training statistics `X_mean.npy`,
+/// `X_std.npy`, `Y_mean.npy`, `Y_std.npy` (69 each), and `manifest.json` (with the exact
+/// sums the statistics come from, so that datasets read together pool them). Everything goes to a temporary folder beside the target,
 /// renamed into place by [`DatasetWriter::finish`]: an interrupted run leaves no half dataset.
 #[derive(Debug)]
 pub struct DatasetWriter {
@@ -351,6 +313,8 @@ pub struct DatasetWriter {
     temporary: PathBuf,
     config: DatasetConfig,
     x: NpyWriter,
+    x_index: NpyWriter,
+    x_windows: usize,
     y: NpyWriter,
     z: NpyWriter,
     f: NpyWriter,
@@ -403,6 +367,8 @@ impl DatasetWriter {
                 Dtype::F32,
                 &[window, FEATURE_COUNT],
             )?,
+            x_index: NpyWriter::create(&temporary.join("X_index.npy"), Dtype::U32, &[])?,
+            x_windows: 0,
             y: NpyWriter::create(
                 &temporary.join("Y.npy"),
                 Dtype::F32,
@@ -431,10 +397,16 @@ impl DatasetWriter {
         let mut flags = Vec::with_capacity(window * 4);
         for &start in &clip.starts {
             let frames = start..start + window;
+            row.clear();
+            row.extend(clip.x[frames.clone()].iter().flatten().map(|&v| v as f32));
+            self.x.push_f32(&row)?;
+            let x_row = u32::try_from(self.x_windows).map_err(|_| DatasetError::Io {
+                path: self.temporary.join("X_index.npy"),
+                source: std::io::Error::other("more than 2^32 windows: prepare shards"),
+            })?;
+            self.x_windows += 1;
             for (b, ratios) in clip.ratios.iter().enumerate() {
-                row.clear();
-                row.extend(clip.x[frames.clone()].iter().flatten().map(|&v| v as f32));
-                self.x.push_f32(&row)?;
+                self.x_index.push_u32(&[x_row])?;
                 row.clear();
                 row.extend(
                     clip.y[b][frames.clone()]
@@ -494,7 +466,8 @@ impl DatasetWriter {
     /// Writes the statistics and the manifest (with `extra` fields such as the joint map) and
     /// moves the dataset into place, replacing a previous one.
     pub fn finish(self, extra: serde_json::Value) -> Result<DatasetSummary, DatasetError> {
-        let rows = self.x.finish()?;
+        let windows = self.x.finish()?;
+        let rows = self.x_index.finish()?;
         self.y.finish()?;
         self.z.finish()?;
         self.f.finish()?;
@@ -508,7 +481,7 @@ impl DatasetWriter {
         write_f32(&t.join("Y_std.npy"), &[FEATURE_COUNT], &y_std)?;
         let c = &self.config;
         let manifest = json!({
-            "format": "mocap-retarget dataset 1",
+            "format": FORMAT,
             "code_version": env!("CARGO_PKG_VERSION"),
             "fps": 60,
             "window": c.window,
@@ -522,6 +495,12 @@ impl DatasetWriter {
             "joint_weights": c.weights,
             "reference_bone_lengths_cm": Body::reference().lengths(),
             "rows": rows,
+            "x_windows": windows,
+            "x_index": "X_index.npy: per row of Y, Z, F and split, its row of X",
+            "training_moments": {
+                "x": self.x_moments.to_json(),
+                "y": self.y_moments.to_json(),
+            },
             "validation_rows": self.validation_rows,
             "clips": self.clips,
             "run": extra,

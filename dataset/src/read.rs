@@ -1,31 +1,34 @@
-//! Reading a dataset folder back: what `train` and `eval` consume.
+//! Reading a dataset folder back, a row at a time: what `train` and `eval` consume.
+//!
+//! Only what is small per row stays in memory (the ratios, the split, the index into X: 25
+//! bytes a row); X, Y and F are read from disk as rows are asked for, by positional reads, so
+//! a dataset larger than memory trains, and several threads may read one dataset at once.
 
 use std::path::{Path, PathBuf};
 
-use crate::DatasetError;
-use crate::npy::{self, Dtype};
+use serde::Deserialize;
 
-/// A prepared dataset in memory, as [`crate::DatasetWriter`] wrote it. Arrays are row-major.
-#[derive(Debug, Clone)]
+use crate::npy::{self, Dtype, NpyRows};
+use crate::{DatasetError, Moments};
+
+/// A prepared dataset, as [`crate::DatasetWriter`] wrote it (or format 1, with one X row per
+/// row), open for reading rows.
+#[derive(Debug)]
 pub struct Dataset {
     /// The folder it was read from.
     pub folder: PathBuf,
-    /// Number of windows (rows).
+    /// Number of rows (window and body pairs).
     pub rows: usize,
     /// Frames per window.
     pub window: usize,
     /// Values per frame (69).
     pub channels: usize,
-    /// Source features, `rows x window x channels`.
-    pub x: Vec<f32>,
-    /// Retargeted features, same shape.
-    pub y: Vec<f32>,
     /// Ratios, `rows x 5`.
     pub z: Vec<f32>,
-    /// Contacts, `rows x window x 4`.
-    pub f: Vec<u8>,
     /// Whether each row belongs to the validation split.
     pub validation: Vec<bool>,
+    /// Per row, its window of X (the source is the same for every body).
+    pub x_index: Vec<u32>,
     /// Training-split mean of each X channel.
     pub x_mean: Vec<f32>,
     /// Training-split deviation of each X channel (floored).
@@ -34,8 +37,20 @@ pub struct Dataset {
     pub y_mean: Vec<f32>,
     /// Training-split deviation of each Y channel (floored).
     pub y_std: Vec<f32>,
-    /// `manifest.json`.
-    pub manifest: serde_json::Value,
+    /// The exact sums behind the statistics (X, Y), to pool several datasets; `None` for a
+    /// dataset written before they were kept.
+    pub moments: Option<(Moments, Moments)>,
+    x: NpyRows,
+    y: NpyRows,
+    f: NpyRows,
+}
+
+/// What the reader takes from `manifest.json` (the per-row `windows` list is skipped unread).
+#[derive(Deserialize)]
+struct ManifestHead {
+    format: String,
+    #[serde(default)]
+    training_moments: Option<serde_json::Value>,
 }
 
 fn bad(path: &Path, what: String) -> DatasetError {
@@ -45,93 +60,205 @@ fn bad(path: &Path, what: String) -> DatasetError {
     }
 }
 
-/// Streams the data into `out`, converting as it goes: no second copy of a large file.
-fn read_values<T>(
+fn whole<T>(
     path: &Path,
-    mut reader: impl std::io::Read,
-    count: usize,
-    size: usize,
+    dtype: Dtype,
+    expected: &[usize],
     convert: impl Fn(&[u8]) -> T,
 ) -> Result<Vec<T>, DatasetError> {
-    let mut out = Vec::with_capacity(count);
-    let mut buffer = vec![0u8; (1 << 20) / size * size];
-    while out.len() < count {
-        let want = ((count - out.len()) * size).min(buffer.len());
-        reader
-            .read_exact(&mut buffer[..want])
-            .map_err(|source| DatasetError::Io {
-                path: path.to_path_buf(),
-                source,
-            })?;
-        out.extend(buffer[..want].chunks_exact(size).map(&convert));
-    }
-    Ok(out)
-}
-
-fn floats(path: &Path, expected: &[usize]) -> Result<Vec<f32>, DatasetError> {
-    let (dtype, shape, reader) = npy::open(path)?;
-    if dtype != Dtype::F32 || shape != expected {
+    let (found, shape, bytes) = npy::read(path)?;
+    if found != dtype || shape != expected {
         return Err(bad(
             path,
-            format!("expected float32 {expected:?}, found {dtype:?} {shape:?}"),
+            format!("expected {dtype:?} {expected:?}, found {found:?} {shape:?}"),
         ));
     }
-    read_values(path, reader, shape.iter().product(), 4, |b| {
-        f32::from_le_bytes(b.try_into().expect("4 bytes"))
-    })
+    Ok(bytes.chunks_exact(dtype.size()).map(convert).collect())
 }
 
-fn bytes(path: &Path, expected: &[usize]) -> Result<Vec<u8>, DatasetError> {
-    let (dtype, shape, reader) = npy::open(path)?;
-    if dtype != Dtype::U8 || shape != expected {
-        return Err(bad(
-            path,
-            format!("expected uint8 {expected:?}, found {dtype:?} {shape:?}"),
-        ));
-    }
-    read_values(path, reader, shape.iter().product(), 1, |b| b[0])
+fn f32_le(b: &[u8]) -> f32 {
+    f32::from_le_bytes(b.try_into().expect("4 bytes"))
 }
 
 impl Dataset {
-    /// Reads every file of a dataset folder, checking that their shapes agree.
-    pub fn read(folder: &Path) -> Result<Dataset, DatasetError> {
+    /// Opens a dataset folder: reads its manifest, statistics, ratios, split and index, and
+    /// checks that the shapes of every file agree.
+    pub fn open(folder: &Path) -> Result<Dataset, DatasetError> {
         let manifest_path = folder.join("manifest.json");
-        let text = std::fs::read_to_string(&manifest_path).map_err(|source| DatasetError::Io {
+        let file = std::fs::File::open(&manifest_path).map_err(|source| DatasetError::Io {
             path: manifest_path.clone(),
             source,
         })?;
-        let manifest: serde_json::Value = serde_json::from_str(&text)
-            .map_err(|e| bad(&manifest_path, format!("not JSON: {e}")))?;
-        let (_, x_shape, _) = npy::open(&folder.join("X.npy"))?;
-        let [rows, window, channels] = x_shape[..] else {
+        let head: ManifestHead = serde_json::from_reader(std::io::BufReader::new(file))
+            .map_err(|e| bad(&manifest_path, format!("not a dataset manifest: {e}")))?;
+        let x = NpyRows::open(&folder.join("X.npy"))?;
+        let y = NpyRows::open(&folder.join("Y.npy"))?;
+        let f = NpyRows::open(&folder.join("F.npy"))?;
+        let [rows, window, channels] = y.shape()[..] else {
             return Err(bad(
-                &folder.join("X.npy"),
-                format!("expected 3 dimensions, found {x_shape:?}"),
+                &folder.join("Y.npy"),
+                format!("expected 3 dimensions, found {:?}", y.shape()),
             ));
         };
-        let x = floats(&folder.join("X.npy"), &[rows, window, channels])?;
-        let y = floats(&folder.join("Y.npy"), &[rows, window, channels])?;
-        let z = floats(&folder.join("Z.npy"), &[rows, 5])?;
-        let f = bytes(&folder.join("F.npy"), &[rows, window, 4])?;
-        let validation = bytes(&folder.join("split.npy"), &[rows])?
-            .into_iter()
-            .map(|b| b == 1)
-            .collect();
+        let windows = x.rows();
+        for (file, array, dtype, shape) in [
+            ("X.npy", &x, Dtype::F32, [windows, window, channels]),
+            ("Y.npy", &y, Dtype::F32, [rows, window, channels]),
+            ("F.npy", &f, Dtype::U8, [rows, window, 4]),
+        ] {
+            if array.dtype() != dtype || array.shape() != shape {
+                return Err(bad(
+                    &folder.join(file),
+                    format!(
+                        "expected {dtype:?} {shape:?}, found {:?} {:?}",
+                        array.dtype(),
+                        array.shape()
+                    ),
+                ));
+            }
+        }
+        let index_path = folder.join("X_index.npy");
+        let x_index = if head.format == "mocap-retarget dataset 1" {
+            if windows != rows {
+                return Err(bad(
+                    &folder.join("X.npy"),
+                    format!("format 1 holds an X row per row: {windows} for {rows}"),
+                ));
+            }
+            (0..rows as u32).collect()
+        } else {
+            let index = whole(&index_path, Dtype::U32, &[rows], |b| {
+                u32::from_le_bytes(b.try_into().expect("4 bytes"))
+            })?;
+            if let Some(bad_row) = index.iter().position(|&w| w as usize >= windows) {
+                return Err(bad(
+                    &index_path,
+                    format!(
+                        "row {bad_row} names window {}, of {windows}",
+                        index[bad_row]
+                    ),
+                ));
+            }
+            index
+        };
+        let moments = match &head.training_moments {
+            Some(value) => {
+                let read = |key: &str| {
+                    Moments::from_json(&value[key])
+                        .map_err(|e| bad(&manifest_path, format!("training_moments.{key}: {e}")))
+                };
+                Some((read("x")?, read("y")?))
+            }
+            None => None,
+        };
+        let stats = |name: &str| whole(&folder.join(name), Dtype::F32, &[channels], f32_le);
         Ok(Dataset {
             folder: folder.to_path_buf(),
             rows,
             window,
             channels,
+            z: whole(&folder.join("Z.npy"), Dtype::F32, &[rows, 5], f32_le)?,
+            validation: whole(&folder.join("split.npy"), Dtype::U8, &[rows], |b| b[0] == 1)?,
+            x_index,
+            x_mean: stats("X_mean.npy")?,
+            x_std: stats("X_std.npy")?,
+            y_mean: stats("Y_mean.npy")?,
+            y_std: stats("Y_std.npy")?,
+            moments,
             x,
             y,
-            z,
             f,
-            validation,
-            x_mean: floats(&folder.join("X_mean.npy"), &[channels])?,
-            x_std: floats(&folder.join("X_std.npy"), &[channels])?,
-            y_mean: floats(&folder.join("Y_mean.npy"), &[channels])?,
-            y_std: floats(&folder.join("Y_std.npy"), &[channels])?,
-            manifest,
         })
     }
+
+    /// Values per window (`window x channels`).
+    pub fn window_len(&self) -> usize {
+        self.window * self.channels
+    }
+
+    /// Row `row`'s source window X into `out` (`window x channels` values).
+    pub fn read_x(&self, row: usize, out: &mut [f32]) -> Result<(), DatasetError> {
+        self.x.read_f32_row(self.x_index[row] as usize, out)
+    }
+
+    /// Row `row`'s retargeted window Y into `out` (`window x channels` values).
+    pub fn read_y(&self, row: usize, out: &mut [f32]) -> Result<(), DatasetError> {
+        self.y.read_f32_row(row, out)
+    }
+
+    /// Row `row`'s contacts F into `out` (`window x 4`, 1 in contact).
+    pub fn read_f(&self, row: usize, out: &mut [u8]) -> Result<(), DatasetError> {
+        self.f.read_row(row, out)
+    }
+
+    /// Row `row`'s five ratios.
+    pub fn ratios(&self, row: usize) -> &[f32] {
+        &self.z[row * 5..row * 5 + 5]
+    }
+}
+
+/// The standardization of a dataset's features: per channel, the training split's mean and
+/// deviation (floored) of X and of Y.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Statistics {
+    /// Mean of each X channel.
+    pub x_mean: Vec<f32>,
+    /// Deviation of each X channel.
+    pub x_std: Vec<f32>,
+    /// Mean of each Y channel.
+    pub y_mean: Vec<f32>,
+    /// Deviation of each Y channel.
+    pub y_std: Vec<f32>,
+}
+
+/// The training statistics of several datasets read as one: their exact sums pooled, so that
+/// shards prepared apart give the statistics of one run over all their clips, to the bit.
+/// One dataset gives its own.
+pub fn pooled_statistics(datasets: &[Dataset]) -> Result<Statistics, DatasetError> {
+    if let [one] = datasets {
+        return Ok(Statistics {
+            x_mean: one.x_mean.clone(),
+            x_std: one.x_std.clone(),
+            y_mean: one.y_mean.clone(),
+            y_std: one.y_std.clone(),
+        });
+    }
+    let mut pooled: Option<(Moments, Moments)> = None;
+    for data in datasets {
+        let Some((x, y)) = &data.moments else {
+            return Err(bad(
+                &data.folder.join("manifest.json"),
+                "written before datasets kept their sums: prepare it again to read it with others"
+                    .into(),
+            ));
+        };
+        match &mut pooled {
+            None => pooled = Some((x.clone(), y.clone())),
+            Some((px, py)) => {
+                if data.channels != datasets[0].channels || data.window != datasets[0].window {
+                    return Err(bad(
+                        &data.folder,
+                        format!(
+                            "windows of {} x {}, not {} x {} as {}",
+                            data.window,
+                            data.channels,
+                            datasets[0].window,
+                            datasets[0].channels,
+                            datasets[0].folder.display()
+                        ),
+                    ));
+                }
+                px.merge(x);
+                py.merge(y);
+            }
+        }
+    }
+    let (x, y) = pooled.ok_or_else(|| bad(Path::new("."), "no dataset".into()))?;
+    let ((x_mean, x_std), (y_mean, y_std)) = (x.mean_and_deviation(), y.mean_and_deviation());
+    Ok(Statistics {
+        x_mean,
+        x_std,
+        y_mean,
+        y_std,
+    })
 }

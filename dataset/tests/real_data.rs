@@ -305,9 +305,24 @@ fn datasets_are_reproducible_split_by_clip_and_hold_real_features() {
     let (_, y_shape, y) = mocap_dataset::npy::read(&root.join("a/Y.npy")).unwrap();
     let (_, z_shape, _) = mocap_dataset::npy::read(&root.join("a/Z.npy")).unwrap();
     let (_, f_shape, _) = mocap_dataset::npy::read(&root.join("a/F.npy")).unwrap();
-    let rows = x_shape[0];
+    let (_, index_shape, index) = mocap_dataset::npy::read(&root.join("a/X_index.npy")).unwrap();
+    let rows = y_shape[0];
     assert!(rows > 0);
-    assert_eq!(x_shape, vec![rows, 240, 69]);
+    // X holds each source window once; every body's row points at it, in order.
+    let windows = x_shape[0];
+    assert_eq!(rows, windows * small_config().ratios.len());
+    assert_eq!(x_shape, vec![windows, 240, 69]);
+    assert_eq!(index_shape, vec![rows]);
+    let x_of_row: Vec<usize> = index
+        .chunks(4)
+        .map(|b| u32::from_le_bytes(b.try_into().unwrap()) as usize)
+        .collect();
+    assert!(
+        x_of_row
+            .iter()
+            .enumerate()
+            .all(|(row, &w)| w == row / small_config().ratios.len())
+    );
     assert_eq!(y_shape, vec![rows, 240, 69]);
     assert_eq!(z_shape, vec![rows, 5]);
     assert_eq!(f_shape, vec![rows, 240, 4]);
@@ -355,7 +370,7 @@ fn datasets_are_reproducible_split_by_clip_and_hold_real_features() {
                 );
             }
         }
-        let (source, _) = mocap_skeleton::positions_from_features(&floats(&x, row));
+        let (source, _) = mocap_skeleton::positions_from_features(&floats(&x, x_of_row[row]));
         for p in &source {
             let l = (p[joint::LEFT_LEG] - p[joint::LEFT_UP_LEG]).norm();
             assert!((l - Body::reference().length(joint::LEFT_LEG)).abs() < 1e-2);

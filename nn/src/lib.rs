@@ -57,4 +57,6 @@ pub use model::{
 pub use rng::Rng;
 pub use scalar::Scalar;
 pub use tape::{Gradients, Tape, Var};
-pub use train::{Losses, StepReport, Trainer, TrainingState, Windows, evaluate};
+pub use train::{
+    Batch, Losses, StepReport, Trainer, TrainingState, WindowSource, Windows, evaluate,
+};

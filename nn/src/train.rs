@@ -8,7 +8,29 @@ use ndarray::{ArrayD, ArrayView2, ArrayView3, Axis};
 use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
 
-/// Standardized training windows: `x`, `y` `(windows, frames, channels)`, `z` `(windows, ratios)`.
+/// One batch as the network takes it: `x`, `y` `(windows, frames, channels)`, `z` `(windows,
+/// ratios)`, standardized.
+pub type Batch = (ArrayD<f32>, ArrayD<f32>, ArrayD<f32>);
+
+/// Where training windows come from: memory ([`Windows`]) or files read as batches are needed
+/// (a dataset larger than memory). The trainer asks for the next batch on a second thread
+/// while the current one trains, so a source must be shareable between threads.
+pub trait WindowSource: Sync {
+    /// Number of windows.
+    fn len(&self) -> usize;
+
+    /// Whether there are none.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The windows at `indices` as one batch; an error (a file that cannot be read) ends the
+    /// epoch with it.
+    fn batch(&self, indices: &[usize]) -> std::io::Result<Batch>;
+}
+
+/// Standardized training windows in memory: `x`, `y` `(windows, frames, channels)`, `z`
+/// `(windows, ratios)`.
 #[derive(Debug, Clone, Copy)]
 pub struct Windows<'a> {
     /// Network inputs (source features).
@@ -31,13 +53,56 @@ impl Windows<'_> {
     }
 
     /// The windows at `indices` as one batch (x, y, z).
-    pub fn batch(&self, indices: &[usize]) -> (ArrayD<f32>, ArrayD<f32>, ArrayD<f32>) {
+    pub fn batch(&self, indices: &[usize]) -> Batch {
         (
             self.x.select(Axis(0), indices).into_dyn(),
             self.y.select(Axis(0), indices).into_dyn(),
             self.z.select(Axis(0), indices).into_dyn(),
         )
     }
+}
+
+impl WindowSource for Windows<'_> {
+    fn len(&self) -> usize {
+        Windows::len(self)
+    }
+
+    fn batch(&self, indices: &[usize]) -> std::io::Result<Batch> {
+        Ok(Windows::batch(self, indices))
+    }
+}
+
+/// Calls `each` on the batches of `data` at `batches`, in order, each read on a second thread
+/// while the one before is in `each` (one batch ahead: memory for two). Stops at the first
+/// error, or when `each` breaks.
+fn prefetched<S: WindowSource + ?Sized>(
+    data: &S,
+    batches: &[&[usize]],
+    mut each: impl FnMut(&[usize], Batch) -> ControlFlow<()>,
+) -> std::io::Result<()> {
+    std::thread::scope(|scope| {
+        let (sender, receiver) = std::sync::mpsc::sync_channel(1);
+        scope.spawn(move || {
+            for indices in batches {
+                let batch = data.batch(indices);
+                let failed = batch.is_err();
+                // A closed channel: the consumer stopped early.
+                if sender.send(batch).is_err() || failed {
+                    break;
+                }
+            }
+        });
+        for indices in batches {
+            let batch = receiver
+                .recv()
+                .map_err(|_| std::io::Error::other("the batch reader stopped"))??;
+            if each(indices, batch).is_break() {
+                break;
+            }
+        }
+        // Dropping the receiver here ends a reader still waiting to send.
+        Ok(())
+    })
 }
 
 /// Where a training run is: enough, with the weights and Adam's moments, to resume it exactly.
@@ -175,19 +240,20 @@ impl Trainer {
     }
 
     /// Trains on the rest of the current epoch (from `state.batch_in_epoch`); `on_step` may
-    /// stop it early. Returns the mean loss of the batches taken and whether the epoch ended.
-    pub fn train_epoch(
+    /// stop it early. Returns the mean loss of the batches taken and whether the epoch ended;
+    /// an error reading a batch ends it there (the steps before it are kept).
+    pub fn train_epoch<S: WindowSource + ?Sized>(
         &mut self,
-        data: &Windows<'_>,
+        data: &S,
         mut on_step: impl FnMut(&StepReport) -> ControlFlow<()>,
-    ) -> (Losses, bool) {
+    ) -> std::io::Result<(Losses, bool)> {
         let order = self.epoch_order(self.state.epoch, data.len());
         let batches: Vec<&[usize]> = order.chunks(self.state.batch_size).collect();
         let mut sum = Losses::default();
         let mut windows = 0usize;
-        while self.state.batch_in_epoch < batches.len() {
-            let indices = batches[self.state.batch_in_epoch];
-            let (x, y, z) = data.batch(indices);
+        let total = batches.len();
+        let start = self.state.batch_in_epoch.min(total);
+        prefetched(data, &batches[start..], |indices, (x, y, z)| {
             let losses = self.step(x, y, z);
             self.state.batch_in_epoch += 1;
             add_weighted(&mut sum, &losses, indices.len());
@@ -195,35 +261,38 @@ impl Trainer {
             let report = StepReport {
                 losses,
                 batch: self.state.batch_in_epoch,
-                batches: batches.len(),
+                batches: total,
                 windows: indices.len(),
             };
-            if on_step(&report).is_break() && self.state.batch_in_epoch < batches.len() {
-                return (mean(sum, windows), false);
-            }
+            on_step(&report)
+        })?;
+        if self.state.batch_in_epoch < total {
+            return Ok((mean(sum, windows), false));
         }
         self.state.epoch += 1;
         self.state.batch_in_epoch = 0;
-        (mean(sum, windows), true)
+        Ok((mean(sum, windows), true))
     }
 }
 
 /// The mean loss of `model` over `data` (forward passes only), in batches of `batch_size`.
-pub fn evaluate(
+pub fn evaluate<S: WindowSource + ?Sized>(
     model: &Model<f32>,
-    data: &Windows<'_>,
+    data: &S,
     batch_size: usize,
     weights: LossWeights,
-) -> Losses {
+) -> std::io::Result<Losses> {
     let mut sum = Losses::default();
     let indices: Vec<usize> = (0..data.len()).collect();
-    for chunk in indices.chunks(batch_size.max(1)) {
+    let batches: Vec<&[usize]> = indices.chunks(batch_size.max(1)).collect();
+    prefetched(data, &batches, |chunk, batch| {
         let mut tape = Tape::new();
         let vars = model.record(&mut tape, false);
-        let (_, losses) = batch_loss(model, &mut tape, &vars, data.batch(chunk), weights);
+        let (_, losses) = batch_loss(model, &mut tape, &vars, batch, weights);
         add_weighted(&mut sum, &losses, chunk.len());
-    }
-    mean(sum, data.len())
+        ControlFlow::Continue(())
+    })?;
+    Ok(mean(sum, data.len()))
 }
 
 /// Records the network and the training loss of one batch `(x, y, z)` on `tape`: the loss to
@@ -232,7 +301,7 @@ fn batch_loss<'p>(
     model: &Model<f32>,
     tape: &mut Tape<'p, f32>,
     vars: &ModelVars,
-    (x, y, z): (ArrayD<f32>, ArrayD<f32>, ArrayD<f32>),
+    (x, y, z): Batch,
     weights: LossWeights,
 ) -> (Var, Losses) {
     let (x, y, z) = (

@@ -60,7 +60,9 @@ fn trainer(seed: u64, learning_rate: f64, batch: usize) -> Trainer {
 
 fn run(trainer: &mut Trainer, data: &Windows<'_>, epochs: usize) {
     for _ in 0..epochs {
-        trainer.train_epoch(data, |_| ControlFlow::Continue(()));
+        trainer
+            .train_epoch(data, |_| ControlFlow::Continue(()))
+            .unwrap();
     }
 }
 
@@ -73,9 +75,9 @@ fn a_small_model_overfits_a_handful_of_windows() {
         z: z.view(),
     };
     let mut trainer = trainer(3, 3e-3, 4);
-    let before = evaluate(&trainer.model, &data, 4, LossWeights::default());
+    let before = evaluate(&trainer.model, &data, 4, LossWeights::default()).unwrap();
     run(&mut trainer, &data, 400);
-    let after = evaluate(&trainer.model, &data, 4, LossWeights::default());
+    let after = evaluate(&trainer.model, &data, 4, LossWeights::default()).unwrap();
     assert!(
         after.reconstruction < before.reconstruction / 100.0,
         "reconstruction loss {} -> {}: not 100 times lower",
@@ -117,14 +119,16 @@ fn a_run_resumed_from_a_checkpoint_equals_an_uninterrupted_one() {
     let mut first = trainer(7, 1e-3, 3);
     run(&mut first, &data, 1);
     let mut steps = 0;
-    let (_, finished) = first.train_epoch(&data, |_| {
-        steps += 1;
-        if steps == 2 {
-            ControlFlow::Break(())
-        } else {
-            ControlFlow::Continue(())
-        }
-    });
+    let (_, finished) = first
+        .train_epoch(&data, |_| {
+            steps += 1;
+            if steps == 2 {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        })
+        .unwrap();
     assert!(!finished);
     let folder = std::env::temp_dir().join(format!("mocap-nn-resume-{}", std::process::id()));
     let path = folder.join("run.safetensors");
