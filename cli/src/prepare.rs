@@ -7,7 +7,7 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use mocap_dataset::{
-    ClipWindows, DatasetConfig, DatasetWriter, FootSummary, IkSummary, prepare_clip,
+    ClipWindows, DatasetConfig, DatasetWriter, FootSummary, IkSummary, prepare_clip, shard_of,
 };
 use mocap_skeleton::{JointMap, MappedClip};
 use rayon::prelude::*;
@@ -41,6 +41,11 @@ pub(crate) struct PrepareArgs {
     /// Seed of the training / validation split.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Prepare only the I-th of N disjoint parts of the clips (`0/4` to `3/4`), chosen by a
+    /// stable hash of each clip's path below its input folder: one array job each, then
+    /// `train` on all the folders together.
+    #[arg(long, value_name = "I/N", value_parser = parse_shard)]
+    shard: Option<(usize, usize)>,
     /// Also draw one window (source and three bodies) as a PNG contact sheet.
     #[arg(long, value_name = "PNG")]
     contact_sheet: Option<PathBuf>,
@@ -50,6 +55,45 @@ pub(crate) struct PrepareArgs {
     /// Print the summary as JSON.
     #[arg(long)]
     json: bool,
+}
+
+/// `I/N` with `I < N`.
+fn parse_shard(text: &str) -> Result<(usize, usize), String> {
+    let (i, n) = text
+        .split_once('/')
+        .ok_or("a shard is I/N, as 0/4 (the first of four)")?;
+    let (i, n): (usize, usize) = (
+        i.trim()
+            .parse()
+            .map_err(|_| format!("`{i}` is not a number"))?,
+        n.trim()
+            .parse()
+            .map_err(|_| format!("`{n}` is not a number"))?,
+    );
+    if i >= n {
+        return Err(format!(
+            "shard {i} of {n}: shards count from 0 to {}",
+            n.max(1) - 1
+        ));
+    }
+    Ok((i, n))
+}
+
+/// The name a clip's shard is drawn from: its path below the input folder it was found in
+/// (the file name for a file given itself), with `/` separators, so that the same data
+/// mounted elsewhere shards the same.
+fn shard_name(path: &Path, inputs: &[PathBuf]) -> String {
+    let below = inputs
+        .iter()
+        .filter(|input| input.is_dir())
+        .find_map(|input| path.strip_prefix(input).ok())
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| path.file_name().map(PathBuf::from).unwrap_or_default());
+    below
+        .components()
+        .map(|c| c.as_os_str().to_string_lossy())
+        .collect::<Vec<_>>()
+        .join("/")
 }
 
 /// Every `.bvh` below the inputs, sorted and without repeats, so a rerun sees the same list.
@@ -151,9 +195,15 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
     }
     // A map named on the command line is read once, before hours of work start.
     let (map, _) = choose_map(&args.map)?;
-    let clips = collect_clips(&args.inputs)?;
+    let mut clips = collect_clips(&args.inputs)?;
     if clips.is_empty() {
         bail!("no .bvh files in {:?}", args.inputs);
+    }
+    if let Some((i, n)) = args.shard {
+        clips.retain(|path| shard_of(&shard_name(path, &args.inputs), n) == i);
+        if clips.is_empty() {
+            bail!("shard {i}/{n} holds none of the clips (too few clips for {n} shards)");
+        }
     }
     let config = DatasetConfig {
         window: args.window,
@@ -224,6 +274,7 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
     let summary = writer.finish(json!({
         "inputs": args.inputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
         "map": args.map,
+        "shard": args.shard.map(|(i, n)| format!("{i}/{n}")),
         "maps_used": maps,
         "skipped": skipped.iter().map(|(p, e)| json!({"clip": p, "why": e})).collect::<Vec<_>>(),
     }))?;

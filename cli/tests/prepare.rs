@@ -147,3 +147,250 @@ fn prepare_with_nothing_usable_fails_and_writes_nothing() {
     assert_eq!(left, vec![std::ffi::OsString::from("broken.bvh")]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `prepare --shard I/N` splits the clips into disjoint parts by a stable hash of their path
+/// below the input folder; the parts read together (`Dataset::open` each, statistics pooled)
+/// hold the unsharded dataset's rows byte for byte and its statistics to the bit, and `train`
+/// takes them all at once.
+#[test]
+fn shards_together_are_the_unsharded_dataset() {
+    let Some(data) = mocap_data::mocap_data("shards_together_are_the_unsharded_dataset") else {
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("mocap-cli-shards-{}", std::process::id()));
+    let inputs = dir.join("clips");
+    // Clips in two folders, as a corpus is laid out; the shard hash sees `a/kick.bvh`.
+    for (folder, clip) in [
+        ("a", "kick"),
+        ("a", "swim"),
+        ("b", "dance"),
+        ("b", "kick"),
+        ("b", "swim"),
+    ] {
+        std::fs::create_dir_all(inputs.join(folder)).unwrap();
+        std::fs::copy(
+            data.join(format!("cmu21/content/{clip}.bvh")),
+            inputs.join(format!("{folder}/{clip}.bvh")),
+        )
+        .unwrap();
+    }
+    let mocap = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_mocap"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let prepare = |out: &std::path::Path| {
+        let args = [
+            "prepare",
+            inputs.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--validation",
+            "0.4",
+            "--json",
+        ];
+        mocap(&args)
+    };
+    let whole = dir.join("whole");
+    let report = prepare(&whole);
+    let parts: Vec<_> = (0..3).map(|i| dir.join(format!("shard-{i}"))).collect();
+    let mut clips_in_parts = 0;
+    for (i, part) in parts.iter().enumerate() {
+        let shard = format!("{i}/3");
+        // A shard may hold no clip of so few: then it says so and writes nothing.
+        let out = Command::new(env!("CARGO_BIN_EXE_mocap"))
+            .args([
+                "prepare",
+                inputs.to_str().unwrap(),
+                "--out",
+                part.to_str().unwrap(),
+            ])
+            .args(["--validation", "0.4", "--json", "--shard", &shard])
+            .output()
+            .unwrap();
+        if out.status.success() {
+            let part_report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            clips_in_parts += part_report["clips_read"].as_u64().unwrap();
+        } else {
+            let message = String::from_utf8_lossy(&out.stderr);
+            assert!(message.contains("holds none of the clips"), "{message}");
+        }
+    }
+    assert_eq!(
+        clips_in_parts,
+        report["clips_read"].as_u64().unwrap(),
+        "every clip in exactly one shard"
+    );
+    let written: Vec<_> = parts.iter().filter(|p| p.exists()).cloned().collect();
+    assert!(written.len() >= 2, "the five clips fall into one shard");
+
+    // Every row of the whole dataset is in one shard, with the same bytes.
+    let open = |folder: &std::path::Path| mocap_dataset::Dataset::open(folder).unwrap();
+    let key = |folder: &std::path::Path| -> Vec<(String, u64, String)> {
+        let manifest: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(folder.join("manifest.json")).unwrap()).unwrap();
+        manifest["windows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|w| {
+                (
+                    w["clip"].as_str().unwrap().to_string(),
+                    w["start"].as_u64().unwrap(),
+                    w["ratios"].to_string(),
+                )
+            })
+            .collect()
+    };
+    let whole_data = open(&whole);
+    let shards: Vec<_> = written.iter().map(|p| (open(p), key(p))).collect();
+    let n = whole_data.window_len();
+    let (mut a, mut b) = (vec![0f32; n], vec![0f32; n]);
+    let (mut fa, mut fb) = (
+        vec![0u8; whole_data.window * 4],
+        vec![0u8; whole_data.window * 4],
+    );
+    let mut found = 0;
+    for (row, k) in key(&whole).iter().enumerate() {
+        let (shard, shard_row) = shards
+            .iter()
+            .find_map(|(d, keys)| keys.iter().position(|x| x == k).map(|r| (d, r)))
+            .unwrap_or_else(|| panic!("row {row} {k:?} is in no shard"));
+        whole_data.read_x(row, &mut a).unwrap();
+        shard.read_x(shard_row, &mut b).unwrap();
+        assert!(
+            a.iter().zip(&b).all(|(p, q)| p.to_bits() == q.to_bits()),
+            "X of {k:?}"
+        );
+        whole_data.read_y(row, &mut a).unwrap();
+        shard.read_y(shard_row, &mut b).unwrap();
+        assert!(
+            a.iter().zip(&b).all(|(p, q)| p.to_bits() == q.to_bits()),
+            "Y of {k:?}"
+        );
+        whole_data.read_f(row, &mut fa).unwrap();
+        shard.read_f(shard_row, &mut fb).unwrap();
+        assert_eq!(fa, fb, "F of {k:?}");
+        assert_eq!(whole_data.ratios(row), shard.ratios(shard_row));
+        assert_eq!(whole_data.validation[row], shard.validation[shard_row]);
+        found += 1;
+    }
+    let shard_rows: usize = shards.iter().map(|(d, _)| d.rows).sum();
+    assert_eq!(found, shard_rows, "no row in a shard that the whole lacks");
+    let datasets: Vec<_> = shards.into_iter().map(|(d, _)| d).collect();
+    let pooled = mocap_dataset::pooled_statistics(&datasets).unwrap();
+    for (name, pooled, whole) in [
+        ("X mean", &pooled.x_mean, &whole_data.x_mean),
+        ("X std", &pooled.x_std, &whole_data.x_std),
+        ("Y mean", &pooled.y_mean, &whole_data.y_mean),
+        ("Y std", &pooled.y_std, &whole_data.y_std),
+    ] {
+        let same = pooled
+            .iter()
+            .zip(whole)
+            .all(|(p, w)| p.to_bits() == w.to_bits());
+        assert!(same, "{name}: pooled {pooled:?}, whole {whole:?}");
+    }
+
+    numpy_reads(&whole, &whole_data);
+
+    // `train` reads the shards together.
+    let model = dir.join("model.safetensors");
+    let mut args = vec!["train".to_string()];
+    args.extend(written.iter().map(|p| p.display().to_string()));
+    args.extend(
+        [
+            "--out",
+            model.to_str().unwrap(),
+            "--widths",
+            "4,4,4",
+            "--epochs",
+            "1",
+            "--batch",
+            "4",
+            "--json",
+        ]
+        .map(String::from),
+    );
+    let trained = mocap(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let training_rows = datasets
+        .iter()
+        .map(|d| d.validation.iter().filter(|v| !**v).count())
+        .sum::<usize>();
+    assert_eq!(
+        trained["training_windows"].as_u64().unwrap() as usize,
+        training_rows
+    );
+    let checkpoint = mocap_nn::Checkpoint::load(&model).unwrap();
+    assert_eq!(checkpoint.stats.unwrap().x_mean, whole_data.x_mean);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// NumPy opens the dataset (`tools/python/dataset_numpy.py`: `numpy.load` of every array, X
+/// through its index) and finds in its first and last rows what we read.
+fn numpy_reads(folder: &std::path::Path, data: &mocap_dataset::Dataset) {
+    let found = Command::new("python3")
+        .args(["-c", "import numpy"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !found {
+        mocap_data::skip(
+            "shards_together_are_the_unsharded_dataset (NumPy's reading)",
+            "needs python3 with numpy (python3 -m pip install numpy; .ci/run installs it)",
+        );
+        return;
+    }
+    let script =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tools/python/dataset_numpy.py");
+    let out = Command::new("python3")
+        .arg(script)
+        .arg(folder)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["y_shape"][0].as_u64().unwrap() as usize, data.rows);
+    assert_eq!(
+        report["standardized_shape"],
+        serde_json::json!([8, data.window, data.channels])
+    );
+    let n = data.window_len();
+    let (mut values, mut flags) = (vec![0f32; n], vec![0u8; data.window * 4]);
+    for row in [0, data.rows - 1] {
+        let numpy = &report["rows"][row.to_string()];
+        data.read_x(row, &mut values).unwrap();
+        let x: f64 = values.iter().map(|&v| f64::from(v)).sum();
+        data.read_y(row, &mut values).unwrap();
+        let y: f64 = values.iter().map(|&v| f64::from(v)).sum();
+        data.read_f(row, &mut flags).unwrap();
+        let f: u64 = flags.iter().map(|&v| u64::from(v)).sum();
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(1.0);
+        assert!(
+            close(numpy["x_sum"].as_f64().unwrap(), x),
+            "row {row}: X {numpy} vs {x}"
+        );
+        assert!(
+            close(numpy["y_sum"].as_f64().unwrap(), y),
+            "row {row}: Y {numpy} vs {y}"
+        );
+        assert_eq!(numpy["f_sum"].as_u64().unwrap(), f, "row {row}: F");
+        let z: Vec<f32> = numpy["z"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap() as f32)
+            .collect();
+        assert_eq!(z, data.ratios(row), "row {row}: Z");
+    }
+}

@@ -56,6 +56,6 @@ pub use plant::{
 };
 pub use prepare::{
     ClipWindows, DatasetConfig, DatasetSummary, DatasetWriter, FORMAT, FootSummary, IkSummary,
-    is_validation, prepare_clip, training_ratios,
+    is_validation, prepare_clip, shard_of, training_ratios,
 };
 pub use read::{Dataset, Statistics, pooled_statistics};

@@ -266,6 +266,28 @@ pub fn prepare_clip(
     })
 }
 
+/// Which of `shards` parts a clip belongs to, from a name that does not depend on where the
+/// data is mounted (its path below the input folder): FNV-1a of the name, then splitmix64,
+/// modulo `shards`. Stable across runs, machines and versions, so that the array jobs of a
+/// batch scheduler each prepare a disjoint part (`prepare --shard I/N`).
+///
+/// # Panics
+/// When `shards` is zero.
+#[track_caller]
+pub fn shard_of(name: &str, shards: usize) -> usize {
+    assert!(shards > 0, "at least one shard");
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    for byte in name.bytes() {
+        hash ^= u64::from(byte);
+        hash = hash.wrapping_mul(0x0100_0000_01b3);
+    }
+    let mut z = hash;
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^= z >> 31;
+    (z % shards as u64) as usize
+}
+
 /// Whether a clip goes to validation: a seeded hash of its name, so the split depends on
 /// neither the order nor the other clips, and never cuts a clip in two.
 pub fn is_validation(name: &str, seed: u64, fraction: f64) -> bool {
