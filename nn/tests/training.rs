@@ -1,5 +1,6 @@
 //! Training: a small model overfits a few windows; seeds reproduce bit for bit; a resumed run
-//! equals an uninterrupted one; checkpoints keep everything.
+//! equals an uninterrupted one; checkpoints keep everything; a source read a batch ahead
+//! trains the same, and a failed read keeps the steps before it.
 
 use mocap_nn::{
     AdamConfig, Checkpoint, FeatureStats, LossWeights, Model, ModelConfig, Rng, Trainer, Windows,
@@ -193,4 +194,69 @@ fn a_weights_only_checkpoint_loads_but_cannot_resume() {
     let error = Checkpoint::load(&other).unwrap_err().to_string();
     assert!(error.contains("encoder.conv1.weight"), "{error}");
     std::fs::remove_dir_all(folder).unwrap();
+}
+
+/// A source read from somewhere that fails after a number of batches (a file gone bad).
+struct FailingAfter<'a> {
+    windows: Windows<'a>,
+    good_batches: usize,
+    served: std::sync::atomic::AtomicUsize,
+}
+
+impl mocap_nn::WindowSource for FailingAfter<'_> {
+    fn len(&self) -> usize {
+        self.windows.len()
+    }
+
+    fn batch(&self, indices: &[usize]) -> std::io::Result<mocap_nn::Batch> {
+        let n = self
+            .served
+            .fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        if n >= self.good_batches {
+            return Err(std::io::Error::other("the disk went away"));
+        }
+        Ok(self.windows.batch(indices))
+    }
+}
+
+/// Batches are read one ahead on another thread: the trained steps are those of an in-memory
+/// source, and a read that fails ends the epoch with the error, keeping the steps before it
+/// (the run can be saved and resumed).
+#[test]
+fn a_streamed_source_trains_the_same_and_a_failed_read_keeps_the_steps_before() {
+    let (x, y, z) = windows(12, 4);
+    let data = Windows {
+        x: x.view(),
+        y: y.view(),
+        z: z.view(),
+    };
+    let mut in_memory = trainer(9, 1e-3, 3);
+    let mut streamed = trainer(9, 1e-3, 3);
+    run(&mut in_memory, &data, 1);
+    let source = FailingAfter {
+        windows: data,
+        good_batches: usize::MAX,
+        served: 0.into(),
+    };
+    streamed
+        .train_epoch(&source, |_| ControlFlow::Continue(()))
+        .unwrap();
+    assert_eq!(streamed.model, in_memory.model);
+
+    let failing = FailingAfter {
+        windows: data,
+        good_batches: 2,
+        served: 0.into(),
+    };
+    let mut cut = trainer(9, 1e-3, 3);
+    let error = cut
+        .train_epoch(&failing, |_| ControlFlow::Continue(()))
+        .unwrap_err();
+    assert!(error.to_string().contains("the disk went away"), "{error}");
+    assert_eq!(
+        cut.state.batch_in_epoch, 2,
+        "the two good batches were trained"
+    );
+    assert_eq!(cut.state.global_step, 2);
+    assert_eq!(cut.state.epoch, 0, "the epoch did not end");
 }
