@@ -1,14 +1,15 @@
-//! The `.safetensors` format (Hugging Face): an 8-byte little-endian header length, a JSON
-//! header naming each tensor's dtype, shape and byte range, then the raw little-endian data.
-//! `safetensors.torch.load_file` and `safetensors.numpy.load_file` open what this writes.
+//! The `.safetensors` format (Hugging Face) through its reference implementation, the
+//! `safetensors` crate (fuzzed, and what candle uses): tensors of one float type by name with
+//! string metadata. `safetensors.torch.load_file` and `safetensors.numpy.load_file` open what
+//! this writes. What this module adds: conversion to and from `ndarray`, a durable atomic
+//! write (synced to disk before it replaces the old file), and errors that name the file.
 
 use crate::scalar::Scalar;
 use ndarray::{ArrayD, IxDyn};
-use std::collections::BTreeMap;
-use std::fs::File;
-use std::io::{BufWriter, Read, Write};
+use safetensors::tensor::{Dtype, SafeTensors, View};
+use std::borrow::Cow;
+use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
-
 /// Why a file could not be read or written.
 #[derive(Debug, thiserror::Error)]
 pub enum SafetensorsError {
@@ -52,8 +53,55 @@ impl<T: Scalar> TensorFile<T> {
     }
 }
 
-/// Writes tensors to `path` atomically: into a temporary file in the same folder, flushed to
-/// disk, then renamed over `path`. An interrupted write leaves the previous file whole.
+/// The crate's type for a float of ours.
+fn dtype_of<T: Scalar>() -> Dtype {
+    match T::DTYPE {
+        "F32" => Dtype::F32,
+        "F64" => Dtype::F64,
+        other => unreachable!("no scalar type {other}"),
+    }
+}
+
+/// A tensor as the crate writes it: its shape and little-endian bytes.
+struct Bytes<'a, T> {
+    tensor: &'a ArrayD<T>,
+}
+
+impl<T: Scalar> View for Bytes<'_, T> {
+    fn dtype(&self) -> Dtype {
+        dtype_of::<T>()
+    }
+
+    fn shape(&self) -> &[usize] {
+        self.tensor.shape()
+    }
+
+    fn data(&self) -> Cow<'_, [u8]> {
+        // Borrowed where memory already holds the file's bytes: no second copy of the dense
+        // layer's 236 MB while a checkpoint is written.
+        match self.tensor.as_slice() {
+            Some(values) if cfg!(target_endian = "little") => {
+                Cow::Borrowed(bytemuck::cast_slice(values))
+            }
+            _ => {
+                let mut bytes = Vec::with_capacity(self.data_len());
+                for &value in self.tensor.iter() {
+                    value.put_le(&mut bytes);
+                }
+                Cow::Owned(bytes)
+            }
+        }
+    }
+
+    fn data_len(&self) -> usize {
+        self.tensor.len() * T::BYTES
+    }
+}
+
+/// Writes tensors to `path` atomically: into a temporary file in the same folder, synced to
+/// disk, then renamed over `path`. An interrupted write leaves the previous file whole. (The
+/// crate renames its own temporary file into place but does not sync it, so a power cut
+/// could leave an empty file behind its name.)
 pub fn write<T: Scalar>(
     path: &Path,
     tensors: &[(&str, &ArrayD<T>)],
@@ -63,31 +111,6 @@ pub fn write<T: Scalar>(
         path: path.to_path_buf(),
         source,
     };
-    let mut header = serde_json::Map::new();
-    if !metadata.is_empty() {
-        header.insert(
-            "__metadata__".into(),
-            serde_json::to_value(metadata).expect("strings"),
-        );
-    }
-    let mut offset = 0usize;
-    for (name, tensor) in tensors {
-        let bytes = tensor.len() * T::BYTES;
-        header.insert(
-            (*name).to_string(),
-            serde_json::json!({
-                "dtype": T::DTYPE,
-                "shape": tensor.shape(),
-                "data_offsets": [offset, offset + bytes],
-            }),
-        );
-        offset += bytes;
-    }
-    let mut text = serde_json::to_string(&header).expect("JSON of plain values");
-    // The data starts 8-byte aligned, as the format recommends.
-    while (8 + text.len()) % 8 != 0 {
-        text.push(' ');
-    }
     let folder = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -98,29 +121,33 @@ pub fn write<T: Scalar>(
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let temporary = folder.join(format!(".{file_name}.partial-{}", std::process::id()));
-    let result = (|| {
-        let mut out = BufWriter::with_capacity(1 << 20, File::create(&temporary)?);
-        out.write_all(&(text.len() as u64).to_le_bytes())?;
-        out.write_all(text.as_bytes())?;
-        let mut buffer = Vec::with_capacity(1 << 16);
-        for (_, tensor) in tensors {
-            for &value in tensor.iter() {
-                value.put_le(&mut buffer);
-                if buffer.len() >= 1 << 16 {
-                    out.write_all(&buffer)?;
-                    buffer.clear();
-                }
-            }
-        }
-        out.write_all(&buffer)?;
-        let file = out.into_inner().map_err(|e| e.into_error())?;
-        file.sync_all()?;
-        std::fs::rename(&temporary, path)
-    })();
+    let info: Option<HashMap<String, String>> = (!metadata.is_empty()).then(|| {
+        metadata
+            .iter()
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect()
+    });
+    let views = tensors
+        .iter()
+        .map(|(name, tensor)| ((*name).to_string(), Bytes { tensor }));
+    let result = safetensors::tensor::serialize_to_file(views, info, &temporary)
+        .map_err(|e| match e {
+            safetensors::SafeTensorError::IoError(source) => io(source),
+            other => SafetensorsError::Format {
+                path: path.to_path_buf(),
+                what: other.to_string(),
+            },
+        })
+        .and_then(|()| {
+            std::fs::File::open(&temporary)
+                .and_then(|f| f.sync_all())
+                .and_then(|()| std::fs::rename(&temporary, path))
+                .map_err(io)
+        });
     if result.is_err() {
         let _ = std::fs::remove_file(&temporary);
     }
-    result.map_err(io)
+    result
 }
 
 /// Reads every tensor of `path`; all must have the dtype `T` names.
@@ -138,72 +165,42 @@ pub fn read_some<T: Scalar>(
         path: path.to_path_buf(),
         what,
     };
-    let mut bytes = Vec::new();
-    File::open(path)
-        .and_then(|mut f| f.read_to_end(&mut bytes))
-        .map_err(|source| SafetensorsError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-    let header_length = bytes
-        .get(..8)
-        .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")) as usize)
-        .ok_or_else(|| bad("shorter than the 8-byte header length".into()))?;
-    let data_start = 8usize
-        .checked_add(header_length)
-        .filter(|&end| end <= bytes.len())
-        .ok_or_else(|| {
-            bad(format!(
-                "not a .safetensors file: its first 8 bytes give a {header_length}-byte header, the file has {} bytes",
-                bytes.len()
-            ))
-        })?;
-    let header: serde_json::Map<String, serde_json::Value> =
-        serde_json::from_slice(&bytes[8..data_start])
-            .map_err(|e| bad(format!("header is not a JSON object: {e}")))?;
-    let data = &bytes[data_start..];
-    let mut metadata = BTreeMap::new();
-    let mut entries = Vec::new();
-    for (name, entry) in header {
-        if name == "__metadata__" {
-            metadata = serde_json::from_value(entry)
-                .map_err(|e| bad(format!("__metadata__ is not strings: {e}")))?;
-            continue;
-        }
-        let dtype = entry["dtype"].as_str().unwrap_or("?");
-        if dtype != T::DTYPE {
-            return Err(bad(format!("{name}: dtype {dtype}, expected {}", T::DTYPE)));
-        }
-        let shape: Vec<usize> = serde_json::from_value(entry["shape"].clone())
-            .map_err(|_| bad(format!("{name}: shape is not a list of sizes")))?;
-        let [begin, end]: [usize; 2] = serde_json::from_value(entry["data_offsets"].clone())
-            .map_err(|_| bad(format!("{name}: data_offsets is not two offsets")))?;
-        let count = shape.iter().try_fold(1usize, |a, &b| a.checked_mul(b));
-        if end < begin
-            || end > data.len()
-            || count.and_then(|c| c.checked_mul(T::BYTES)) != Some(end - begin)
-        {
+    let bytes = std::fs::read(path).map_err(|source| SafetensorsError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let file = SafeTensors::deserialize(&bytes)
+        .map_err(|e| bad(format!("not a .safetensors file this reads: {e}")))?;
+    let (_, header) = SafeTensors::read_metadata(&bytes)
+        .map_err(|e| bad(format!("not a .safetensors file this reads: {e}")))?;
+    let metadata: BTreeMap<String, String> = header
+        .metadata()
+        .iter()
+        .flatten()
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect();
+    let expected = dtype_of::<T>();
+    let mut tensors = Vec::new();
+    // In the order of their data, as they were written.
+    for name in header.offset_keys() {
+        let view = file
+            .tensor(&name)
+            .map_err(|e| bad(format!("{name}: {e}")))?;
+        if view.dtype() != expected {
             return Err(bad(format!(
-                "{name}: bytes {begin}..{end} do not hold shape {shape:?} within the {} data bytes",
-                data.len()
+                "{name}: dtype {:?}, expected {}",
+                view.dtype(),
+                T::DTYPE
             )));
         }
-        if wanted(&name) {
-            entries.push((begin, name, shape, end));
+        if !wanted(&name) {
+            continue;
         }
+        let values = view.data().chunks_exact(T::BYTES).map(T::get_le).collect();
+        let tensor = ArrayD::from_shape_vec(IxDyn(view.shape()), values)
+            .map_err(|e| bad(format!("{name}: {e}")))?;
+        tensors.push((name, tensor));
     }
-    entries.sort();
-    let tensors = entries
-        .into_iter()
-        .map(|(begin, name, shape, end)| {
-            let values = data[begin..end]
-                .chunks_exact(T::BYTES)
-                .map(T::get_le)
-                .collect();
-            let tensor = ArrayD::from_shape_vec(IxDyn(&shape), values).expect("size checked");
-            (name, tensor)
-        })
-        .collect();
     Ok(TensorFile { tensors, metadata })
 }
 

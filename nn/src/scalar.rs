@@ -16,6 +16,7 @@ pub trait Scalar:
     + std::iter::Sum
     + std::ops::AddAssign
     + std::ops::SubAssign
+    + bytemuck::Pod
     + 'static
 {
     /// The safetensors dtype name (`"F32"`, `"F64"`).
