@@ -1,0 +1,282 @@
+//! PyTorch as the distributed engine (`tools/python/train_torch.py`), tested on CPU: from the
+//! same initial checkpoint and the same batches it trains the weights `mocap train` trains (to
+//! float32 rounding), alone or as two DistributedDataParallel processes; its checkpoint loads
+//! in `retarget --model` and `eval --model` and computes what PyTorch computes; and
+//! `tools/python/export_onnx.py` exports one that onnxruntime runs to our own output.
+//!
+//! `.ci/run` installs PyTorch, safetensors, onnx and onnxruntime; elsewhere the test says it
+//! was skipped without them.
+
+mod common;
+#[path = "../../tests/src/mocap_data.rs"]
+mod mocap_data;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use common::cli_ok;
+use mocap_nn::{Checkpoint, Rng, Tape};
+use ndarray::{ArrayD, IxDyn};
+
+const TEST: &str = "pytorch_trains_our_network_into_our_checkpoints";
+
+fn python_available() -> bool {
+    let found = Command::new("python3")
+        .args(["-c", "import torch, safetensors, numpy, onnx, onnxruntime"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !found {
+        mocap_data::skip(
+            TEST,
+            "needs python3 with torch, safetensors, numpy, onnx and onnxruntime (pip install \
+             torch safetensors numpy onnx onnxruntime; .ci/run installs them)",
+        );
+    }
+    found
+}
+
+fn tool(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../tools/python/{name}"))
+}
+
+/// Runs a Python tool; its standard output.
+fn python(args: &[&str]) -> String {
+    let out = Command::new("python3").args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "python3 {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// The largest difference between two checkpoints' tensors, over the largest value.
+fn apart(a: &str, b: &str) -> f64 {
+    let load = |p: &str| Checkpoint::load(Path::new(p)).unwrap();
+    let (a, b) = (load(a), load(b));
+    assert_eq!(a.model.config, b.model.config);
+    let mut worst: f64 = 0.0;
+    for (x, y) in a
+        .model
+        .params
+        .tensors()
+        .iter()
+        .zip(b.model.params.tensors())
+    {
+        let scale = y.iter().fold(0f32, |m, v| m.max(v.abs())).max(1e-3);
+        let difference = x.iter().zip(y).fold(0f32, |m, (p, q)| m.max((p - q).abs()));
+        worst = worst.max(f64::from(difference / scale));
+    }
+    worst
+}
+
+#[test]
+fn pytorch_trains_our_network_into_our_checkpoints() {
+    let Some(data) = mocap_data::mocap_data(TEST) else {
+        return;
+    };
+    if !python_available() {
+        return;
+    }
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("torch");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = |name: &str| dir.join(name).display().to_string();
+    let dataset = path("dataset");
+    cli_ok(&[
+        "prepare",
+        data.join("cmu21/content/kick.bvh").to_str().unwrap(),
+        data.join("cmu21/content/swim.bvh").to_str().unwrap(),
+        "--out",
+        &dataset,
+        "--validation",
+        "0.5",
+        "--force",
+    ]);
+    let train_torch = tool("train_torch.py").display().to_string();
+    let common = ["--batch", "4", "--lr", "1e-3", "--threads", "1"];
+    // The initial weights, from PyTorch, for both trainers.
+    let init = path("init.safetensors");
+    let mut args = vec![train_torch.as_str(), &dataset, "--out", &init];
+    args.extend(["--widths", "8,8,8", "--steps", "0"]);
+    args.extend(common);
+    args.extend(["--max-windows", "16"]);
+    python(&args);
+
+    // One epoch each, from the same start on the same batches: one step (its loss is the
+    // initial weights' on one batch), then four. Float32 rounding apart: our loss sums its
+    // 66,240 squares one after the other, PyTorch's pairwise (1.7e-5 apart on the first
+    // step), and Adam's steps carry the rounding on.
+    let ours = path("ours.safetensors");
+    let theirs = path("torch.safetensors");
+    for windows in ["4", "16"] {
+        let report: serde_json::Value = serde_json::from_slice(&cli_ok(&[
+            "train",
+            &dataset,
+            "--out",
+            &ours,
+            "--resume",
+            &init,
+            "--epochs",
+            "1",
+            "--lr",
+            "1e-3",
+            "--max-windows",
+            windows,
+            "--json",
+            "--force",
+        ]))
+        .unwrap();
+        let log = path("torch-steps.jsonl");
+        let mut args = vec![
+            train_torch.as_str(),
+            &dataset,
+            "--out",
+            &theirs,
+            "--resume",
+            &init,
+        ];
+        args.extend(["--epochs", "1", "--adam", "single", "--log", &log]);
+        args.extend(common);
+        args.extend(["--max-windows", windows]);
+        python(&args);
+        let steps: Vec<f64> = std::fs::read_to_string(&log)
+            .unwrap()
+            .lines()
+            .map(|l| {
+                serde_json::from_str::<serde_json::Value>(l).unwrap()["total"]
+                    .as_f64()
+                    .unwrap()
+            })
+            .collect();
+        assert_eq!(report["steps"].as_u64().unwrap() as usize, steps.len());
+        let their_mean = steps.iter().sum::<f64>() / steps.len() as f64;
+        let our_mean = report["training_loss"]["total"].as_f64().unwrap();
+        let loss = (their_mean - our_mean).abs() / our_mean;
+        let weights = apart(&theirs, &ours);
+        mocap_data::note(
+            TEST,
+            &format!(
+                "{} steps: PyTorch's training loss {loss:.1e} from ours (relative), its weights \
+                 {weights:.1e} (relative to each tensor's largest)",
+                steps.len()
+            ),
+        );
+        assert!(
+            loss < 1e-4,
+            "training loss: PyTorch {their_mean}, ours {our_mean}"
+        );
+        // A wrong step (Adam's bias correction, epsilon, the loss's weights) is lr over the
+        // weights' scale apart: 1e-2.
+        assert!(weights < 1e-4, "PyTorch's weights are {weights} from ours");
+    }
+
+    // Two processes (DistributedDataParallel over gloo), each half of every batch: the same
+    // steps.
+    let distributed = path("ddp.safetensors");
+    let mut args = vec![
+        "-m",
+        "torch.distributed.run",
+        "--nproc_per_node=2",
+        "--master_port=29517",
+        train_torch.as_str(),
+        &dataset,
+        "--out",
+        &distributed,
+        "--resume",
+        &init,
+    ];
+    args.extend(["--epochs", "1", "--adam", "single", "--max-windows", "16"]);
+    args.extend(common);
+    python(&args);
+    let ddp = apart(&distributed, &ours);
+    assert!(ddp < 1e-4, "two processes' weights are {ddp} from ours");
+    // PyTorch's fused Adam (its fastest, the default) trains too, and as near.
+    let fused = path("fused.safetensors");
+    let mut args = vec![
+        train_torch.as_str(),
+        &dataset,
+        "--out",
+        &fused,
+        "--resume",
+        &init,
+    ];
+    args.extend(["--epochs", "1", "--max-windows", "16"]);
+    args.extend(common);
+    python(&args);
+    let fused_apart = apart(&fused, &ours);
+    mocap_data::note(
+        TEST,
+        &format!("two processes: {ddp:.1e} from ours; fused Adam: {fused_apart:.1e}"),
+    );
+    assert!(fused_apart < 1e-4, "fused Adam is {fused_apart} from ours");
+
+    // PyTorch's checkpoint is ours: retarget and eval load it, and resume goes on from it.
+    let clip = data.join("fixtures/cmu21_walk.bvh");
+    let out = path("walk.bvh");
+    cli_ok(&[
+        "retarget",
+        clip.to_str().unwrap(),
+        "--out",
+        &out,
+        "--model",
+        &theirs,
+        "--iterations",
+        "2",
+        "--legs",
+        "1.2",
+        "--force",
+    ]);
+    cli_ok(&[
+        "eval",
+        clip.to_str().unwrap(),
+        "--model",
+        &theirs,
+        "--iterations",
+        "2",
+        "--legs",
+        "1.2",
+        "--json",
+    ]);
+    let checkpoint = Checkpoint::load(Path::new(&theirs)).unwrap();
+    let state = &checkpoint.training.as_ref().unwrap().1;
+    assert_eq!((state.epoch, state.global_step), (1, 4));
+
+    // Its network computes in our forward pass what onnxruntime computes from the ONNX export.
+    let model = checkpoint.model;
+    let mut rng = Rng::new(5);
+    let c = &model.config;
+    let x = ArrayD::from_shape_simple_fn(IxDyn(&[3, c.frames, c.channels]), || rng.normal() as f32);
+    let z = ArrayD::from_shape_simple_fn(IxDyn(&[3, 5]), || rng.uniform_in(0.8, 1.8) as f32);
+    let mut tape = Tape::new();
+    let vars = model.record(&mut tape, false);
+    let (xv, zv) = (tape.input(x.clone(), false), tape.input(z.clone(), false));
+    let (_, output) = model.forward(&mut tape, &vars, xv, zv);
+    let output = tape.value(output).to_owned();
+    let sample = dir.join("sample.safetensors");
+    mocap_nn::safetensors::write(
+        &sample,
+        &[("x", &x), ("z", &z), ("output", &output)],
+        &Default::default(),
+    )
+    .unwrap();
+    let onnx = path("model.onnx");
+    let text = python(&[
+        tool("export_onnx.py").to_str().unwrap(),
+        &theirs,
+        &onnx,
+        "--check",
+        sample.to_str().unwrap(),
+    ]);
+    let [difference, largest]: [f64; 2] = text
+        .split_whitespace()
+        .map(|v| v.parse().unwrap())
+        .collect::<Vec<_>>()
+        .try_into()
+        .unwrap();
+    assert!(largest > 0.01, "the output is not trivially zero: {text}");
+    assert!(
+        difference < 1e-5 * largest.max(1.0),
+        "onnxruntime differs from our forward pass by {difference} (largest {largest})"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -1,0 +1,213 @@
+"""mocap-retarget in PyTorch: the paper's network with mocap-nn's tensor names and layouts,
+its loss, its shuffle, our dataset folders and our checkpoint format. What
+`tools/python/train_torch.py` trains with, and what `nn/benches/torch_train_step.py` measures.
+
+A checkpoint written here loads in `mocap retarget --model` and `mocap eval --model`, and one
+written by `mocap train` loads here (weights, Adam's moments, the run's position).
+"""
+import json
+import os
+
+import numpy as np
+import torch
+from torch import nn
+
+MASK = (1 << 64) - 1
+CHECKPOINT_FORMAT = "mocap-nn checkpoint 1"
+
+
+class Retargeter(nn.Module):
+    """Jang et al. 2018, Table 1, with mocap-nn's names. Windows are (batch, frames, channels);
+    the convolutions run on the transposed (batch, channels, frames). The bottleneck is
+    flattened time-major (frame by frame, channels within a frame), as mocap-nn flattens it."""
+
+    def __init__(self, frames=240, channels=69, ratios=5, widths=(64, 128, 256), kernel=7):
+        super().__init__()
+        w1, w2, w3 = widths
+        pad = kernel // 2
+        conv = lambda i, o: nn.Conv1d(i, o, kernel, padding=pad)
+        self.config = {"frames": frames, "channels": channels, "ratios": ratios,
+                       "widths": list(widths), "kernel": kernel}
+        self.latent_frames, self.width = frames // 8, w3
+        self.encoder = nn.ModuleDict({"conv1": conv(channels, w1), "conv2": conv(w1, w2), "conv3": conv(w2, w3)})
+        self.latent = nn.ModuleDict({"dense": nn.Linear(self.latent_frames * w3 + ratios, self.latent_frames * w3)})
+        self.decoder = nn.ModuleDict({"conv1": conv(w3, w3), "conv2": conv(w3, w2), "conv3": conv(w2, w1), "conv4": conv(w1, channels)})
+
+    def encode(self, x, z):
+        h = x.transpose(1, 2)
+        for name in ("conv1", "conv2", "conv3"):
+            h = nn.functional.max_pool1d(torch.relu(self.encoder[name](h)), 2)
+        flat = h.transpose(1, 2).flatten(1)  # time-major, as mocap-nn
+        dense = nn.functional.elu(self.latent["dense"](torch.cat([flat, z], dim=1)))
+        return dense.view(-1, self.latent_frames, self.width)
+
+    def decode(self, latent):
+        h = latent.transpose(1, 2)
+        for name in ("conv1", "conv2", "conv3"):
+            h = nn.functional.interpolate(torch.relu(self.decoder[name](h)), scale_factor=2, mode="nearest")
+        return self.decoder["conv4"](h).transpose(1, 2)
+
+    def forward(self, x, z):
+        return self.decode(self.encode(x, z))
+
+
+def training_loss(output, target, reconstruction=1.0, smoothness=0.2):
+    """SPEC.md's loss on standardized values: the three terms (total, mse, smoothness)."""
+    mse = ((output - target) ** 2).mean()
+    smooth = ((output[:, 1:] - output[:, :-1]) ** 2).mean()
+    return reconstruction * mse + smoothness * smooth, mse, smooth
+
+
+class Rng:
+    """mocap-nn's generator (`nn/src/rng.rs`: xoshiro256** seeded by splitmix64), so that an
+    epoch's shuffle here is the one `mocap train` draws."""
+
+    def __init__(self, seed):
+        mix = seed & MASK
+        state = []
+        for _ in range(4):
+            mix = (mix + 0x9E3779B97F4A7C15) & MASK
+            z = mix
+            z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & MASK
+            z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & MASK
+            state.append(z ^ (z >> 31))
+        self.s = state
+
+    def next_u64(self):
+        s = self.s
+        rotl = lambda x, k: ((x << k) | (x >> (64 - k))) & MASK
+        result = (rotl((s[1] * 5) & MASK, 7) * 9) & MASK
+        t = (s[1] << 17) & MASK
+        s[2] ^= s[0]
+        s[3] ^= s[1]
+        s[1] ^= s[2]
+        s[0] ^= s[3]
+        s[2] ^= t
+        s[3] = rotl(s[3], 45)
+        return result
+
+    def below(self, bound):
+        return ((self.next_u64() >> 32) * bound) >> 32
+
+    def shuffle(self, items):
+        for i in range(len(items) - 1, 0, -1):
+            j = self.below(i + 1)
+            items[i], items[j] = items[j], items[i]
+
+
+def epoch_order(seed, epoch, windows):
+    """The order of windows in an epoch, as `Trainer::epoch_order` draws it."""
+    order = list(range(windows))
+    Rng(seed ^ ((epoch * 0x9E3779B97F4A7C15) & MASK)).shuffle(order)
+    return order
+
+
+FIXED_POINT = 4294967296.0
+
+
+def _moments_stats(moments):
+    """Means and floored deviations from exact sums, in mocap-dataset's arithmetic."""
+    n = float(max(moments["frames"], 1))
+    mean = [float(int(s)) / FIXED_POINT / n for s in moments["sum"]]
+    deviation = [max(float(int(q)) / FIXED_POINT / n - m * m, 0.0) ** 0.5
+                 for q, m in zip(moments["squares"], mean)]
+    floor = 1e-3 * max(deviation)
+    return (np.array(mean, dtype=np.float32), np.array([max(d, floor) for d in deviation], dtype=np.float32))
+
+
+class Datasets:
+    """Dataset folders written by `mocap prepare`, read as `mocap train` reads them: memory-
+    mapped, X through its index (format 2; format 1 has one X row per row), the training and
+    validation rows of every folder in order, statistics pooled from the exact sums."""
+
+    def __init__(self, folders, max_windows=None):
+        self.folders = folders
+        self.parts = []
+        for folder in folders:
+            load = lambda name: np.load(os.path.join(folder, name), mmap_mode="r")
+            with open(os.path.join(folder, "manifest.json")) as f:
+                manifest = json.load(f)
+            X, Y, Z = load("X.npy"), load("Y.npy"), load("Z.npy")
+            index = load("X_index.npy") if os.path.exists(os.path.join(folder, "X_index.npy")) else np.arange(Y.shape[0])
+            split = np.asarray(load("split.npy"))
+            stats = {n: np.asarray(load(f"{n}.npy")) for n in ["X_mean", "X_std", "Y_mean", "Y_std"]}
+            self.parts.append({"X": X, "Y": Y, "Z": Z, "index": index, "split": split, "stats": stats,
+                               "moments": manifest.get("training_moments")})
+        if len(self.parts) == 1:
+            s = self.parts[0]["stats"]
+            self.stats = {"x_mean": s["X_mean"], "x_std": s["X_std"], "y_mean": s["Y_mean"], "y_std": s["Y_std"]}
+        else:
+            pooled = {}
+            for key in ("x", "y"):
+                moments = [p["moments"][key] for p in self.parts]
+                total = {"frames": sum(m["frames"] for m in moments),
+                         "sum": [sum(int(m["sum"][k]) for m in moments) for k in range(len(moments[0]["sum"]))],
+                         "squares": [sum(int(m["squares"][k]) for m in moments) for k in range(len(moments[0]["sum"]))]}
+                pooled[f"{key}_mean"], pooled[f"{key}_std"] = _moments_stats(total)
+            self.stats = pooled
+        rows = lambda validation: [(d, r) for d, p in enumerate(self.parts)
+                                   for r in np.flatnonzero(p["split"] == (1 if validation else 0))]
+        self.training = rows(False)[: max_windows]
+        self.validation = rows(True)[: (None if max_windows is None else -(-max_windows // 9))]
+        first = self.parts[0]["Y"]
+        self.frames, self.channels = first.shape[1], first.shape[2]
+
+    def batch(self, rows):
+        """Standardized (x, y, z) of these (dataset, row) pairs, as float32 tensors."""
+        s = self.stats
+        x = np.stack([self.parts[d]["X"][self.parts[d]["index"][r]] for d, r in rows])
+        y = np.stack([self.parts[d]["Y"][r] for d, r in rows])
+        z = np.stack([self.parts[d]["Z"][r] for d, r in rows])
+        x = ((x - s["x_mean"]) / s["x_std"]).astype(np.float32)
+        y = ((y - s["y_mean"]) / s["y_std"]).astype(np.float32)
+        return torch.from_numpy(x), torch.from_numpy(y), torch.from_numpy(np.ascontiguousarray(z, dtype=np.float32))
+
+    def stats_json(self):
+        return json.dumps({k: [float(v) for v in self.stats[k]] for k in ("x_mean", "x_std", "y_mean", "y_std")})
+
+
+def load_checkpoint(path, device="cpu"):
+    """A mocap-nn checkpoint: (model, metadata, Adam's moments by parameter name or None)."""
+    from safetensors import safe_open
+    with safe_open(path, "pt", device="cpu") as f:
+        meta = f.metadata()
+        if meta.get("format") != CHECKPOINT_FORMAT:
+            raise ValueError(f"{path}: not a mocap-nn checkpoint")
+        config = json.loads(meta["config"])
+        model = Retargeter(config["frames"], config["channels"], config["ratios"], tuple(config["widths"]), config["kernel"])
+        names = [k for k in f.keys() if not k.startswith("optimizer.")]
+        model.load_state_dict({k: f.get_tensor(k) for k in names})
+        moments = None
+        if "adam" in meta:
+            moments = {k: (f.get_tensor(f"optimizer.exp_avg.{k}"), f.get_tensor(f"optimizer.exp_avg_sq.{k}")) for k in names}
+    return model.to(device), meta, moments
+
+
+def save_checkpoint(path, model, stats_json, adam=None, training=None):
+    """Writes mocap-nn's checkpoint format atomically: weights under their names, Adam's moments
+    under optimizer.exp_avg.<name> / optimizer.exp_avg_sq.<name>, JSON metadata."""
+    from safetensors.torch import save_file
+    tensors = {k: v.detach().float().cpu().contiguous() for k, v in model.state_dict().items()}
+    meta = {"format": CHECKPOINT_FORMAT, "config": json.dumps(model.config)}
+    if stats_json is not None:
+        meta["stats"] = stats_json
+    if adam is not None:
+        optimizer, config = adam
+        params = dict(model.named_parameters())
+        step = 0
+        for name, p in params.items():
+            state = optimizer.state.get(p, {})
+            for kind in ("exp_avg", "exp_avg_sq"):
+                moment = state.get(kind)
+                moment = torch.zeros_like(p) if moment is None else moment
+                tensors[f"optimizer.{kind}.{name}"] = moment.detach().float().cpu().contiguous().clone()
+            if "step" in state:
+                step = int(state["step"])
+        meta["adam"] = json.dumps({"config": config, "step": step})
+        meta["training"] = json.dumps(training)
+    folder = os.path.dirname(os.path.abspath(path))
+    temporary = os.path.join(folder, f".{os.path.basename(path)}.partial-{os.getpid()}")
+    save_file(tensors, temporary, metadata=meta)
+    with open(temporary, "rb") as f:
+        os.fsync(f.fileno())
+    os.replace(temporary, path)
