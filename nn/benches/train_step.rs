@@ -1,5 +1,6 @@
 //! The paper's network on this machine: one training step at batch 32 (forward, backward,
-//! Adam), the same without Adam, and forward passes at batch 1 and 32; then peak memory.
+//! Adam), the same without Adam, forward passes at batch 1 and 32, the decoder's forward and
+//! backward at batch 1 (the latent optimizer's inner loop); then peak memory.
 //! `benches/torch_train_step.py` measures PyTorch on the same network, batch and threads.
 //!
 //! `cargo bench -p mocap-nn --bench train_step [-- --steps N --out FOLDER]`
@@ -132,6 +133,40 @@ fn main() {
         .collect();
     println!(
         "forward + backward, batch 32: {:8.1} ms",
+        median(times) * 1e3
+    );
+
+    // The decoder alone at batch 1, forward and backward to its input with the weights
+    // frozen: the latent optimizer's inner loop.
+    let one = |a: &ArrayD<f32>| {
+        a.slice_axis(ndarray::Axis(0), ndarray::Slice::from(0..1))
+            .to_owned()
+    };
+    let (x1, y1, z1) = (one(&x), one(&y), one(&z));
+    let latent = {
+        let mut tape = Tape::new();
+        let vars = model.record(&mut tape, false);
+        let (xv, zv) = (tape.input(x1, false), tape.input(z1, false));
+        let latent = model.encode(&mut tape, &vars, xv, zv);
+        tape.value(latent).to_owned()
+    };
+    let times: Vec<f64> = (0..steps + 1)
+        .map(|_| {
+            let t = Instant::now();
+            let mut tape = Tape::new();
+            let vars = model.record(&mut tape, false);
+            let lv = tape.input(latent.clone(), true);
+            let output = model.decode(&mut tape, &vars, lv);
+            let target = tape.input(y1.clone(), false);
+            let loss = tape.mse(output, target);
+            let grads = tape.backward(loss);
+            std::hint::black_box(grads.get(lv).map(ArrayD::len));
+            t.elapsed().as_secs_f64()
+        })
+        .skip(1)
+        .collect();
+    println!(
+        "decoder forward + backward, batch 1: {:8.1} ms",
         median(times) * 1e3
     );
 

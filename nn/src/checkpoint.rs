@@ -5,7 +5,7 @@
 //!
 //! A PyTorch user loads the weights of a module with the same layer names with
 //! `model.load_state_dict({k: v for k, v in load_file(path).items() if not k.startswith("optimizer.")})`
-//! (`nn/benches/torch_model.py` is that module).
+//! (`tools/python/mocap_torch.py` is that module, and reads and writes this format).
 
 use crate::adam::{Adam, AdamConfig};
 use crate::model::{Model, ModelConfig, Parameters};
