@@ -17,7 +17,7 @@ use mocap_nn::{AdamConfig, Checkpoint, LossWeights, Model, Trainer, evaluate};
 use mocap_skeleton::{Body, JOINT_COUNT, JointMap, Ratios, symmetric_ratios};
 use serde_json::json;
 
-use crate::eval::{METHODS, measure_stages, table};
+use crate::eval::{METHODS, Stages, measure_stages, table};
 use crate::model::{OptimizerArgs, TrainedModel, retarget_with_model};
 use crate::output::{print_result, write_output};
 use crate::render::render_files;
@@ -197,7 +197,13 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
         evaluations.push((
             name,
             ratios,
-            measure_stages(&baseline, &ratios, Some(&result)),
+            measure_stages(&Stages {
+                clean: &baseline,
+                source: &baseline,
+                filtered: None,
+                network: Some(&result),
+                ratios: &ratios,
+            }),
         ));
     }
 
@@ -226,7 +232,7 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
     for (name, ratios, evaluation) in &evaluations {
         text.push_str(&table(&format!("{name} {ratios:?}"), evaluation));
     }
-    for (method, what) in METHODS {
+    for (method, what) in METHODS.iter().filter(|(m, _)| *m != "filtered") {
         text.push_str(&format!("  {method}: {what}\n"));
     }
     text.push_str(&format!(

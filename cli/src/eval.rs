@@ -5,9 +5,13 @@ use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use mocap_dataset::measures::{MeasureContext, Measures, measure, root_velocity};
-use mocap_dataset::{Baseline, retarget_baseline};
-use mocap_skeleton::{Body, Positions, Ratios};
+use mocap_dataset::filter::{EVAL_CUTOFF_HZ, low_pass};
+use mocap_dataset::measures::{
+    MeasureContext, Measures, mean_joint_distance, measure, root_velocity,
+};
+use mocap_dataset::{Baseline, copy_onto, retarget_positions_onto};
+use mocap_nn::Rng;
+use mocap_skeleton::{Body, Positions, Ratios, body_positions};
 use serde_json::json;
 
 use crate::clip::{Clip, choose_map};
@@ -29,16 +33,38 @@ pub(crate) struct EvalArgs {
     body: BodyArgs,
     #[command(flatten)]
     network: NetworkArgs,
+    /// Corrupt each source before retargeting it: every joint at every frame moved by
+    /// Gaussian noise whose RMS length is this many cm (independent per coordinate). Every
+    /// method then also gets its distance to the clean source's baseline, and the contacts
+    /// and trajectory it is measured on are the clean source's.
+    #[arg(long, default_value_t = 0.0, value_name = "CM")]
+    jitter: f64,
+    /// Cutoff of the filtered baseline's low-pass (with --jitter), Hz at 60 fps; the default
+    /// was chosen once on Bandai clips of the validation split (ARCHITECTURE.md).
+    #[arg(long, default_value_t = EVAL_CUTOFF_HZ, value_name = "HZ")]
+    filter_hz: f64,
+    /// Seed of the jitter (each clip's noise also depends on its path).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
     /// Print the results as JSON.
     #[arg(long)]
     json: bool,
 }
 
-/// The methods compared, in the order of the table.
-pub(crate) const METHODS: [(&str, &str); 4] = [
+/// The methods compared, in the order of the table (`filtered` with `--jitter` only, the
+/// network's three with a model only).
+pub(crate) const METHODS: [(&str, &str); 6] = [
+    (
+        "copy",
+        "plain scaled copy: the normalized rotations on the body, the root scaled by the legs, no IK (each figure's reference)",
+    ),
     (
         "baseline",
         "IK baseline: normalized rotations copied, legs by IK (its output)",
+    ),
+    (
+        "filtered",
+        "IK baseline on the source low-passed first (2nd-order Butterworth run forward and back, --filter-hz, 6 Hz by default): the standard answer to noisy capture",
     ),
     (
         "network",
@@ -50,7 +76,7 @@ pub(crate) const METHODS: [(&str, &str); 4] = [
     ),
     (
         "output",
-        "network + optimizer, the target body fitted by IK, its feet planted with --plant-feet: what `retarget --model` writes",
+        "network + optimizer, the target body fitted by IK (and its feet planted, with --plant-feet): what `retarget --model` writes",
     ),
 ];
 
@@ -59,55 +85,128 @@ pub(crate) struct ClipEval {
     pub(crate) rows: Vec<(&'static str, Measures)>,
 }
 
-/// The measures of one clip for the baseline and, with a model, the network's stages.
+/// The measures of one clip for the copy, the baseline and, with a model, the network's
+/// stages; with `jitter` (cm) above zero, on a corrupted source, with the filtered baseline.
 pub(crate) fn evaluate_clip(
     path: &std::path::Path,
     map: &str,
     ratios: &Ratios,
     trained: Option<&TrainedModel>,
     optimizer: &OptimizerArgs,
+    jitter: &Jitter,
 ) -> anyhow::Result<ClipEval> {
     let clip = Clip::load(path, map)?;
-    let baseline = retarget_baseline(&clip.mapped.motion, &clip.mapped.map, ratios)
-        .with_context(|| format!("{}", path.display()))?;
+    let body = Body::reference().scaled(ratios);
+    let positions = clip.mapped.positions_60fps();
+    let what = || path.display().to_string();
+    let clean = retarget_positions_onto(&positions, &body).with_context(what)?;
+    let (noisy, filtered) = if jitter.cm > 0.0 {
+        let noisy = jittered(&positions, jitter.cm, jitter.seed ^ name_hash(&what()));
+        let filtered = retarget_positions_onto(&low_pass(&noisy, jitter.filter_hz, 60.0), &body)
+            .with_context(what)?;
+        let noisy = retarget_positions_onto(&noisy, &body).with_context(what)?;
+        (Some(noisy), Some(filtered))
+    } else {
+        (None, None)
+    };
+    let source = noisy.as_ref().unwrap_or(&clean);
     let result = trained
-        .map(|trained| {
-            let body = Body::reference().scaled(ratios);
-            retarget_with_model(trained, &baseline, &body, optimizer, false)
-        })
+        .map(|trained| retarget_with_model(trained, source, &body, optimizer, false))
         .transpose()?;
-    let rows = measure_stages(&baseline, ratios, result.as_ref());
-    Ok(ClipEval {
-        name: path.display().to_string(),
-        rows,
+    let rows = measure_stages(&Stages {
+        clean: &clean,
+        source,
+        filtered: filtered.as_ref(),
+        network: result.as_ref(),
+        ratios,
+    });
+    Ok(ClipEval { name: what(), rows })
+}
+
+/// How sources are corrupted for `eval --jitter`, and the filtered baseline's cutoff.
+pub(crate) struct Jitter {
+    /// RMS displacement, cm (0: clean sources).
+    pub(crate) cm: f64,
+    pub(crate) seed: u64,
+    pub(crate) filter_hz: f64,
+}
+
+/// `positions` with every coordinate of every joint moved by Gaussian noise of deviation
+/// `cm / sqrt(3)`: displacements of RMS length `cm`. Seeded.
+fn jittered(positions: &[Positions], cm: f64, seed: u64) -> Vec<Positions> {
+    let mut rng = Rng::new(seed);
+    let sigma = cm / 3f64.sqrt();
+    positions
+        .iter()
+        .map(|frame| {
+            frame.map(|p| {
+                p + mocap_skeleton::nalgebra::Vector3::new(
+                    rng.normal() * sigma,
+                    rng.normal() * sigma,
+                    rng.normal() * sigma,
+                )
+            })
+        })
+        .collect()
+}
+
+/// FNV-1a of a clip's name: each clip its own noise under one seed.
+fn name_hash(name: &str) -> u64 {
+    name.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
     })
 }
 
-/// The measures of the baseline's output and, given the network's result on the same clip,
-/// of its three stages, in the order of [`METHODS`].
-pub(crate) fn measure_stages(
-    baseline: &Baseline,
-    ratios: &Ratios,
-    network: Option<&ModelRetarget>,
-) -> Vec<(&'static str, Measures)> {
+/// What one clip's rows are measured from.
+pub(crate) struct Stages<'a> {
+    /// The baseline on the clean source: its contacts and trajectory are the measures'.
+    pub(crate) clean: &'a Baseline,
+    /// The baseline on the source retargeted (the clean one, or a jittered one).
+    pub(crate) source: &'a Baseline,
+    /// The baseline on the jittered source low-passed.
+    pub(crate) filtered: Option<&'a Baseline>,
+    /// The network's result on `source`.
+    pub(crate) network: Option<&'a ModelRetarget>,
+    pub(crate) ratios: &'a Ratios,
+}
+
+/// The measures of the plain copy, the baseline's output and what else `stages` holds, in
+/// the order of [`METHODS`]: each against the baseline on the same source and, where the
+/// source was jittered, against the clean source's baseline too.
+pub(crate) fn measure_stages(stages: &Stages<'_>) -> Vec<(&'static str, Measures)> {
+    let ratios = stages.ratios;
     let body = Body::reference().scaled(ratios);
-    let velocity = root_velocity(
-        &baseline.normalized.positions,
-        0.5 * (ratios[2] + ratios[3]),
-    );
+    let clean = stages.clean;
+    let velocity = root_velocity(&clean.normalized.positions, 0.5 * (ratios[2] + ratios[3]));
     let context = MeasureContext {
         body: &body,
-        contacts: &baseline.contacts,
+        contacts: &clean.contacts,
         root_velocity: &velocity,
         fps: 60.0,
     };
-    let reference = &baseline.retargeted.positions;
-    let row = |positions: &[Positions]| measure(positions, &context, Some(reference));
-    let mut rows = vec![(METHODS[0].0, row(reference))];
-    if let Some(result) = network {
-        rows.push((METHODS[1].0, row(&result.first_positions)));
-        rows.push((METHODS[2].0, row(&result.optimized_positions)));
-        rows.push((METHODS[3].0, row(&result.positions)));
+    let reference = &stages.source.retargeted.positions;
+    let jittered = !std::ptr::eq(stages.clean, stages.source);
+    let row = |positions: &[Positions]| {
+        let mut m = measure(positions, &context, Some(reference));
+        if jittered {
+            m.clean_position_error_cm =
+                Some(mean_joint_distance(positions, &clean.retargeted.positions));
+        }
+        m
+    };
+    let copy = body_positions(&copy_onto(
+        &stages.source.normalized.motion,
+        &Body::reference(),
+        &body,
+    ));
+    let mut rows = vec![(METHODS[0].0, row(&copy)), (METHODS[1].0, row(reference))];
+    if let Some(filtered) = stages.filtered {
+        rows.push((METHODS[2].0, row(&filtered.retargeted.positions)));
+    }
+    if let Some(result) = stages.network {
+        rows.push((METHODS[3].0, row(&result.first_positions)));
+        rows.push((METHODS[4].0, row(&result.optimized_positions)));
+        rows.push((METHODS[5].0, row(&result.positions)));
     }
     rows
 }
@@ -125,7 +224,7 @@ fn overall(clips: &[ClipEval]) -> Vec<(&'static str, Measures)> {
             let mut total = Measures::default();
             let frames: usize = clips.iter().map(|c| c.rows[i].1.frames).sum();
             let w = |m: &Measures| m.frames as f64 / frames.max(1) as f64;
-            let (mut position, mut mse) = (0.0, 0.0);
+            let (mut position, mut mse, mut clean) = (0.0, 0.0, None);
             for clip in clips {
                 let m = &clip.rows[i].1;
                 total.bone_error_mean_percent += w(m) * m.bone_error_mean_percent;
@@ -136,19 +235,26 @@ fn overall(clips: &[ClipEval]) -> Vec<(&'static str, Measures)> {
                 total.trajectory_error_cm_per_frame += w(m) * m.trajectory_error_cm_per_frame;
                 position += w(m) * m.position_error_cm.unwrap_or(0.0);
                 mse += w(m) * m.position_mse_over_height2.unwrap_or(0.0);
+                if let Some(d) = m.clean_position_error_cm {
+                    clean = Some(clean.unwrap_or(0.0) + w(m) * d);
+                }
                 total.jerk_cm_per_s3 += w(m) * m.jerk_cm_per_s3;
             }
             total.frames = frames;
             total.position_error_cm = Some(position);
             total.position_mse_over_height2 = Some(mse);
+            total.clean_position_error_cm = clean;
             (method, total)
         })
         .collect()
 }
 
 pub(crate) fn table(title: &str, rows: &[(&'static str, Measures)]) -> String {
+    let clean = rows
+        .iter()
+        .any(|(_, m)| m.clean_position_error_cm.is_some());
     let mut out = format!(
-        "{title}\n  {:<12} {:>7} {:>16} {:>13} {:>9} {:>11} {:>13} {:>9} {:>12}\n",
+        "{title}\n  {:<12} {:>7} {:>16} {:>13} {:>9} {:>11} {:>13} {:>9} {:>12}{}\n",
         "method",
         "frames",
         "bones mean/max %",
@@ -157,11 +263,15 @@ pub(crate) fn table(title: &str, rows: &[(&'static str, Measures)]) -> String {
         "traj cm/fr",
         "vs baseline cm",
         "MSE/h²",
-        "jerk cm/s³"
+        "jerk cm/s³",
+        if clean { "   vs clean cm" } else { "" }
     );
     for (method, m) in rows {
+        let clean = m
+            .clean_position_error_cm
+            .map_or(String::new(), |d| format!(" {d:>13.2}"));
         out.push_str(&format!(
-            "  {:<12} {:>7} {:>7.3} / {:>6.2} {:>13.2} {:>9.4} {:>11.3} {:>13.2} {:>9.5} {:>12.0}\n",
+            "  {:<12} {:>7} {:>7.3} / {:>6.2} {:>13.2} {:>9.4} {:>11.3} {:>13.2} {:>9.5} {:>12.0}{clean}\n",
             method,
             m.frames,
             m.bone_error_mean_percent,
@@ -179,6 +289,12 @@ pub(crate) fn table(title: &str, rows: &[(&'static str, Measures)]) -> String {
 
 pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
     let ratios = args.body.ratios()?;
+    if !(args.jitter >= 0.0 && args.jitter.is_finite()) {
+        bail!("--jitter must be a size in cm, 0 or more");
+    }
+    if !(args.filter_hz > 0.0 && args.filter_hz < 30.0) {
+        bail!("--filter-hz must be between 0 and 30 (half of 60 fps)");
+    }
     choose_map(&args.map)?;
     let trained = args.network.load()?;
     let paths = collect_clips(&args.inputs)?;
@@ -206,6 +322,11 @@ pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
             &ratios,
             trained.as_ref(),
             &args.network.optimizer,
+            &Jitter {
+                cm: args.jitter,
+                seed: args.seed,
+                filter_hz: args.filter_hz,
+            },
         ) {
             Ok(clip) => clips.push(clip),
             Err(error) => failures.push((path.display().to_string(), format!("{error:#}"))),
@@ -221,9 +342,10 @@ pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
         );
     }
     let total = overall(&clips);
+    let present = |name: &&str| total.iter().any(|(m, _)| m == name);
     let described: Vec<_> = METHODS
         .iter()
-        .take(total.len())
+        .filter(|(m, _)| present(m))
         .map(|(m, what)| json!({"method": m, "is": what}))
         .collect();
     let text = if args.json {
@@ -235,6 +357,8 @@ pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
         serde_json::to_string_pretty(&json!({
             "ratios": ratios,
             "model": args.network.model.as_ref().map(|p| p.display().to_string()),
+            "jitter_cm": args.jitter,
+            "seed": args.seed,
             "methods": described,
             "measured_on": "canonical joint positions at 60 fps, cm; contacts of the normalized source; trajectory against the source's root velocity scaled by the mean leg ratio; position error against the baseline's output",
             "clips": clips.iter().map(|c| json!({"clip": c.name, "measures": rows(&c.rows)})).collect::<Vec<_>>(),
@@ -252,10 +376,16 @@ pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
             &format!("overall: {} clips, body ratios {ratios:?}", clips.len()),
             &total,
         ));
-        for (method, what) in METHODS.iter().take(total.len()) {
+        for (method, what) in METHODS.iter().filter(|(m, _)| present(m)) {
             out.push_str(&format!("  {method}: {what}\n"));
         }
         out.push_str("  measured on canonical joint positions at 60 fps; contacts are the source's; traj against the source's root velocity times the leg ratio\n");
+        if args.jitter > 0.0 {
+            out.push_str(&format!(
+                "  each source jittered by {} cm RMS (seed {}); contacts and trajectory are the clean source's; vs baseline: the baseline on the same jittered source; vs clean: the baseline on the clean source\n",
+                args.jitter, args.seed
+            ));
+        }
         for (path, error) in &failures {
             out.push_str(&format!("  skipped {path}: {error}\n"));
         }

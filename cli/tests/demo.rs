@@ -19,7 +19,7 @@ const BODIES: [(&str, [f64; 3]); 3] = [
 ];
 
 /// The eval table's rows, in order, as the README's `eval` entry names the stages.
-const ROWS: [&str; 4] = ["baseline", "network", "network+opt", "output"];
+const ROWS: [&str; 5] = ["copy", "baseline", "network", "network+opt", "output"];
 
 /// Every path under `dir` that `text` names (the demo's step lines end each with one).
 fn named_files(text: &str, dir: &Path) -> Vec<PathBuf> {

@@ -134,16 +134,25 @@ pub fn retarget_baseline_onto(
     map: &JointMap,
     body: &Body,
 ) -> Result<Baseline, DatasetError> {
+    let resolved = map.resolve(source.skeleton()).map_err(DatasetError::Map)?;
+    let positions = resolved.motion_positions(&source.resample(60.0));
+    retarget_positions_onto(&positions, body)
+}
+
+/// [`retarget_baseline_onto`] from the source's canonical joint positions at 60 fps (cm): for
+/// a source corrupted or filtered as positions (`eval --jitter`).
+pub fn retarget_positions_onto(
+    positions: &[Positions],
+    body: &Body,
+) -> Result<Baseline, DatasetError> {
     if let Some((child, &length)) =
         (body.lengths().iter().enumerate().skip(1)).find(|(_, l)| !(l.is_finite() && **l > 0.0))
     {
         let joint = mocap_skeleton::JOINT_NAMES[child];
         return Err(DatasetError::BadBone { joint, length });
     }
-    let resolved = map.resolve(source.skeleton()).map_err(DatasetError::Map)?;
-    let positions = resolved.motion_positions(&source.resample(60.0));
     let reference = Body::reference();
-    let normalized = normalize(&positions, &reference, &[1.0; JOINT_COUNT], fitting_ik())?;
+    let normalized = normalize(positions, &reference, &[1.0; JOINT_COUNT], fitting_ik())?;
     let contacts = foot_contacts(&normalized.positions);
     let retargeted = augment_onto(
         &normalized.motion,

@@ -36,6 +36,7 @@
 
 mod augment;
 mod error;
+pub mod filter;
 pub mod measures;
 mod moments;
 mod normalize;
@@ -46,7 +47,7 @@ mod read;
 
 pub use augment::{
     Augmented, Baseline, augment, augment_onto, copy_onto, copy_to_body, retarget_baseline,
-    retarget_baseline_onto,
+    retarget_baseline_onto, retarget_positions_onto,
 };
 pub use error::DatasetError;
 pub use moments::Moments;

@@ -24,6 +24,9 @@ pub struct Measures {
     pub position_error_cm: Option<f64>,
     /// Mean squared joint distance to it over the body's height squared (SAN's MSE / h²).
     pub position_mse_over_height2: Option<f64>,
+    /// Mean joint distance to the baseline on the clean source, cm, where the motion was
+    /// retargeted from a corrupted one (`eval --jitter`); absent otherwise.
+    pub clean_position_error_cm: Option<f64>,
     /// Mean magnitude of the joints' third difference times fps³, cm/s³.
     pub jerk_cm_per_s3: f64,
 }
@@ -139,6 +142,17 @@ pub fn measure(
         m.jerk_cm_per_s3 = jerk / ((frames - 3) * JOINT_COUNT) as f64 * context.fps.powi(3);
     }
     m
+}
+
+/// Mean distance between the joints of two motions (cm), over their common frames.
+pub fn mean_joint_distance(a: &[Positions], b: &[Positions]) -> f64 {
+    let n = a.len().min(b.len());
+    let total: f64 = a[..n]
+        .iter()
+        .zip(&b[..n])
+        .map(|(p, q)| p.iter().zip(q).map(|(x, y)| (x - y).norm()).sum::<f64>())
+        .sum();
+    total / (n * JOINT_COUNT).max(1) as f64
 }
 
 /// The height of a body standing in its T-pose, cm: from the lowest foot point to the Head

@@ -1,0 +1,79 @@
+//! `mocap eval` as a researcher runs it: the plain scaled copy as every figure's reference,
+//! and `--jitter`, which corrupts the source and measures every method against the clean
+//! source's baseline too, beside a low-pass filter, the standard answer to noisy capture.
+
+mod common;
+#[path = "../../tests/src/mocap_data.rs"]
+mod mocap_data;
+
+use common::cli_ok;
+
+fn eval(clip: &str, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec!["eval", clip, "--legs", "1.3", "--arms", "0.8", "--json"];
+    args.extend_from_slice(extra);
+    serde_json::from_slice(&cli_ok(&args)).unwrap()
+}
+
+fn get(report: &serde_json::Value, method: &str, measure: &str) -> f64 {
+    report["overall"][method][measure]
+        .as_f64()
+        .unwrap_or_else(|| panic!("no {method} {measure} in {report}"))
+}
+
+#[test]
+fn the_copy_is_the_reference_and_jitter_is_measured_against_the_clean_source() {
+    let Some(data) = mocap_data::mocap_data(
+        "the_copy_is_the_reference_and_jitter_is_measured_against_the_clean_source",
+    ) else {
+        return;
+    };
+    let clip = data.join("fixtures/cmu21_walk.bvh");
+    let clip = clip.to_str().unwrap();
+    let clean = eval(clip, &[]);
+    let methods: Vec<&str> = clean["methods"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["method"].as_str().unwrap())
+        .collect();
+    assert_eq!(methods, ["copy", "baseline"]);
+    // The copy keeps the bones but lets the feet slide; the baseline plants them.
+    assert!(get(&clean, "copy", "bone_error_max_percent") < 1e-6);
+    assert!(
+        get(&clean, "baseline", "foot_skating_cm_per_s")
+            < 0.5 * get(&clean, "copy", "foot_skating_cm_per_s"),
+        "{clean}"
+    );
+    assert!(get(&clean, "copy", "position_error_cm") > 0.1);
+    assert!(clean["overall"]["baseline"]["clean_position_error_cm"].is_null());
+
+    let noisy = eval(clip, &["--jitter", "1", "--seed", "3"]);
+    assert_eq!(noisy["jitter_cm"], 1.0);
+    let methods: Vec<&str> = noisy["methods"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["method"].as_str().unwrap())
+        .collect();
+    assert_eq!(methods, ["copy", "baseline", "filtered"]);
+    // The baseline copies the noise: it stands off the clean source's baseline and jerks;
+    // the filter takes most of it away.
+    let off = get(&noisy, "baseline", "clean_position_error_cm");
+    let filtered = get(&noisy, "filtered", "clean_position_error_cm");
+    assert!(
+        off > 0.5,
+        "the jittered baseline is {off} cm from the clean one"
+    );
+    assert!(filtered < 0.5 * off, "filtered {filtered}, baseline {off}");
+    assert!(
+        get(&noisy, "baseline", "jerk_cm_per_s3") > 5.0 * get(&clean, "baseline", "jerk_cm_per_s3")
+    );
+    assert!(
+        get(&noisy, "filtered", "jerk_cm_per_s3") < 0.2 * get(&noisy, "baseline", "jerk_cm_per_s3")
+    );
+    // Seeded: the same seed, the same figures; another seed, other noise.
+    assert_eq!(eval(clip, &["--jitter", "1", "--seed", "3"]), noisy);
+    let other = eval(clip, &["--jitter", "1", "--seed", "4"]);
+    let again = get(&other, "baseline", "clean_position_error_cm");
+    assert!((again - off).abs() > 1e-9, "another seed gives other noise");
+}

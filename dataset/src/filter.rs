@@ -1,0 +1,111 @@
+//! A standard low-pass filter for capture noise: second-order Butterworth, run forward and
+//! backward (zero phase, as `scipy.signal.filtfilt` runs it), the filter biomechanics applies
+//! to marker trajectories. The reference peer of a network that claims to clean noisy capture.
+
+use mocap_skeleton::Positions;
+
+/// A biquad's coefficients (b0, b1, b2, a1, a2; a0 = 1).
+fn butterworth(cutoff_hz: f64, fps: f64) -> [f64; 5] {
+    // Bilinear transform with the cutoff pre-warped.
+    let k = (std::f64::consts::PI * cutoff_hz / fps).tan();
+    let q = std::f64::consts::FRAC_1_SQRT_2;
+    let norm = 1.0 / (1.0 + k / q + k * k);
+    let b0 = k * k * norm;
+    [
+        b0,
+        2.0 * b0,
+        b0,
+        2.0 * (k * k - 1.0) * norm,
+        (1.0 - k / q + k * k) * norm,
+    ]
+}
+
+/// One pass of the biquad over `signal`, started as if the signal had stood at its first
+/// value forever (no step at the start).
+fn pass(signal: &mut [f64], [b0, b1, b2, a1, a2]: [f64; 5]) {
+    let Some(&first) = signal.first() else {
+        return;
+    };
+    let (mut x1, mut x2, mut y1, mut y2) = (first, first, first, first);
+    for v in signal.iter_mut() {
+        let x = *v;
+        let y = b0 * x + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2;
+        (x2, x1, y2, y1) = (x1, x, y1, y);
+        *v = y;
+    }
+}
+
+/// `positions` (canonical joints per frame) with every coordinate low-passed at `cutoff_hz`:
+/// a second-order Butterworth run forward and then backward, so nothing lags.
+///
+/// # Panics
+/// When the cutoff is not between 0 and half of `fps`.
+#[track_caller]
+pub fn low_pass(positions: &[Positions], cutoff_hz: f64, fps: f64) -> Vec<Positions> {
+    assert!(
+        cutoff_hz > 0.0 && cutoff_hz < fps / 2.0,
+        "the cutoff must be between 0 and half the frame rate"
+    );
+    let coefficients = butterworth(cutoff_hz, fps);
+    let mut out = positions.to_vec();
+    let mut signal = vec![0.0; positions.len()];
+    for j in 0..mocap_skeleton::JOINT_COUNT {
+        for axis in 0..3 {
+            for (s, p) in signal.iter_mut().zip(positions) {
+                *s = p[j][axis];
+            }
+            pass(&mut signal, coefficients);
+            signal.reverse();
+            pass(&mut signal, coefficients);
+            signal.reverse();
+            for (o, s) in out.iter_mut().zip(&signal) {
+                o[j][axis] = *s;
+            }
+        }
+    }
+    out
+}
+
+/// The filter's cutoff for `eval --jitter`'s filtered baseline: chosen once, on Bandai clips of
+/// the validation split with 1 cm of jitter, as the one (of 3, 4, 6, 8 and 10 Hz) whose
+/// baseline stood nearest the clean source's (ARCHITECTURE.md).
+pub const EVAL_CUTOFF_HZ: f64 = 6.0;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mocap_skeleton::nalgebra::Vector3;
+
+    fn signal(frequency: f64, frames: usize) -> Vec<Positions> {
+        (0..frames)
+            .map(|t| {
+                let v = (std::f64::consts::TAU * frequency * t as f64 / 60.0).sin();
+                [Vector3::new(v, 2.0, -v); mocap_skeleton::JOINT_COUNT]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn passes_slow_motion_stops_fast_noise_and_does_not_lag() {
+        // Constant coordinates stay, from the first frame.
+        let slow = low_pass(&signal(1.0, 600), 6.0, 60.0);
+        assert!(slow.iter().all(|p| (p[3].y - 2.0).abs() < 1e-9));
+        // 1 Hz passes whole (Butterworth twice: |H|^2 = 1 / (1 + (f/fc)^4)) and in phase.
+        let input = signal(1.0, 600);
+        for t in 100..500 {
+            let expected = input[t][0].x / (1.0 + (1.0f64 / 6.0).powi(4));
+            assert!(
+                (slow[t][0].x - expected).abs() < 2e-3,
+                "{t}: {}",
+                slow[t][0].x
+            );
+        }
+        // 20 Hz, above the cutoff, is cut to about a hundredth.
+        let fast = low_pass(&signal(20.0, 600), 6.0, 60.0);
+        let peak = fast[100..500]
+            .iter()
+            .map(|p| p[0].x.abs())
+            .fold(0.0, f64::max);
+        assert!(peak < 0.02, "20 Hz left at {peak}");
+    }
+}
