@@ -7,9 +7,10 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use mocap_dataset::{
-    ClipWindows, DatasetConfig, DatasetWriter, FootSummary, IkSummary, prepare_clip, shard_of,
+    ClipWindows, DatasetConfig, DatasetWriter, FootSummary, IkSummary, prepare_clip,
+    prepare_positions, shard_of,
 };
-use mocap_skeleton::{JointMap, MappedClip};
+use mocap_skeleton::{JointMap, MappedClip, mirror_positions};
 use rayon::prelude::*;
 use serde_json::json;
 
@@ -46,6 +47,10 @@ pub(crate) struct PrepareArgs {
     /// `train` on all the folders together.
     #[arg(long, value_name = "I/N", value_parser = parse_shard)]
     shard: Option<(usize, usize)>,
+    /// Also add each clip's mirror image (left and right exchanged), on the clip's side of the
+    /// split: twice the motion.
+    #[arg(long)]
+    mirror: bool,
     /// Also draw one window (source and three bodies) as a PNG contact sheet.
     #[arg(long, value_name = "PNG")]
     contact_sheet: Option<PathBuf>,
@@ -130,14 +135,22 @@ pub(crate) fn collect_clips(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> 
     Ok(out)
 }
 
+/// A clip's map name, windows and, with `mirror`, its mirror image's windows.
+type Prepared = (String, ClipWindows, Option<ClipWindows>);
+
 fn load_and_prepare(
     path: &Path,
     map: Option<&JointMap>,
     config: &DatasetConfig,
-) -> anyhow::Result<(String, ClipWindows)> {
+    mirror: bool,
+) -> anyhow::Result<Prepared> {
     let clip = MappedClip::read(path, map.cloned())?;
     let windows = prepare_clip(&clip.motion, &clip.map, config)?;
-    Ok((clip.map.name, windows))
+    let mirrored = mirror
+        .then(|| prepare_positions(&mirror_positions(&clip.positions_60fps()), config))
+        .transpose()
+        .context("its mirror image")?;
+    Ok((clip.map.name, windows, mirrored))
 }
 
 /// One line on how an IK stage did.
@@ -236,19 +249,24 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
     // bounded and the output does not depend on scheduling.
     let chunk = 4 * rayon::current_num_threads().max(1);
     for group in clips.chunks(chunk) {
-        let results: Vec<anyhow::Result<(String, ClipWindows)>> = group
+        let results: Vec<anyhow::Result<Prepared>> = group
             .par_iter()
-            .map(|path| load_and_prepare(path, map.as_ref(), &config))
+            .map(|path| load_and_prepare(path, map.as_ref(), &config, args.mirror))
             .collect();
         for (path, result) in group.iter().zip(results) {
             let name = path.display().to_string();
             match result {
-                Ok((map, windows)) => {
+                Ok((map, windows, mirrored)) => {
                     writer.add(&name, &windows)?;
-                    rows += windows.starts.len() * windows.ratios.len();
-                    normalization.merge(&windows.normalization);
-                    legs.merge(&windows.legs);
-                    feet.merge(&windows.feet);
+                    for prepared in std::iter::once(&windows).chain(&mirrored) {
+                        rows += prepared.starts.len() * prepared.ratios.len();
+                        normalization.merge(&prepared.normalization);
+                        legs.merge(&prepared.legs);
+                        feet.merge(&prepared.feet);
+                    }
+                    if let Some(mirrored) = &mirrored {
+                        writer.add_mirror_of(&name, mirrored)?;
+                    }
                     if !maps.contains(&map) {
                         maps.push(map);
                     }
@@ -275,6 +293,7 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
         "inputs": args.inputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
         "map": args.map,
         "shard": args.shard.map(|(i, n)| format!("{i}/{n}")),
+        "mirror": args.mirror,
         "maps_used": maps,
         "skipped": skipped.iter().map(|(p, e)| json!({"clip": p, "why": e})).collect::<Vec<_>>(),
     }))?;

@@ -394,3 +394,56 @@ fn numpy_reads(folder: &std::path::Path, data: &mocap_dataset::Dataset) {
         assert_eq!(z, data.ratios(row), "row {row}: Z");
     }
 }
+
+/// `prepare --mirror` adds each clip's mirror image beside it, named `#mirror` and on its
+/// clip's side of the split, every body's bones kept.
+#[test]
+fn mirror_doubles_the_motion_on_the_clips_side_of_the_split() {
+    let Some(data) =
+        mocap_data::mocap_data("mirror_doubles_the_motion_on_the_clips_side_of_the_split")
+    else {
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("mocap-cli-mirror-{}", std::process::id()));
+    let out = dir.join("dataset");
+    let run = Command::new(env!("CARGO_BIN_EXE_mocap"))
+        .arg("prepare")
+        .arg(data.join("cmu21/content/kick.bvh"))
+        .arg(data.join("cmu21/content/swim.bvh"))
+        .args(["--mirror", "--json", "--validation", "0.5", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    // kick has one window and swim two, on 27 bodies, each twice.
+    assert_eq!(report["rows"], 2 * 3 * 27);
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
+    let windows = manifest["windows"].as_array().unwrap();
+    let split_of = |clip: &str| -> Vec<String> {
+        windows
+            .iter()
+            .filter(|w| w["clip"] == clip)
+            .map(|w| w["split"].as_str().unwrap().to_string())
+            .collect()
+    };
+    for clip in ["kick", "swim"] {
+        let name = data
+            .join(format!("cmu21/content/{clip}.bvh"))
+            .display()
+            .to_string();
+        let (original, mirrored) = (split_of(&name), split_of(&format!("{name}#mirror")));
+        assert_eq!(original.len(), mirrored.len(), "{clip}");
+        assert!(!original.is_empty());
+        assert!(
+            original.iter().chain(&mirrored).all(|s| *s == original[0]),
+            "{clip}: {original:?} / {mirrored:?}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use mocap_skeleton::{
-    Body, FEATURE_COUNT, JOINT_COUNT, JointMap, Motion, Ratios, features, foot_contacts,
+    Body, FEATURE_COUNT, JOINT_COUNT, JointMap, Motion, Positions, Ratios, features, foot_contacts,
     symmetric_ratios,
 };
 use serde_json::json;
@@ -215,6 +215,15 @@ pub fn prepare_clip(
 ) -> Result<ClipWindows, DatasetError> {
     let resolved = map.resolve(source.skeleton()).map_err(DatasetError::Map)?;
     let positions = resolved.motion_positions(&source.resample(60.0));
+    prepare_positions(&positions, config)
+}
+
+/// [`prepare_clip`] from a clip's canonical joint positions at 60 fps (cm): for one changed
+/// as positions, such as its mirror image ([`mocap_skeleton::mirror_positions`]).
+pub fn prepare_positions(
+    positions: &[Positions],
+    config: &DatasetConfig,
+) -> Result<ClipWindows, DatasetError> {
     if positions.len() < config.window {
         return Err(DatasetError::TooShort {
             frames: positions.len(),
@@ -222,7 +231,7 @@ pub fn prepare_clip(
         });
     }
     let reference = Body::reference();
-    let normalized = normalize(&positions, &reference, &config.weights, fitting_ik())?;
+    let normalized = normalize(positions, &reference, &config.weights, fitting_ik())?;
     let mut normalization = IkSummary::default();
     normalized.reports.iter().for_each(|r| normalization.add(r));
     let contacts = foot_contacts(&normalized.positions);
@@ -413,7 +422,26 @@ impl DatasetWriter {
     /// Appends a clip's windows (one row per window and body); `name` goes into the manifest
     /// and decides the split.
     pub fn add(&mut self, name: &str, clip: &ClipWindows) -> Result<(), DatasetError> {
-        let validation = is_validation(name, self.config.seed, self.config.validation_fraction);
+        self.add_split_as(name, name, clip)
+    }
+
+    /// Appends the windows of clip `name`'s mirror image, named `name#mirror` and on the side
+    /// of the split `name` is on: a clip's mirror must not validate what its original trains.
+    pub fn add_mirror_of(&mut self, name: &str, clip: &ClipWindows) -> Result<(), DatasetError> {
+        self.add_split_as(&format!("{name}#mirror"), name, clip)
+    }
+
+    fn add_split_as(
+        &mut self,
+        name: &str,
+        split_name: &str,
+        clip: &ClipWindows,
+    ) -> Result<(), DatasetError> {
+        let validation = is_validation(
+            split_name,
+            self.config.seed,
+            self.config.validation_fraction,
+        );
         let window = clip.window;
         let mut row = Vec::with_capacity(window * FEATURE_COUNT);
         let mut flags = Vec::with_capacity(window * 4);

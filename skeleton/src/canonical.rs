@@ -412,3 +412,29 @@ pub fn body_positions(motion: &crate::Motion) -> Vec<crate::Positions> {
         .map(|p| std::array::from_fn(|j| p[SKELETON_INDEX[j]]))
         .collect()
 }
+
+/// The mirror image of canonical positions: left and right exchanged (each left joint takes
+/// its right twin's place and the reverse) and x negated, the character's left-right axis
+/// in this project's world. A mirrored walk is a walk; mirroring twice gives the positions
+/// back exactly. Mirror augmentation doubles a dataset's motion.
+pub fn mirror_positions(positions: &[crate::Positions]) -> Vec<crate::Positions> {
+    use joint::{ARMS, LEGS};
+    let mut twin: [usize; JOINT_COUNT] = std::array::from_fn(|j| j);
+    for (left, right) in LEGS[0]
+        .iter()
+        .zip(&LEGS[1])
+        .chain(ARMS[0].iter().zip(&ARMS[1]))
+    {
+        twin[*left] = *right;
+        twin[*right] = *left;
+    }
+    positions
+        .iter()
+        .map(|frame| {
+            std::array::from_fn(|j| {
+                let p = frame[twin[j]];
+                Vector3::new(-p.x, p.y, p.z)
+            })
+        })
+        .collect()
+}

@@ -65,7 +65,8 @@ pub mod strategies;
 
 pub use canonical::{
     Body, BoneGroup, JOINT_COUNT, JOINT_NAMES, PARENTS, Ratios, SKELETON_INDEX,
-    SKELETON_JOINT_COUNT, body_positions, canonical_index, joint, symmetric_ratios,
+    SKELETON_JOINT_COUNT, body_positions, canonical_index, joint, mirror_positions,
+    symmetric_ratios,
 };
 pub use clip::MappedClip;
 pub use contacts::{

@@ -27,6 +27,50 @@ fn motion_of(
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
+    /// Mirroring exchanges left and right: twice is the identity, every bone keeps its twin's
+    /// length, and the features of the mirror image rebuild the mirror of what the features
+    /// of the original rebuild (root velocity, yaw and local positions all mirror together).
+    #[test]
+    fn the_mirror_image_is_the_same_motion_left_for_right(
+        (body, poses) in strategies::body().prop_flat_map(|b| {
+            let n = b.skeleton().len();
+            (Just(b), prop::collection::vec(strategies::pose(n, 40.0), 3..6))
+        }),
+        root in prop::array::uniform3(-5.0..5.0f64),
+    ) {
+        let skeleton = body.skeleton();
+        let mut motion = motion_of(&skeleton, &poses, Vector3::from(root));
+        for f in 0..motion.frame_count() {
+            motion.translations_mut(f)[0].y += 90.0;
+        }
+        let original = body_positions(&motion);
+        let mirrored = mirror_positions(&original);
+        let twice = mirror_positions(&mirrored);
+        prop_assert_eq!(&twice, &original);
+        let twin = |j: usize| {
+            let mut out = j;
+            for (l, r) in joint::LEGS[0].iter().zip(&joint::LEGS[1]).chain(joint::ARMS[0].iter().zip(&joint::ARMS[1])) {
+                if j == *l { out = *r }
+                if j == *r { out = *l }
+            }
+            out
+        };
+        for (m, o) in mirrored.iter().zip(&original) {
+            for j in 1..JOINT_COUNT {
+                let p = PARENTS[j].unwrap();
+                let (a, b) = ((m[j] - m[p]).norm(), (o[twin(j)] - o[PARENTS[twin(j)].unwrap()]).norm());
+                prop_assert!((a - b).abs() < 1e-9, "bone {j}: {a} vs {b}");
+            }
+        }
+        let (from_original, _) = positions_from_features(&features(&original));
+        let (from_mirrored, _) = positions_from_features(&features(&mirrored));
+        for (a, b) in mirror_positions(&from_original).iter().zip(&from_mirrored) {
+            for j in 0..JOINT_COUNT {
+                prop_assert!((a[j] - b[j]).norm() < 1e-6, "joint {j}: {} vs {}", a[j], b[j]);
+            }
+        }
+    }
+
     #[test]
     fn forward_kinematics_keeps_every_bone_length(
         (skeleton, pose) in strategies::skeleton(30)
