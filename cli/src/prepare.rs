@@ -257,15 +257,20 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
             let name = path.display().to_string();
             match result {
                 Ok((map, windows, mirrored)) => {
-                    writer.add(&name, &windows)?;
+                    // The split, like the shard, from the path below the input folder: the
+                    // same clips split the same wherever they are mounted or run from.
+                    let split_name = shard_name(path, &args.inputs);
+                    writer.add_as(&name, &split_name, &windows)?;
                     for prepared in std::iter::once(&windows).chain(&mirrored) {
                         rows += prepared.starts.len() * prepared.ratios.len();
                         normalization.merge(&prepared.normalization);
                         legs.merge(&prepared.legs);
                         feet.merge(&prepared.feet);
                     }
+                    // A mirror image sits on its clip's side of the split: it must not
+                    // validate what its original trains.
                     if let Some(mirrored) = &mirrored {
-                        writer.add_mirror_of(&name, mirrored)?;
+                        writer.add_as(&format!("{name}#mirror"), &split_name, mirrored)?;
                     }
                     if !maps.contains(&map) {
                         maps.push(map);

@@ -447,3 +447,45 @@ fn mirror_doubles_the_motion_on_the_clips_side_of_the_split() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The split hashes each clip's path below its input folder: the same clips reached by two
+/// paths (a symbolic link, as another mount point would give) split the same.
+#[cfg(unix)]
+#[test]
+fn the_split_does_not_depend_on_where_the_clips_are_mounted() {
+    let Some(data) =
+        mocap_data::mocap_data("the_split_does_not_depend_on_where_the_clips_are_mounted")
+    else {
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("mocap-cli-mounts-{}", std::process::id()));
+    let clips = dir.join("here/clips");
+    std::fs::create_dir_all(&clips).unwrap();
+    for clip in ["kick", "swim", "dance"] {
+        std::fs::copy(
+            data.join(format!("cmu21/content/{clip}.bvh")),
+            clips.join(format!("{clip}.bvh")),
+        )
+        .unwrap();
+    }
+    std::os::unix::fs::symlink(&clips, dir.join("elsewhere")).unwrap();
+    let split = |input: &std::path::Path, out: &str| {
+        let out = dir.join(out);
+        let run = Command::new(env!("CARGO_BIN_EXE_mocap"))
+            .arg("prepare")
+            .arg(input)
+            .args(["--validation", "0.5", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        std::fs::read(out.join("split.npy")).unwrap()
+    };
+    let (a, b) = (split(&clips, "a"), split(&dir.join("elsewhere"), "b"));
+    assert_eq!(a, b);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

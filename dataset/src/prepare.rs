@@ -422,16 +422,13 @@ impl DatasetWriter {
     /// Appends a clip's windows (one row per window and body); `name` goes into the manifest
     /// and decides the split.
     pub fn add(&mut self, name: &str, clip: &ClipWindows) -> Result<(), DatasetError> {
-        self.add_split_as(name, name, clip)
+        self.add_as(name, name, clip)
     }
 
-    /// Appends the windows of clip `name`'s mirror image, named `name#mirror` and on the side
-    /// of the split `name` is on: a clip's mirror must not validate what its original trains.
-    pub fn add_mirror_of(&mut self, name: &str, clip: &ClipWindows) -> Result<(), DatasetError> {
-        self.add_split_as(&format!("{name}#mirror"), name, clip)
-    }
-
-    fn add_split_as(
+    /// Appends a clip's windows under `name` (the manifest's), on the side of the split that
+    /// `split_name` hashes to: a name that does not depend on where the data is mounted (the
+    /// path below the input folder, as `prepare` gives it).
+    pub fn add_as(
         &mut self,
         name: &str,
         split_name: &str,
