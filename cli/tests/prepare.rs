@@ -1,8 +1,11 @@
 //! `mocap prepare` as a user runs it: a dataset from real clips, a bad clip skipped and
 //! reported, outputs never replaced unasked.
 
+mod common;
 #[path = "../../tests/src/mocap_data.rs"]
 mod mocap_data;
+
+use common::cli_ok;
 
 use std::process::Command;
 
@@ -174,18 +177,7 @@ fn shards_together_are_the_unsharded_dataset() {
         )
         .unwrap();
     }
-    let mocap = |args: &[&str]| {
-        let out = Command::new(env!("CARGO_BIN_EXE_mocap"))
-            .args(args)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{args:?}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
-    };
+    let mocap = |args: &[&str]| serde_json::from_slice::<serde_json::Value>(&cli_ok(args)).unwrap();
     let prepare = |out: &std::path::Path| {
         let args = [
             "prepare",
@@ -406,20 +398,22 @@ fn mirror_doubles_the_motion_on_the_clips_side_of_the_split() {
     };
     let dir = std::env::temp_dir().join(format!("mocap-cli-mirror-{}", std::process::id()));
     let out = dir.join("dataset");
-    let run = Command::new(env!("CARGO_BIN_EXE_mocap"))
-        .arg("prepare")
-        .arg(data.join("cmu21/content/kick.bvh"))
-        .arg(data.join("cmu21/content/swim.bvh"))
-        .args(["--mirror", "--json", "--validation", "0.5", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
+    let (kick, swim) = (
+        data.join("cmu21/content/kick.bvh"),
+        data.join("cmu21/content/swim.bvh"),
     );
-    let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let report: serde_json::Value = serde_json::from_slice(&cli_ok(&[
+        "prepare",
+        kick.to_str().unwrap(),
+        swim.to_str().unwrap(),
+        "--mirror",
+        "--json",
+        "--validation",
+        "0.5",
+        "--out",
+        out.to_str().unwrap(),
+    ]))
+    .unwrap();
     // kick has one window and swim two, on 27 bodies, each twice.
     assert_eq!(report["rows"], 2 * 3 * 27);
     let manifest: serde_json::Value =
@@ -471,18 +465,14 @@ fn the_split_does_not_depend_on_where_the_clips_are_mounted() {
     std::os::unix::fs::symlink(&clips, dir.join("elsewhere")).unwrap();
     let split = |input: &std::path::Path, out: &str| {
         let out = dir.join(out);
-        let run = Command::new(env!("CARGO_BIN_EXE_mocap"))
-            .arg("prepare")
-            .arg(input)
-            .args(["--validation", "0.5", "--out"])
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert!(
-            run.status.success(),
-            "{}",
-            String::from_utf8_lossy(&run.stderr)
-        );
+        cli_ok(&[
+            "prepare",
+            input.to_str().unwrap(),
+            "--validation",
+            "0.5",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
         std::fs::read(out.join("split.npy")).unwrap()
     };
     let (a, b) = (split(&clips, "a"), split(&dir.join("elsewhere"), "b"));
