@@ -11,13 +11,16 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use mocap_dataset::{DatasetConfig, DatasetWriter, prepare_clip, retarget_baseline};
+use mocap_dataset::filter::{EVAL_CUTOFF_HZ, low_pass};
+use mocap_dataset::{
+    DatasetConfig, DatasetWriter, prepare_clip, retarget_baseline, retarget_positions_onto,
+};
 use mocap_ik::{fit_body, fitting_ik};
 use mocap_nn::{AdamConfig, Checkpoint, LossWeights, Model, Trainer, evaluate};
 use mocap_skeleton::{Body, JOINT_COUNT, JointMap, Ratios, symmetric_ratios};
 use serde_json::json;
 
-use crate::eval::{METHODS, Stages, measure_stages, table};
+use crate::eval::{METHODS, Stages, jittered, measure_stages, table};
 use crate::model::{OptimizerArgs, TrainedModel, retarget_with_model};
 use crate::output::{print_result, write_output};
 use crate::render::render_files;
@@ -52,6 +55,9 @@ const BODIES: [(&str, [f64; 3]); 3] = [
     ("short-legs-long-arms", [1.3, 0.8, 1.0]),
     ("long-spine", [1.0, 1.0, 1.5]),
 ];
+
+/// The capture noise of the demo's jittered walk: each joint moved by 1 cm RMS.
+const DEMO_JITTER_CM: f64 = 1.0;
 
 fn step(what: &str, start: &Instant) {
     eprintln!("[{:5.1} s] {what}", start.elapsed().as_secs_f64());
@@ -195,8 +201,7 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
         );
         outputs.push(model_path);
         evaluations.push((
-            name,
-            ratios,
+            format!("{name} {ratios:?}"),
             measure_stages(&Stages {
                 clean: &baseline,
                 source: &baseline,
@@ -206,6 +211,55 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
             }),
         ));
     }
+
+    // 3b. The first body again, from the walk with capture noise: the case the paper says the
+    // network is for ("fixes the corrupted source motion"), beside the standard filter.
+    let (name, [arms, legs, spine]) = BODIES[0];
+    let ratios: Ratios = symmetric_ratios(arms, legs, spine);
+    let body = Body::reference().scaled(&ratios);
+    let clean_positions = map
+        .resolve(motion.skeleton())
+        .context("the canonical map fits the walk")?
+        .motion_positions(&motion);
+    let clean = retarget_positions_onto(&clean_positions, &body)?;
+    let noisy_positions = jittered(&clean_positions, DEMO_JITTER_CM, 0);
+    let noisy = retarget_positions_onto(&noisy_positions, &body)?;
+    let filtered =
+        retarget_positions_onto(&low_pass(&noisy_positions, EVAL_CUTOFF_HZ, 60.0), &body)?;
+    let result = retarget_with_model(&trained, &noisy, &body, &args.optimizer, true)?;
+    let (noisy_base_path, noisy_model_path) = (
+        out.join(format!("{name}-jittered-baseline.bvh")),
+        out.join(format!("{name}-jittered.bvh")),
+    );
+    write_output(
+        &noisy_base_path,
+        noisy.retargeted.motion.to_bvh(1.0).to_text().as_bytes(),
+        true,
+    )?;
+    write_output(
+        &noisy_model_path,
+        result.motion.to_bvh(1.0).to_text().as_bytes(),
+        true,
+    )?;
+    step(
+        &format!(
+            "{name} from the walk jittered by {DEMO_JITTER_CM} cm (capture noise, seeded): {} (network + optimizer), {} (baseline)",
+            noisy_model_path.display(),
+            noisy_base_path.display()
+        ),
+        &start,
+    );
+    outputs.extend([noisy_base_path, noisy_model_path]);
+    evaluations.push((
+        format!("{name} {ratios:?}, the source jittered by {DEMO_JITTER_CM} cm"),
+        measure_stages(&Stages {
+            clean: &clean,
+            source: &noisy,
+            filtered: Some(&filtered),
+            network: Some(&result),
+            ratios: &ratios,
+        }),
+    ));
 
     // 4. Pictures.
     let (gif, html) = (out.join("demo.gif"), out.join("demo.html"));
@@ -229,10 +283,10 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
     // 5. The table.
     let mut text =
         String::from("synthetic walk (procedurally generated), retargeted to three bodies:\n");
-    for (name, ratios, evaluation) in &evaluations {
-        text.push_str(&table(&format!("{name} {ratios:?}"), evaluation));
+    for (title, evaluation) in &evaluations {
+        text.push_str(&table(title, evaluation));
     }
-    for (method, what) in METHODS.iter().filter(|(m, _)| *m != "filtered") {
+    for (method, what) in METHODS {
         text.push_str(&format!("  {method}: {what}\n"));
     }
     text.push_str(&format!(

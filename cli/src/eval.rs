@@ -133,7 +133,7 @@ pub(crate) struct Jitter {
 
 /// `positions` with every coordinate of every joint moved by Gaussian noise of deviation
 /// `cm / sqrt(3)`: displacements of RMS length `cm`. Seeded.
-fn jittered(positions: &[Positions], cm: f64, seed: u64) -> Vec<Positions> {
+pub(crate) fn jittered(positions: &[Positions], cm: f64, seed: u64) -> Vec<Positions> {
     let mut rng = Rng::new(seed);
     let sigma = cm / 3f64.sqrt();
     positions
