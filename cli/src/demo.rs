@@ -16,7 +16,7 @@ use mocap_dataset::{
     DatasetConfig, DatasetWriter, prepare_clip, retarget_baseline, retarget_positions_onto,
 };
 use mocap_ik::{fit_body, fitting_ik};
-use mocap_nn::{AdamConfig, Checkpoint, LossWeights, Model, Trainer, evaluate};
+use mocap_nn::{AdamConfig, Checkpoint, LossWeights, Model, Trainer, WindowSource, evaluate};
 use mocap_skeleton::{Body, JOINT_COUNT, JointMap, Ratios, symmetric_ratios};
 use serde_json::json;
 

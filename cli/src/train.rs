@@ -71,13 +71,6 @@ pub(crate) struct StreamedRows<'a> {
     stats: FeatureStats,
 }
 
-impl StreamedRows<'_> {
-    /// Windows in the split.
-    pub(crate) fn len(&self) -> usize {
-        self.rows.len()
-    }
-}
-
 impl WindowSource for StreamedRows<'_> {
     fn len(&self) -> usize {
         self.rows.len()
