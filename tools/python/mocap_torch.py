@@ -6,6 +6,7 @@ A checkpoint written here loads in `mocap retarget --model` and `mocap eval --mo
 written by `mocap train` loads here (weights, Adam's moments, the run's position).
 """
 import json
+import math
 import os
 
 import numpy as np
@@ -109,7 +110,8 @@ def _moments_stats(moments):
     """Means and floored deviations from exact sums, in mocap-dataset's arithmetic."""
     n = float(max(moments["frames"], 1))
     mean = [float(int(s)) / FIXED_POINT / n for s in moments["sum"]]
-    deviation = [max(float(int(q)) / FIXED_POINT / n - m * m, 0.0) ** 0.5
+    # math.sqrt, as Rust's sqrt: `** 0.5` may round the other way.
+    deviation = [math.sqrt(max(float(int(q)) / FIXED_POINT / n - m * m, 0.0))
                  for q, m in zip(moments["squares"], mean)]
     floor = 1e-3 * max(deviation)
     return (np.array(mean, dtype=np.float32), np.array([max(d, floor) for d in deviation], dtype=np.float32))
