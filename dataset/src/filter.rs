@@ -66,8 +66,8 @@ pub fn low_pass(positions: &[Positions], cutoff_hz: f64, fps: f64) -> Vec<Positi
     out
 }
 
-/// The filter's cutoff for `eval --jitter`'s filtered baseline: chosen once, on Bandai clips of
-/// the validation split with 1 cm of jitter, as the one (of 3, 4, 6, 8 and 10 Hz) whose
+/// The filter's cutoff for `eval --jitter`'s filtered baseline: chosen once, on 24 Bandai clips
+/// of the validation split with 1 cm of jitter, as the one (of 3, 4, 6, 8 and 10 Hz) whose
 /// baseline stood nearest the clean source's (ARCHITECTURE.md).
 pub const EVAL_CUTOFF_HZ: f64 = 6.0;
 
