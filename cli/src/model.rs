@@ -13,8 +13,8 @@ use mocap_latent_opt::{
 use mocap_nn::{Checkpoint, FeatureStats, Model};
 use mocap_skeleton::nalgebra::{Rotation3, Vector3};
 use mocap_skeleton::{
-    Body, FEATURE_COUNT, FeatureFrame, JOINT_COUNT, Motion, Positions, body_positions, features,
-    positions_from_features, trajectory,
+    Body, FEATURE_COUNT, FeatureFrame, JOINT_COUNT, Motion, Positions, VELOCITY_X, VELOCITY_Z,
+    YAW_VELOCITY, body_positions, features, positions_from_features, trajectory,
 };
 
 /// A trained network with the statistics of its data.
@@ -84,6 +84,11 @@ pub(crate) struct OptimizerArgs {
     /// them above the floor, by the baseline's leg IK (not in the paper).
     #[arg(long)]
     pub(crate) plant_feet: bool,
+    /// After the optimizer, take the root's path (its velocities and turning) from the
+    /// baseline's answer, the scaled source's, and the pose from the network (not in the
+    /// paper: its root drifts from the source's path).
+    #[arg(long)]
+    pub(crate) source_root: bool,
 }
 
 impl OptimizerArgs {
@@ -148,6 +153,24 @@ pub(crate) struct ModelRetarget {
     pub(crate) fit: Vec<IkReport>,
 }
 
+/// `frames` with the root's velocity and turning of `path` (frame by frame; frames past its
+/// end keep their own): the pose of one motion on the path of another.
+fn with_path_of(frames: &[FeatureFrame], path: &[FeatureFrame]) -> Vec<FeatureFrame> {
+    frames
+        .iter()
+        .enumerate()
+        .map(|(t, frame)| {
+            let mut out = *frame;
+            if let Some(p) = path.get(t) {
+                for k in [VELOCITY_X, VELOCITY_Z, YAW_VELOCITY] {
+                    out[k] = p[k];
+                }
+            }
+            out
+        })
+        .collect()
+}
+
 /// Positions rebuilt from features start at the origin facing +Z; this puts them where the
 /// baseline's motion starts, so that both can be compared and drawn together.
 fn place(frames: &[FeatureFrame], start: &[Positions]) -> Vec<Positions> {
@@ -200,7 +223,11 @@ pub(crate) fn retarget_with_model(
     )?;
     bar.finish_and_clear();
     let start = &baseline.retargeted.positions;
-    let optimized_positions = place(&result.optimized, start);
+    let optimized_positions = if optimizer.source_root {
+        place(&with_path_of(&result.optimized, &features(start)), start)
+    } else {
+        place(&result.optimized, start)
+    };
     let first_positions = place(&result.first, start);
     let (mut motion, fit) = fit_body(
         body,

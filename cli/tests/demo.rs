@@ -236,4 +236,51 @@ fn optimizer_options_do_what_their_help_says(walk: &Path, model: &Path, dir: &Pa
             "{term}: {a} vs {b}"
         );
     }
+
+    // --source-root: the hips travel the baseline's path (the scaled source's), the network
+    // shaping the pose; without it they go their own way.
+    let hips_path = |flags: &[&str], name: &str| -> Vec<(f64, f64)> {
+        let out = dir.join(name);
+        let mut args = vec![
+            "retarget",
+            walk.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--force",
+            "--legs",
+            "1.2",
+        ];
+        args.extend_from_slice(flags);
+        cli_ok(&args);
+        let clip = mocap_skeleton::MappedClip::read(&out, None).unwrap();
+        clip.positions_60fps()
+            .iter()
+            .map(|p| (p[0].x, p[0].z))
+            .collect()
+    };
+    let with_model = ["--model", model.to_str().unwrap(), "--iterations", "15"];
+    let baseline = hips_path(&[], "root-baseline.bvh");
+    let own = hips_path(&with_model, "root-own.bvh");
+    let follows = hips_path(
+        &[&with_model[..], &["--source-root"]].concat(),
+        "root-source.bvh",
+    );
+    // (mean, worst) horizontal distance of the hips from the baseline's.
+    let apart = |path: &[(f64, f64)]| {
+        let d: Vec<f64> = path
+            .iter()
+            .zip(&baseline)
+            .map(|(a, b)| (a.0 - b.0).hypot(a.1 - b.1))
+            .collect();
+        let mean = d.iter().sum::<f64>() / d.len() as f64;
+        (mean, d.iter().copied().fold(0.0, f64::max))
+    };
+    let (own_apart, source_apart) = (apart(&own), apart(&follows));
+    // The path is the reference point's; the hips sway about it as the network's pose has
+    // them, a few cm.
+    assert!(
+        source_apart.0 < 3.0 && source_apart.1 < 10.0 && source_apart.1 < 0.2 * own_apart.1,
+        "hips from the baseline's path (mean, worst): {source_apart:?} cm with --source-root, \
+         {own_apart:?} without"
+    );
 }
