@@ -9,7 +9,7 @@ use mocap_dataset::filter::{EVAL_CUTOFF_HZ, low_pass};
 use mocap_dataset::measures::{
     MeasureContext, Measures, mean_joint_distance, measure, root_velocity,
 };
-use mocap_dataset::{Baseline, copy_onto, retarget_positions_onto};
+use mocap_dataset::{Baseline, copy_onto, name_hash, retarget_positions_onto};
 use mocap_nn::Rng;
 use mocap_skeleton::{Body, Positions, Ratios, body_positions};
 use serde_json::json;
@@ -148,13 +148,6 @@ pub(crate) fn jittered(positions: &[Positions], cm: f64, seed: u64) -> Vec<Posit
             })
         })
         .collect()
-}
-
-/// FNV-1a of a clip's name: each clip its own noise under one seed.
-fn name_hash(name: &str) -> u64 {
-    name.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
-    })
 }
 
 /// What one clip's rows are measured from.

@@ -57,6 +57,6 @@ pub use plant::{
 };
 pub use prepare::{
     ClipWindows, DatasetConfig, DatasetSummary, DatasetWriter, FORMAT, FootSummary, IkSummary,
-    is_validation, prepare_clip, prepare_positions, shard_of, training_ratios,
+    is_validation, name_hash, prepare_clip, prepare_positions, shard_of, training_ratios,
 };
 pub use read::{Dataset, Statistics, pooled_statistics};

@@ -285,33 +285,30 @@ pub fn prepare_positions(
 #[track_caller]
 pub fn shard_of(name: &str, shards: usize) -> usize {
     assert!(shards > 0, "at least one shard");
-    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
-    for byte in name.bytes() {
-        hash ^= u64::from(byte);
-        hash = hash.wrapping_mul(0x0100_0000_01b3);
-    }
-    let mut z = hash;
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^= z >> 31;
-    (z % shards as u64) as usize
+    (mixed_hash(name, 0) % shards as u64) as usize
 }
 
 /// Whether a clip goes to validation: a seeded hash of its name, so the split depends on
 /// neither the order nor the other clips, and never cuts a clip in two.
 pub fn is_validation(name: &str, seed: u64, fraction: f64) -> bool {
-    // FNV-1a of the name, then splitmix64 with the seed.
-    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
-    for byte in name.bytes() {
-        hash ^= u64::from(byte);
-        hash = hash.wrapping_mul(0x0100_0000_01b3);
-    }
-    let mut z = hash ^ seed.wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    let unit = (mixed_hash(name, seed) >> 11) as f64 / (1u64 << 53) as f64;
+    unit < fraction
+}
+
+/// FNV-1a of a name (64 bits): stable across runs, machines and versions, so that a clip's
+/// split, shard and `eval --jitter` noise depend on its name alone.
+pub fn name_hash(name: &str) -> u64 {
+    name.bytes().fold(0xcbf2_9ce4_8422_2325, |hash, byte| {
+        (hash ^ u64::from(byte)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// [`name_hash`] mixed with a seed by splitmix64's finalizer, for decisions drawn from it.
+fn mixed_hash(name: &str, seed: u64) -> u64 {
+    let mut z = name_hash(name) ^ seed.wrapping_mul(0x9e37_79b9_7f4a_7c15);
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^= z >> 31;
-    let unit = (z >> 11) as f64 / (1u64 << 53) as f64;
-    unit < fraction
+    z ^ (z >> 31)
 }
 
 /// The dataset format [`DatasetWriter`] writes: 2 stores X once per window with `X_index.npy`
