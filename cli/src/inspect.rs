@@ -159,15 +159,7 @@ impl Report {
         let motion = &clip.mapped.motion;
         let mut out = String::new();
         let _ = writeln!(out, "{}", clip_name(clip));
-        let _ = writeln!(
-            out,
-            "  frames     {} at {} fps ({:.2} s), {} joints, {} channels",
-            bvh.frame_count(),
-            motion.fps(),
-            motion.duration(),
-            bvh.joints().len(),
-            bvh.channel_count()
-        );
+        out.push_str(&frames_line(bvh, motion));
         let _ = writeln!(out, "  units      {} cm per file unit", clip.mapped.unit);
         let skeleton = motion.skeleton();
         out.push_str(&hierarchy_text(bvh, skeleton));
@@ -311,6 +303,18 @@ fn contact_timeline(contacts: &[[bool; 4]]) -> String {
     out
 }
 
+/// Frames, rate, duration, joints and channels: the report's second line.
+fn frames_line(bvh: &Bvh, motion: &Motion) -> String {
+    format!(
+        "  frames     {} at {} fps ({:.2} s), {} joints, {} channels\n",
+        bvh.frame_count(),
+        motion.fps(),
+        motion.duration(),
+        bvh.joints().len(),
+        bvh.channel_count()
+    )
+}
+
 /// The joint tree, indented by depth, with each joint's channels.
 fn hierarchy_text(bvh: &Bvh, skeleton: &Skeleton) -> String {
     let mut out = String::from("  hierarchy\n");
@@ -362,15 +366,7 @@ impl Unmapped<'_> {
         let (bvh, motion) = (self.bvh, self.motion);
         let mut out = String::new();
         let _ = writeln!(out, "{}", self.path.display());
-        let _ = writeln!(
-            out,
-            "  frames     {} at {} fps ({:.2} s), {} joints, {} channels",
-            bvh.frame_count(),
-            motion.fps(),
-            motion.duration(),
-            bvh.joints().len(),
-            bvh.channel_count()
-        );
+        out.push_str(&frames_line(bvh, motion));
         match self.draft.unit {
             Some(cm) => {
                 let _ = writeln!(
