@@ -2,14 +2,15 @@
 //! accepts, and the first frames of each real rig. Without seeds libFuzzer spends its time
 //! finding the word `HIERARCHY`; from these it starts inside the grammar.
 //!
-//! Included by `examples/fuzz_seeds.rs` (which writes them to the corpus folder) and by
+//! Included by `examples/fuzz_seeds.rs` (which writes them to the corpus folder), by
 //! `tests/fuzz_seeds.rs` (which checks that each is valid and round-trips, as the target
-//! asserts), with `#[path]`.
+//! asserts) and by `tests/reader.rs` (for `SMALL`), with `#[path]`.
 
 use std::path::Path;
 
-/// A three-joint file with a 6-channel root, an End Site, a joint without one, two frames.
-const SMALL: &str = "HIERARCHY
+/// A three-joint file with a 6-channel root, an End Site, a joint without one, two frames
+/// (also the reader tests' base file, `tests/reader.rs`).
+pub(crate) const SMALL: &str = "HIERARCHY
 ROOT Hips
 {
 \tOFFSET 0 0 0

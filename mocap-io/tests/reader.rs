@@ -4,32 +4,11 @@
 
 use mocap_io::{Bvh, BvhError, Channel, Problem};
 
-const SMALL: &str = "HIERARCHY
-ROOT Hips
-{
-\tOFFSET 0 0 0
-\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
-\tJOINT LeftUpLeg
-\t{
-\t\tOFFSET 10 -5 0
-\t\tCHANNELS 3 Zrotation Xrotation Yrotation
-\t\tEnd Site
-\t\t{
-\t\t\tOFFSET 0 -40 0
-\t\t}
-\t}
-\tJOINT Spine
-\t{
-\t\tOFFSET 0 10 0
-\t\tCHANNELS 3 Zrotation Xrotation Yrotation
-\t}
-}
-MOTION
-Frames: 2
-Frame Time: 0.0166667
-1 2 3 4 5 6 7 8 9 10 11 12
--1 -2 -3 -4 -5 -6 -7 -8 -9 -10 -11 -12
-";
+// The fuzz target's seeds start from this test's file: one copy of it serves both.
+#[allow(dead_code)]
+#[path = "../fuzz/seeds.rs"]
+mod seeds;
+use seeds::SMALL;
 
 fn small() -> Bvh {
     Bvh::parse(SMALL).unwrap()
