@@ -14,17 +14,12 @@ use std::process::Command;
 use common::{PositionRow, parse_positions_csv};
 
 fn blender_available(test: &str) -> bool {
-    let found = Command::new("blender")
-        .arg("--version")
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !found {
-        mocap_data::skip(
-            test,
-            "needs Blender (apt-get install blender; .ci/run installs it)",
-        );
-    }
-    found
+    mocap_data::tool_runs(
+        test,
+        "blender",
+        &["--version"],
+        "needs Blender (apt-get install blender; .ci/run installs it)",
+    )
 }
 
 /// `frame,joint,x,y,z` rows as Blender computes them, in the file's axes.

@@ -328,15 +328,12 @@ fn shards_together_are_the_unsharded_dataset() {
 /// NumPy opens the dataset (`tools/python/dataset_numpy.py`: `numpy.load` of every array, X
 /// through its index) and finds in its first and last rows what we read.
 fn numpy_reads(folder: &std::path::Path, data: &mocap_dataset::Dataset) {
-    let found = Command::new("python3")
-        .args(["-c", "import numpy"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !found {
-        mocap_data::skip(
-            "shards_together_are_the_unsharded_dataset (NumPy's reading)",
-            "needs python3 with numpy (python3 -m pip install numpy; .ci/run installs it)",
-        );
+    if !mocap_data::tool_runs(
+        "shards_together_are_the_unsharded_dataset (NumPy's reading)",
+        "python3",
+        &["-c", "import numpy"],
+        "needs python3 with numpy (python3 -m pip install numpy; .ci/run installs it)",
+    ) {
         return;
     }
     let script =

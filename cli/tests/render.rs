@@ -12,18 +12,13 @@ use std::process::Command;
 use common::cli_ok;
 
 fn chromium(test: &str) -> Option<&'static str> {
-    let found = Command::new("chromium")
-        .arg("--version")
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if found {
-        return Some("chromium");
-    }
-    mocap_data::skip(
+    mocap_data::tool_runs(
         test,
+        "chromium",
+        &["--version"],
         "the page check needs Debian's chromium (apt-get install chromium; .ci/run installs it)",
-    );
-    None
+    )
+    .then_some("chromium")
 }
 
 /// Chromium as the machine's notes say it runs here: headless, no sandbox (root), no

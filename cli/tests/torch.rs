@@ -21,18 +21,13 @@ use ndarray::{ArrayD, IxDyn};
 const TEST: &str = "pytorch_trains_our_network_into_our_checkpoints";
 
 fn python_available() -> bool {
-    let found = Command::new("python3")
-        .args(["-c", "import torch, safetensors, numpy, onnx, onnxruntime"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !found {
-        mocap_data::skip(
-            TEST,
-            "needs python3 with torch, safetensors, numpy, onnx and onnxruntime (pip install \
-             torch safetensors numpy onnx onnxruntime; .ci/run installs them)",
-        );
-    }
-    found
+    mocap_data::tool_runs(
+        TEST,
+        "python3",
+        &["-c", "import torch, safetensors, numpy, onnx, onnxruntime"],
+        "needs python3 with torch, safetensors, numpy, onnx and onnxruntime (pip install \
+         torch safetensors numpy onnx onnxruntime; .ci/run installs them)",
+    )
 }
 
 fn tool(name: &str) -> PathBuf {

@@ -12,17 +12,12 @@ use std::path::Path;
 use std::process::Command;
 
 fn numpy_available(test: &str) -> bool {
-    let found = Command::new("python3")
-        .args(["-c", "import numpy"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !found {
-        mocap_data::skip(
-            test,
-            "needs python3 with numpy (python3 -m pip install numpy; .ci/run installs it)",
-        );
-    }
-    found
+    mocap_data::tool_runs(
+        test,
+        "python3",
+        &["-c", "import numpy"],
+        "needs python3 with numpy (python3 -m pip install numpy; .ci/run installs it)",
+    )
 }
 
 #[test]

@@ -35,6 +35,19 @@ pub fn mocap_data(test: &str) -> Option<PathBuf> {
     }
 }
 
+/// Whether `program` with `args` runs here and succeeds (a tool a test checks our output
+/// with); when it does not, the test says it skipped and why ([`skip`]: under CI a failure).
+pub fn tool_runs(test: &str, program: &str, args: &[&str], why: &str) -> bool {
+    let runs = std::process::Command::new(program)
+        .args(args)
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !runs {
+        skip(test, why);
+    }
+    runs
+}
+
 /// Says that `test` did not run its checks, and why.
 ///
 /// Outside CI: a line on stderr, and a line `skipped<TAB>crate<TAB>test<TAB>why` appended to
