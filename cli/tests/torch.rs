@@ -88,14 +88,22 @@ fn pytorch_trains_our_network_into_our_checkpoints() {
         "--force",
     ]);
     let train_torch = tool("train_torch.py").display().to_string();
-    let common = ["--batch", "4", "--lr", "1e-3", "--threads", "1"];
+    // train_torch.py on the dataset into `out` (after `launcher`: torchrun's, or none), with
+    // the step settings `mocap train` is given below, and `extra`.
+    let train_in_torch = |launcher: &[&str], out: &str, extra: &[&str]| {
+        let mut args = launcher.to_vec();
+        args.extend([train_torch.as_str(), dataset.as_str(), "--out", out]);
+        args.extend(["--batch", "4", "--lr", "1e-3", "--threads", "1"]);
+        args.extend_from_slice(extra);
+        python(&args);
+    };
     // The initial weights, from PyTorch, for both trainers.
     let init = path("init.safetensors");
-    let mut args = vec![train_torch.as_str(), &dataset, "--out", &init];
-    args.extend(["--widths", "8,8,8", "--steps", "0"]);
-    args.extend(common);
-    args.extend(["--max-windows", "16"]);
-    python(&args);
+    train_in_torch(
+        &[],
+        &init,
+        &["--widths", "8,8,8", "--steps", "0", "--max-windows", "16"],
+    );
 
     // One epoch each, from the same start on the same batches: one step (its loss is the
     // initial weights' on one batch), then four. Float32 rounding apart: our loss sums its
@@ -122,18 +130,22 @@ fn pytorch_trains_our_network_into_our_checkpoints() {
         ]))
         .unwrap();
         let log = path("torch-steps.jsonl");
-        let mut args = vec![
-            train_torch.as_str(),
-            &dataset,
-            "--out",
+        train_in_torch(
+            &[],
             &theirs,
-            "--resume",
-            &init,
-        ];
-        args.extend(["--epochs", "1", "--adam", "single", "--log", &log]);
-        args.extend(common);
-        args.extend(["--max-windows", windows]);
-        python(&args);
+            &[
+                "--resume",
+                &init,
+                "--epochs",
+                "1",
+                "--adam",
+                "single",
+                "--log",
+                &log,
+                "--max-windows",
+                windows,
+            ],
+        );
         let steps: Vec<f64> = std::fs::read_to_string(&log)
             .unwrap()
             .lines()
@@ -168,36 +180,22 @@ fn pytorch_trains_our_network_into_our_checkpoints() {
     // Two processes (DistributedDataParallel over gloo), each half of every batch: the same
     // steps.
     let distributed = path("ddp.safetensors");
-    let mut args = vec![
-        "-m",
-        "torch.distributed.run",
-        "--nproc_per_node=2",
-        "--master_port=29517",
-        train_torch.as_str(),
-        &dataset,
-        "--out",
+    let one_epoch = ["--resume", &init, "--epochs", "1", "--max-windows", "16"];
+    train_in_torch(
+        &[
+            "-m",
+            "torch.distributed.run",
+            "--nproc_per_node=2",
+            "--master_port=29517",
+        ],
         &distributed,
-        "--resume",
-        &init,
-    ];
-    args.extend(["--epochs", "1", "--adam", "single", "--max-windows", "16"]);
-    args.extend(common);
-    python(&args);
+        &[&one_epoch[..], &["--adam", "single"]].concat(),
+    );
     let ddp = apart(&distributed, &ours);
     assert!(ddp < 1e-4, "two processes' weights are {ddp} from ours");
     // PyTorch's fused Adam (its fastest, the default) trains too, and as near.
     let fused = path("fused.safetensors");
-    let mut args = vec![
-        train_torch.as_str(),
-        &dataset,
-        "--out",
-        &fused,
-        "--resume",
-        &init,
-    ];
-    args.extend(["--epochs", "1", "--max-windows", "16"]);
-    args.extend(common);
-    python(&args);
+    train_in_torch(&[], &fused, &one_epoch);
     let fused_apart = apart(&fused, &ours);
     mocap_data::note(
         TEST,
