@@ -163,8 +163,8 @@ fn demo_writes_every_file_it_names_and_the_eval_table() {
 /// (held to that answer) starts at zero, while project back starts elsewhere and the source
 /// trajectory holds the root to another reference.
 fn optimizer_options_do_what_their_help_says(walk: &Path, model: &Path, dir: &Path) {
+    let out = dir.join("options.bvh");
     let run = |flags: &[&str]| -> serde_json::Value {
-        let out = dir.join("options.bvh");
         let args = [
             &[
                 "retarget",
@@ -190,7 +190,16 @@ fn optimizer_options_do_what_their_help_says(walk: &Path, model: &Path, dir: &Pa
         report
     };
     let value = |r: &serde_json::Value, key: &str| r["optimizer"][key].as_f64().unwrap();
+    // The hips' horizontal path in a written file.
+    let hips = |path: &Path| -> Vec<(f64, f64)> {
+        let clip = mocap_skeleton::MappedClip::read(path, None).unwrap();
+        clip.positions_60fps()
+            .iter()
+            .map(|p| (p[0].x, p[0].z))
+            .collect()
+    };
     let default = run(&[]);
+    let own = hips(&out);
     for flags in [
         &["--solver", "cg"][..],
         &["--solver", "steepest-descent"],
@@ -239,32 +248,19 @@ fn optimizer_options_do_what_their_help_says(walk: &Path, model: &Path, dir: &Pa
 
     // --source-root: the hips travel the baseline's path (the scaled source's), the network
     // shaping the pose; without it they go their own way.
-    let hips_path = |flags: &[&str], name: &str| -> Vec<(f64, f64)> {
-        let out = dir.join(name);
-        let mut args = vec![
-            "retarget",
-            walk.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--force",
-            "--legs",
-            "1.2",
-        ];
-        args.extend_from_slice(flags);
-        cli_ok(&args);
-        let clip = mocap_skeleton::MappedClip::read(&out, None).unwrap();
-        clip.positions_60fps()
-            .iter()
-            .map(|p| (p[0].x, p[0].z))
-            .collect()
-    };
-    let with_model = ["--model", model.to_str().unwrap(), "--iterations", "15"];
-    let baseline = hips_path(&[], "root-baseline.bvh");
-    let own = hips_path(&with_model, "root-own.bvh");
-    let follows = hips_path(
-        &[&with_model[..], &["--source-root"]].concat(),
-        "root-source.bvh",
-    );
+    let baseline_out = dir.join("root-baseline.bvh");
+    cli_ok(&[
+        "retarget",
+        walk.to_str().unwrap(),
+        "--out",
+        baseline_out.to_str().unwrap(),
+        "--force",
+        "--legs",
+        "1.2",
+    ]);
+    let baseline = hips(&baseline_out);
+    run(&["--source-root"]);
+    let follows = hips(&out);
     // (mean, worst) horizontal distance of the hips from the baseline's.
     let apart = |path: &[(f64, f64)]| {
         let d: Vec<f64> = path
