@@ -14,7 +14,7 @@ checkpoint of either trainer: weights, Adam's moments, the position in the epoch
 mocap-nn follows step for step). --steps N stops after N steps (a test); --log FILE writes each
 step's losses as JSON lines.
 """
-import argparse, json, os, sys, time
+import argparse, gc, json, os, sys, time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import torch
@@ -132,6 +132,12 @@ def main():
         print(json.dumps({"checkpoint": a.out, "steps": state["global_step"], "epochs": state["epoch"],
                           "seconds": time.time() - start, "device": str(device), "processes": world}))
     if world > 1:
+        # Every rank leaves together, and DDP's reducer (which holds the process group and
+        # gloo's worker threads) is freed before the group is destroyed: left to interpreter
+        # shutdown, gloo's threads could be torn down mid-run and abort the process.
+        dist.barrier()
+        del trained
+        gc.collect()
         dist.destroy_process_group()
 
 
