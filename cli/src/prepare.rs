@@ -36,9 +36,18 @@ pub(crate) struct PrepareArgs {
     /// Frames between window starts.
     #[arg(long, default_value_t = 120)]
     stride: usize,
+    /// The fewest frames (at 60 fps) a clip needs: a shorter one is skipped; one shorter
+    /// than a window but this long is padded to a window by holding its last pose, and the
+    /// held frames are left out of training (`--shortest 240` skips every short clip).
+    #[arg(long, default_value_t = 60, value_name = "FRAMES")]
+    shortest: usize,
     /// Share of clips held out for validation.
     #[arg(long, default_value_t = 0.1)]
     validation: f64,
+    /// Clips whose path below their input folder contains this text go to validation,
+    /// whatever the share says: whole actions held out (`--hold-out _run_`). Repeatable.
+    #[arg(long, value_name = "TEXT")]
+    hold_out: Vec<String>,
     /// Seed of the training / validation split.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -166,23 +175,23 @@ fn ik_line(stage: &str, summary: &IkSummary) -> String {
 
 /// The skipped clips for a person: clips too short for a window counted (there can be
 /// thousands), every other failure listed with its path and error. All are in the manifest.
-fn skipped_text(skipped: &[(String, String)], window: usize, in_manifest: bool) -> String {
+fn skipped_text(skipped: &[(String, String)], shortest: usize, in_manifest: bool) -> String {
     let short: Vec<&(String, String)> = skipped
         .iter()
-        .filter(|(_, why)| why.contains("shorter than a window"))
+        .filter(|(_, why)| why.contains("too short"))
         .collect();
     let mut out = String::new();
     if !short.is_empty() {
         out.push_str(&format!(
-            "  skipped {} clips shorter than a window of {window} frames at 60 fps ({} s), e.g. {}\n",
+            "  skipped {} clips shorter than {shortest} frames at 60 fps ({:.2} s; --shortest), e.g. {}\n",
             short.len(),
-            window as f64 / 60.0,
+            shortest as f64 / 60.0,
             short[0].0
         ));
     }
     let failed: Vec<&(String, String)> = skipped
         .iter()
-        .filter(|(_, why)| !why.contains("shorter than a window"))
+        .filter(|(_, why)| !why.contains("too short"))
         .collect();
     if !failed.is_empty() {
         out.push_str(&format!("  skipped {} clips that failed:\n", failed.len()));
@@ -218,10 +227,19 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
             bail!("shard {i}/{n} holds none of the clips (too few clips for {n} shards)");
         }
     }
+    if args.shortest < 2 || args.shortest > args.window {
+        bail!(
+            "--shortest {} must be between 2 and the window ({})",
+            args.shortest,
+            args.window
+        );
+    }
     let config = DatasetConfig {
         window: args.window,
         stride: args.stride,
+        shortest: args.shortest,
         validation_fraction: args.validation,
+        hold_out: args.hold_out.clone(),
         seed: args.seed,
         ..DatasetConfig::paper()
     };
@@ -245,6 +263,7 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
     let mut feet = FootSummary::default();
     let mut first_window: Option<(String, ClipWindows)> = None;
     let mut rows = 0usize;
+    let mut padded = 0usize;
     // Clips are prepared in parallel a chunk at a time and written in order, so memory stays
     // bounded and the output does not depend on scheduling.
     let chunk = 4 * rayon::current_num_threads().max(1);
@@ -261,6 +280,9 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
                     // same clips split the same wherever they are mounted or run from.
                     let split_name = shard_name(path, &args.inputs);
                     writer.add_as(&name, &split_name, &windows)?;
+                    if windows.frames < config.window {
+                        padded += 1;
+                    }
                     for prepared in std::iter::once(&windows).chain(&mirrored) {
                         rows += prepared.starts.len() * prepared.ratios.len();
                         normalization.merge(&prepared.normalization);
@@ -288,7 +310,7 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
     bar.finish_and_clear();
     if writer.clips() == 0 {
         writer.abandon()?;
-        let why = skipped_text(&skipped, config.window, false);
+        let why = skipped_text(&skipped, config.shortest, false);
         bail!(
             "no clip could be prepared; nothing was written:\n{}",
             why.trim_end()
@@ -311,6 +333,7 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
         "out": summary.folder.display().to_string(),
         "clips_read": clips.len(),
         "clips_written": summary.clips,
+        "clips_padded": padded,
         "clips_skipped": skipped.iter().map(|(p, e)| json!({"clip": p, "why": e})).collect::<Vec<_>>(),
         "rows": summary.rows,
         "validation_rows": summary.validation_rows,
@@ -331,6 +354,12 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
             clips.len(),
             summary.validation_rows
         );
+        if padded > 0 {
+            out.push_str(&format!(
+                "  {padded} clips shorter than a window ({} frames) padded to one, their last pose held; the held frames are left out of training\n",
+                config.window
+            ));
+        }
         out.push_str(&ik_line("normalization IK", &normalization));
         out.push_str(&ik_line("leg IK", &legs));
         out.push_str(&format!(
@@ -343,7 +372,7 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
             feet.mean_sink(),
             feet.deepest_sink
         ));
-        out.push_str(&skipped_text(&skipped, config.window, true));
+        out.push_str(&skipped_text(&skipped, config.shortest, true));
         out
     };
     print_result(&text)?;

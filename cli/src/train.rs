@@ -9,8 +9,8 @@ use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use mocap_dataset::{Dataset, pooled_statistics};
 use mocap_nn::{
-    AdamConfig, Batch, Checkpoint, FeatureStats, LossWeights, Losses, Model, ModelConfig, Trainer,
-    WindowSource, evaluate,
+    AdamConfig, Batch, Checkpoint, Corruption, CosineSchedule, FeatureStats, LossWeights, Losses,
+    Model, ModelConfig, Trainer, WindowSource, evaluate,
 };
 use ndarray::{Array2, Array3};
 use serde_json::json;
@@ -33,9 +33,22 @@ pub(crate) struct TrainArgs {
     /// Windows per batch.
     #[arg(long, default_value_t = 32)]
     batch: usize,
-    /// Adam's learning rate.
+    /// Adam's learning rate (at the first step, with --lr-end).
     #[arg(long, default_value_t = 1e-4)]
     lr: f64,
+    /// Lower the learning rate from --lr to this by the last step of --epochs, along half a
+    /// cosine; constant without it.
+    #[arg(long, value_name = "LR")]
+    lr_end: Option<f64>,
+    /// Denoising: Gaussian noise of this deviation (cm) on each joint position of the
+    /// network's inputs at every training step (the targets stay clean); the root velocities
+    /// get the noise that such positions give them. Validation is not corrupted.
+    #[arg(long, value_name = "CM", default_value_t = 0.0)]
+    noise_cm: f64,
+    /// Denoising: the chance that a frame of the inputs repeats the one before (a capture
+    /// hiccup).
+    #[arg(long, value_name = "P", default_value_t = 0.0)]
+    hold: f64,
     /// Seed of the initial weights and of the shuffles.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -82,6 +95,7 @@ impl WindowSource for StreamedRows<'_> {
         let mut x = Array3::<f32>::zeros((indices.len(), frames, channels));
         let mut y = Array3::<f32>::zeros((indices.len(), frames, channels));
         let mut z = Array2::<f32>::zeros((indices.len(), 5));
+        let mut real_frames = Vec::with_capacity(indices.len());
         let mut buffer = vec![0f32; frames * channels];
         let io = |e: mocap_dataset::DatasetError| std::io::Error::other(e.to_string());
         let standardize = |out: &mut [f32], values: &[f32], mean: &[f32], std: &[f32]| {
@@ -115,8 +129,14 @@ impl WindowSource for StreamedRows<'_> {
             for (k, r) in data.ratios(row).iter().enumerate() {
                 z[(i, k)] = *r;
             }
+            real_frames.push(data.real_frames[row] as usize);
         }
-        Ok((x.into_dyn(), y.into_dyn(), z.into_dyn()))
+        Ok(Batch {
+            x: x.into_dyn(),
+            y: y.into_dyn(),
+            z: z.into_dyn(),
+            real_frames,
+        })
     }
 }
 
@@ -193,6 +213,26 @@ pub(crate) fn feature_stats(datasets: &[Dataset]) -> anyhow::Result<FeatureStats
     })
 }
 
+/// Per channel of X (standardized), the noise that `cm` of Gaussian noise on each joint
+/// position gives (SPEC's features: 22 points, the first the reference point, always zero;
+/// then root velocity x, z in cm/frame, and yaw velocity in rad/frame).
+fn input_noise(stats: &FeatureStats, cm: f64) -> Vec<f32> {
+    let channels = stats.x_std.len();
+    (0..channels)
+        .map(|c| {
+            let cm_noise = match c {
+                0..3 => 0.0,
+                // The difference of two noisy positions.
+                _ if c + 3 == channels || c + 2 == channels => cm * std::f64::consts::SQRT_2,
+                // The turn of a line between hips some 20 cm apart, differenced.
+                _ if c + 1 == channels => cm * std::f64::consts::SQRT_2 / 10.0,
+                _ => cm,
+            };
+            (cm_noise / f64::from(stats.x_std[c])) as f32
+        })
+        .collect()
+}
+
 /// The paper's architecture at these widths for `data`'s windows (5 ratios).
 pub(crate) fn model_config(data: &Dataset, widths: [usize; 3], kernel: usize) -> ModelConfig {
     ModelConfig {
@@ -238,6 +278,16 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     if args.batch == 0 {
         bail!("--batch must be at least 1");
     }
+    let noise_ok = args.noise_cm >= 0.0 && args.noise_cm.is_finite();
+    if !(noise_ok && (0.0..1.0).contains(&args.hold)) {
+        bail!("--noise-cm must be at least 0 and --hold between 0 and 1");
+    }
+    if args
+        .lr_end
+        .is_some_and(|end| !(end > 0.0 && end <= args.lr))
+    {
+        bail!("--lr-end must be positive and at most --lr");
+    }
     let start = Instant::now();
     let datasets = open_datasets(&args.datasets)?;
     let stats = feature_stats(&datasets)?;
@@ -282,6 +332,15 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     if training.len() == 0 {
         bail!("{named}: no training windows");
     }
+    trainer.state.corruption = (args.noise_cm > 0.0 || args.hold > 0.0).then(|| Corruption {
+        noise: input_noise(&stats, args.noise_cm),
+        hold: args.hold,
+    });
+    trainer.state.schedule = args.lr_end.map(|end| CosineSchedule {
+        start: args.lr,
+        end,
+        steps: (args.epochs * training.len().div_ceil(trainer.state.batch_size)) as u64,
+    });
     let csv_path = args
         .loss_csv
         .clone()

@@ -26,6 +26,9 @@ fn prepare_writes_a_dataset_and_reports_what_it_skipped() {
             data.join("cmu21/content/kick.bvh").display().to_string(),
             data.join("cmu21/content/swim.bvh").display().to_string(),
             data.join("fixtures/cmu21_walk.bvh").display().to_string(),
+            data.join("fixtures/cmu31_xia_depressed_18_000.bvh")
+                .display()
+                .to_string(),
             broken.display().to_string(),
             "--out".into(),
             out.display().to_string(),
@@ -52,10 +55,12 @@ fn prepare_writes_a_dataset_and_reports_what_it_skipped() {
         String::from_utf8_lossy(&first.stderr)
     );
     let report: serde_json::Value = serde_json::from_slice(&first.stdout).unwrap();
-    // kick: 296 frames at 60 fps, one window; swim: 419, two; walk is too short; one is broken.
-    assert_eq!(report["clips_read"], 4);
-    assert_eq!(report["clips_written"], 2);
-    assert_eq!(report["rows"], 3 * 27);
+    // kick: 296 frames at 60 fps, one window; swim: 419, two; walk: 162, one window padded;
+    // the Xia clip: 53, under the second a clip needs; one is broken.
+    assert_eq!(report["clips_read"], 5);
+    assert_eq!(report["clips_written"], 3);
+    assert_eq!(report["clips_padded"], 1);
+    assert_eq!(report["rows"], 4 * 27);
     // Every body's feet stay on or above the floor; contact steps are counted.
     assert!(
         report["feet"]["deepest_under_floor_cm"].as_f64().unwrap() < 0.1,
@@ -67,9 +72,20 @@ fn prepare_writes_a_dataset_and_reports_what_it_skipped() {
     );
     let skipped = report["clips_skipped"].as_array().unwrap();
     assert_eq!(skipped.len(), 2);
+    // The padded window says how much of it is motion, in the manifest and real_frames.npy.
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
+    let real: Vec<u64> = manifest["windows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w["frames"].as_u64().unwrap())
+        .collect();
+    assert_eq!(real.iter().filter(|&&f| f == 162).count(), 27, "{real:?}");
+    assert_eq!(real.iter().filter(|&&f| f == 240).count(), 3 * 27);
     let reasons: Vec<&str> = skipped.iter().map(|s| s["why"].as_str().unwrap()).collect();
     assert!(
-        reasons.iter().any(|r| r.contains("shorter than a window")),
+        reasons.iter().any(|r| r.contains("too short")),
         "{reasons:?}"
     );
     assert!(
@@ -84,6 +100,7 @@ fn prepare_writes_a_dataset_and_reports_what_it_skipped() {
         "Z.npy",
         "F.npy",
         "split.npy",
+        "real_frames.npy",
         "X_mean.npy",
         "Y_std.npy",
         "manifest.json",

@@ -77,16 +77,43 @@ fn pytorch_trains_our_network_into_our_checkpoints() {
     std::fs::create_dir_all(&dir).unwrap();
     let path = |name: &str| dir.join(name).display().to_string();
     let dataset = path("dataset");
+    // The walk (162 frames) is padded to a window, and its rows come first (clips are taken
+    // in the order of their paths): both trainers must leave its held frames out of the loss
+    // alike. The swim is held out to validate.
+    let clips = dir.join("clips");
+    std::fs::create_dir_all(&clips).unwrap();
+    for (name, clip) in [
+        ("1-walk", "fixtures/cmu21_walk"),
+        ("2-kick", "cmu21/content/kick"),
+        ("3-swim", "cmu21/content/swim"),
+    ] {
+        std::fs::copy(
+            data.join(format!("{clip}.bvh")),
+            clips.join(format!("{name}.bvh")),
+        )
+        .unwrap();
+    }
     cli_ok(&[
         "prepare",
-        data.join("cmu21/content/kick.bvh").to_str().unwrap(),
-        data.join("cmu21/content/swim.bvh").to_str().unwrap(),
+        clips.to_str().unwrap(),
         "--out",
         &dataset,
         "--validation",
-        "0.5",
+        "0",
+        "--hold-out",
+        "swim",
         "--force",
     ]);
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(Path::new(&dataset).join("manifest.json")).unwrap())
+            .unwrap();
+    let first_training = manifest["windows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|w| w["split"] == "training")
+        .unwrap();
+    assert_eq!(first_training["frames"], 162, "{first_training}");
     let train_torch = tool("train_torch.py").display().to_string();
     // train_torch.py on the dataset into `out` (after `launcher`: torchrun's, or none), with
     // the step settings `mocap train` is given below, and `extra`.

@@ -4,8 +4,8 @@
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum DatasetError {
-    /// The clip has fewer frames than a window.
-    #[error("{frames} frames at 60 fps, shorter than a window of {needed}")]
+    /// The clip has fewer frames than [`crate::DatasetConfig::shortest`].
+    #[error("{frames} frames at 60 fps: too short, a clip needs {needed}")]
     TooShort {
         /// Frames the clip has at 60 fps.
         frames: usize,

@@ -21,10 +21,18 @@ pub struct DatasetConfig {
     pub window: usize,
     /// Frames between window starts.
     pub stride: usize,
+    /// The fewest frames a clip needs. A clip shorter than a window but at least this long
+    /// makes one window: its last pose held to the window's end, the held frames marked (in
+    /// `real_frames.npy`) so that training and measures pass them over. `window` skips every
+    /// shorter clip, as datasets of format 2 did.
+    pub shortest: usize,
     /// The bodies each clip is retargeted to.
     pub ratios: Vec<Ratios>,
     /// Share of clips (not windows) held out for validation.
     pub validation_fraction: f64,
+    /// Clips whose name contains one of these go to validation whatever the hash says: whole
+    /// actions held out (Bandai names its clips `dataset-2_<action>_<style>_<n>`).
+    pub hold_out: Vec<String>,
     /// Seeds the split.
     pub seed: u64,
     /// Procrustes and normalization IK weight of each canonical joint.
@@ -48,13 +56,17 @@ pub fn training_ratios() -> Vec<Ratios> {
 
 impl DatasetConfig {
     /// The paper's: 240-frame windows (4 s at 60 fps), stride 120, the 27 training bodies,
-    /// 10% of clips for validation, seed 0, every joint weighted 1.
+    /// 10% of clips for validation, seed 0, every joint weighted 1. The paper does not say
+    /// what it did with clips shorter than a window; these pad those of at least a second
+    /// (60 frames): half of Bandai's clips, and nearly all of three of its ten actions.
     pub fn paper() -> DatasetConfig {
         DatasetConfig {
             window: 240,
             stride: 120,
+            shortest: 60,
             ratios: training_ratios(),
             validation_fraction: 0.1,
+            hold_out: Vec::new(),
             seed: 0,
             weights: [1.0; JOINT_COUNT],
         }
@@ -182,7 +194,8 @@ impl FootSummary {
 /// source's contacts F.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ClipWindows {
-    /// Frames of the clip at 60 fps.
+    /// Frames of the clip at 60 fps; a clip shorter than a window was padded to one (`x`, `y`
+    /// and `contacts` hold `window` frames, the last real pose held).
     pub frames: usize,
     /// First frame of each window.
     pub starts: Vec<usize>,
@@ -224,12 +237,30 @@ pub fn prepare_positions(
     positions: &[Positions],
     config: &DatasetConfig,
 ) -> Result<ClipWindows, DatasetError> {
-    if positions.len() < config.window {
+    let shortest = config.shortest.clamp(2, config.window);
+    if positions.len() < shortest {
         return Err(DatasetError::TooShort {
             frames: positions.len(),
-            needed: config.window,
+            needed: shortest,
         });
     }
+    let frames = positions.len();
+    // Held, the last pose is a body standing still: every bone keeps its length, velocities
+    // are zero, and the network never learns from it (its frames are out of the loss).
+    let padded: Vec<Positions>;
+    let positions = if frames < config.window {
+        padded = positions
+            .iter()
+            .chain(std::iter::repeat_n(
+                &positions[frames - 1],
+                config.window - frames,
+            ))
+            .copied()
+            .collect();
+        &padded[..]
+    } else {
+        positions
+    };
     let reference = Body::reference();
     let normalized = normalize(positions, &reference, &config.weights, fitting_ik())?;
     let mut normalization = IkSummary::default();
@@ -256,8 +287,7 @@ pub fn prepare_positions(
     if !all_finite {
         return Err(DatasetError::NotFinite("features"));
     }
-    let frames = positions.len();
-    let starts = (0..=frames - config.window)
+    let starts = (0..=positions.len() - config.window)
         .step_by(config.stride.max(1))
         .collect();
     Ok(ClipWindows {
@@ -311,9 +341,10 @@ fn mixed_hash(name: &str, seed: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// The dataset format [`DatasetWriter`] writes: 2 stores X once per window with `X_index.npy`
-/// (format 1, one X row per Y row, is still read).
-pub const FORMAT: &str = "mocap-retarget dataset 2";
+/// The dataset format [`DatasetWriter`] writes: 3 adds `real_frames.npy` (clips shorter than a
+/// window padded to one); 2 stored X once per window with `X_index.npy`; 1 held one X row per
+/// Y row. All three are read.
+pub const FORMAT: &str = "mocap-retarget dataset 3";
 
 /// What a finished dataset holds.
 #[derive(Clone, Debug, PartialEq)]
@@ -331,7 +362,9 @@ pub struct DatasetSummary {
 /// Writes a dataset folder as clips come: `X.npy` (float32, windows x window x 69: each
 /// source window once, the same for every body), `X_index.npy` (uint32, per row the row of X
 /// it takes), `Y.npy` (float32, rows x window x 69), `Z.npy` (rows x 5), `F.npy` (uint8, rows
-/// x window x 4), `split.npy` (uint8, 1 = validation), the training statistics `X_mean.npy`,
+/// x window x 4), `split.npy` (uint8, 1 = validation), `real_frames.npy` (uint32, per row the
+/// frames of real motion at the window's start; the rest hold the last), the training
+/// statistics (of real frames only) `X_mean.npy`,
 /// `X_std.npy`, `Y_mean.npy`, `Y_std.npy` (69 each), and `manifest.json` (with the exact
 /// sums the statistics come from, so that datasets read together pool them). Everything goes to a temporary folder beside the target,
 /// renamed into place by [`DatasetWriter::finish`]: an interrupted run leaves no half dataset.
@@ -347,6 +380,7 @@ pub struct DatasetWriter {
     z: NpyWriter,
     f: NpyWriter,
     split: NpyWriter,
+    real_frames: NpyWriter,
     x_moments: Moments,
     y_moments: Moments,
     windows: Vec<serde_json::Value>,
@@ -405,6 +439,7 @@ impl DatasetWriter {
             z: NpyWriter::create(&temporary.join("Z.npy"), Dtype::F32, &[5])?,
             f: NpyWriter::create(&temporary.join("F.npy"), Dtype::U8, &[window, 4])?,
             split: NpyWriter::create(&temporary.join("split.npy"), Dtype::U8, &[])?,
+            real_frames: NpyWriter::create(&temporary.join("real_frames.npy"), Dtype::U32, &[])?,
             folder: folder.to_path_buf(),
             temporary,
             config: config.clone(),
@@ -431,16 +466,24 @@ impl DatasetWriter {
         split_name: &str,
         clip: &ClipWindows,
     ) -> Result<(), DatasetError> {
-        let validation = is_validation(
-            split_name,
-            self.config.seed,
-            self.config.validation_fraction,
-        );
+        let held_out = self
+            .config
+            .hold_out
+            .iter()
+            .any(|p| split_name.contains(p.as_str()));
+        let validation = held_out
+            || is_validation(
+                split_name,
+                self.config.seed,
+                self.config.validation_fraction,
+            );
         let window = clip.window;
         let mut row = Vec::with_capacity(window * FEATURE_COUNT);
         let mut flags = Vec::with_capacity(window * 4);
         for &start in &clip.starts {
             let frames = start..start + window;
+            let real = clip.frames.saturating_sub(start).min(window);
+            let real_frames = start..start + real;
             row.clear();
             row.extend(clip.x[frames.clone()].iter().flatten().map(|&v| v as f32));
             self.x.push_f32(&row)?;
@@ -469,20 +512,21 @@ impl DatasetWriter {
                 );
                 self.f.push_u8(&flags)?;
                 self.split.push_u8(&[u8::from(validation)])?;
+                self.real_frames.push_u32(&[real as u32])?;
                 if validation {
                     self.validation_rows += 1;
                 } else {
-                    clip.x[frames.clone()]
+                    clip.x[real_frames.clone()]
                         .iter()
                         .for_each(|f| self.x_moments.add(f));
-                    clip.y[b][frames.clone()]
+                    clip.y[b][real_frames.clone()]
                         .iter()
                         .for_each(|f| self.y_moments.add(f));
                 }
                 self.windows.push(json!({
                     "clip": name,
                     "start": start,
-                    "frames": window,
+                    "frames": real,
                     "ratios": ratios,
                     "split": if validation { "validation" } else { "training" },
                 }));
@@ -516,6 +560,7 @@ impl DatasetWriter {
         self.z.finish()?;
         self.f.finish()?;
         self.split.finish()?;
+        self.real_frames.finish()?;
         let t = &self.temporary;
         let (x_mean, x_std) = self.x_moments.mean_and_deviation();
         let (y_mean, y_std) = self.y_moments.mean_and_deviation();
@@ -530,17 +575,20 @@ impl DatasetWriter {
             "fps": 60,
             "window": c.window,
             "stride": c.stride,
+            "shortest": c.shortest,
             "features": "SPEC.md: 22 points x 3 (reference point, 21 canonical joints; cm), root velocity x, z (cm/frame), yaw velocity (rad/frame)",
             "contacts": ["left heel", "left toe", "right heel", "right toe"],
             "ratio_order": ["right-arm", "left-arm", "right-leg", "left-leg", "spine"],
             "bodies": c.ratios,
             "validation_fraction": c.validation_fraction,
+            "hold_out": c.hold_out,
             "seed": c.seed,
             "joint_weights": c.weights,
             "reference_bone_lengths_cm": Body::reference().lengths(),
             "rows": rows,
             "x_windows": windows,
             "x_index": "X_index.npy: per row of Y, Z, F and split, its row of X",
+            "real_frames": "real_frames.npy: per row, the frames of real motion at the window's start; the rest hold the last pose, and are left out of the loss and the statistics",
             "training_moments": {
                 "x": self.x_moments.to_json(),
                 "y": self.y_moments.to_json(),

@@ -11,8 +11,8 @@ use serde::Deserialize;
 use crate::npy::{self, Dtype, NpyRows};
 use crate::{DatasetError, Moments};
 
-/// A prepared dataset, as [`crate::DatasetWriter`] wrote it (or format 1, with one X row per
-/// row), open for reading rows.
+/// A prepared dataset, as [`crate::DatasetWriter`] wrote it (or an older format: 2, with
+/// every window whole; 1, with one X row per row), open for reading rows.
 #[derive(Debug)]
 pub struct Dataset {
     /// The folder it was read from.
@@ -29,6 +29,9 @@ pub struct Dataset {
     pub validation: Vec<bool>,
     /// Per row, its window of X (the source is the same for every body).
     pub x_index: Vec<u32>,
+    /// Per row, the frames of real motion at the window's start (the rest repeat the last
+    /// pose: a clip shorter than a window, padded).
+    pub real_frames: Vec<u32>,
     /// Training-split mean of each X channel.
     pub x_mean: Vec<f32>,
     /// Training-split deviation of each X channel (floored).
@@ -91,6 +94,16 @@ impl Dataset {
         })?;
         let head: ManifestHead = serde_json::from_reader(std::io::BufReader::new(file))
             .map_err(|e| bad(&manifest_path, format!("not a dataset manifest: {e}")))?;
+        let known = ["1", "2", "3"].map(|n| format!("mocap-retarget dataset {n}"));
+        if !known.contains(&head.format) {
+            return Err(bad(
+                &manifest_path,
+                format!(
+                    "format \"{}\" is not one this version reads (1 to 3): prepare it again, or update",
+                    head.format
+                ),
+            ));
+        }
         let x = NpyRows::open(&folder.join("X.npy"))?;
         let y = NpyRows::open(&folder.join("Y.npy"))?;
         let f = NpyRows::open(&folder.join("F.npy"))?;
@@ -141,6 +154,24 @@ impl Dataset {
             }
             index
         };
+        let real_frames = if head.format == crate::FORMAT {
+            let path = folder.join("real_frames.npy");
+            let real = whole(&path, Dtype::U32, &[rows], |b| {
+                u32::from_le_bytes(b.try_into().expect("4 bytes"))
+            })?;
+            if let Some(bad_row) = real.iter().position(|&r| r == 0 || r as usize > window) {
+                return Err(bad(
+                    &path,
+                    format!(
+                        "row {bad_row} has {} real frames, not 1 to {window}",
+                        real[bad_row]
+                    ),
+                ));
+            }
+            real
+        } else {
+            vec![window as u32; rows]
+        };
         let moments = match &head.training_moments {
             Some(value) => {
                 let read = |key: &str| {
@@ -160,6 +191,7 @@ impl Dataset {
             z: whole(&folder.join("Z.npy"), Dtype::F32, &[rows, 5], f32_le)?,
             validation: whole(&folder.join("split.npy"), Dtype::U8, &[rows], |b| b[0] == 1)?,
             x_index,
+            real_frames,
             x_mean: stats("X_mean.npy")?,
             x_std: stats("X_std.npy")?,
             y_mean: stats("Y_mean.npy")?,

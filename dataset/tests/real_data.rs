@@ -378,3 +378,107 @@ fn datasets_are_reproducible_split_by_clip_and_hold_real_features() {
     }
     std::fs::remove_dir_all(&root).unwrap();
 }
+
+/// A clip shorter than a window but at least `shortest` frames makes one window, its last pose
+/// held: `real_frames` says how much is motion, the statistics count only that, the held
+/// frames stand still; `hold_out` sends named clips to validation. A folder of format 2 (no
+/// `real_frames.npy`) opens with every window whole; a format this version does not know is
+/// refused.
+#[test]
+fn short_clips_are_padded_and_marked_and_whole_actions_held_out() {
+    let Some(data) =
+        mocap_data::mocap_data("short_clips_are_padded_and_marked_and_whole_actions_held_out")
+    else {
+        return;
+    };
+    let walk = data.join("fixtures/cmu21_walk.bvh"); // 162 frames at 60 fps
+    let kick = data.join("cmu21/content/kick.bvh"); // 296
+    let config = mocap_dataset::DatasetConfig {
+        validation_fraction: 0.0,
+        hold_out: vec!["kick".into()],
+        ..small_config()
+    };
+    let (motion, map) = load_motion(&walk);
+    let padded = mocap_dataset::prepare_clip(&motion, &map, &config).unwrap();
+    assert_eq!((padded.frames, padded.starts.clone()), (162, vec![0]));
+    assert_eq!(padded.x.len(), 240);
+    // Held: the body stands still once the smoothed trajectory has settled (three of the
+    // facing's Gaussian sigmas past the last real frame): one pose, no root motion (the
+    // last three channels are the root's velocities).
+    let settled = 162 + 3 * mocap_skeleton::FACING_SIGMA as usize;
+    for t in settled..240 {
+        let pose_change = (0..66).fold(0f64, |m, c| {
+            m.max((padded.x[t][c] - padded.x[239][c]).abs())
+        });
+        assert!(
+            pose_change < 1e-2,
+            "frame {t}: the held pose moves {pose_change} cm"
+        );
+        assert!(
+            padded.x[t][66..].iter().all(|v| v.abs() < 1e-4),
+            "frame {t}"
+        );
+    }
+    let too_short = mocap_dataset::DatasetConfig {
+        shortest: 200,
+        ..config.clone()
+    };
+    let error = mocap_dataset::prepare_clip(&motion, &map, &too_short).unwrap_err();
+    assert!(
+        error.to_string().contains("too short, a clip needs 200"),
+        "{error}"
+    );
+
+    let root = std::env::temp_dir().join(format!("mocap-dataset-pad-{}", std::process::id()));
+    let folder = root.join("set");
+    let mut writer = mocap_dataset::DatasetWriter::create(&folder, &config).unwrap();
+    writer.add("walk.bvh", &padded).unwrap();
+    let (motion, map) = load_motion(&kick);
+    writer
+        .add(
+            "kick.bvh",
+            &mocap_dataset::prepare_clip(&motion, &map, &config).unwrap(),
+        )
+        .unwrap();
+    writer.finish(serde_json::json!({})).unwrap();
+    let set = mocap_dataset::Dataset::open(&folder).unwrap();
+    let bodies = config.ratios.len();
+    assert_eq!(
+        set.real_frames,
+        [vec![162; bodies], vec![240; bodies]].concat()
+    );
+    assert_eq!(
+        set.validation,
+        [vec![false; bodies], vec![true; bodies]].concat()
+    );
+    // The training statistics are the walk's 162 real frames on each body, no more.
+    let (x_moments, y_moments) = set.moments.clone().unwrap();
+    assert_eq!(x_moments.count(), 162 * bodies as u64);
+    assert_eq!(y_moments.count(), 162 * bodies as u64);
+
+    // The same folder as format 2 wrote it: every window whole.
+    let manifest_path = folder.join("manifest.json");
+    let text = std::fs::read_to_string(&manifest_path).unwrap();
+    std::fs::write(
+        &manifest_path,
+        text.replace("mocap-retarget dataset 3", "mocap-retarget dataset 2"),
+    )
+    .unwrap();
+    std::fs::remove_file(folder.join("real_frames.npy")).unwrap();
+    let old = mocap_dataset::Dataset::open(&folder).unwrap();
+    assert!(old.real_frames.iter().all(|&r| r == 240));
+    std::fs::write(
+        &manifest_path,
+        text.replace("mocap-retarget dataset 3", "mocap-retarget dataset 9"),
+    )
+    .unwrap();
+    let error = mocap_dataset::Dataset::open(&folder).unwrap_err();
+    let why = std::error::Error::source(&error)
+        .map(|s| s.to_string())
+        .unwrap_or_default();
+    assert!(
+        error.to_string().ends_with("manifest.json") && why.contains("dataset 9"),
+        "{error}: {why}"
+    );
+    std::fs::remove_dir_all(root).unwrap();
+}

@@ -53,10 +53,12 @@ pub use adam::{Adam, AdamConfig};
 pub use checkpoint::{Checkpoint, FeatureStats};
 pub use model::{
     Layer, LayerKind, LossWeights, Model, ModelConfig, ModelVars, Parameters, training_loss,
+    training_loss_over_frames,
 };
 pub use rng::Rng;
 pub use scalar::Scalar;
 pub use tape::{Gradients, Tape, Var};
 pub use train::{
-    Batch, Losses, StepReport, Trainer, TrainingState, WindowSource, Windows, evaluate,
+    Batch, Corruption, CosineSchedule, Losses, StepReport, Trainer, TrainingState, WindowSource,
+    Windows, evaluate,
 };

@@ -354,8 +354,21 @@ pub fn training_loss<T: Scalar>(
     target: Var,
     weights: LossWeights,
 ) -> (Var, Var, Var) {
-    let reconstruction = tape.mse(output, target);
-    let smooth = tape.smoothness(output);
+    let shape = tape.value(output).shape().to_vec();
+    training_loss_over_frames(tape, output, target, &vec![shape[1]; shape[0]], weights)
+}
+
+/// [`training_loss`] over each window's first `real[w]` frames: the frames after (a short
+/// clip's last pose, held to fill the window) are in neither term.
+pub fn training_loss_over_frames<T: Scalar>(
+    tape: &mut Tape<'_, T>,
+    output: Var,
+    target: Var,
+    real: &[usize],
+    weights: LossWeights,
+) -> (Var, Var, Var) {
+    let reconstruction = tape.mse_over_frames(output, target, real);
+    let smooth = tape.smoothness_over_frames(output, real);
     let a = tape.scale(reconstruction, T::from_f64(weights.reconstruction));
     let b = tape.scale(smooth, T::from_f64(weights.smoothness));
     (tape.add(a, b), reconstruction, smooth)

@@ -20,6 +20,16 @@ fn frames(start: usize, end: Option<usize>) -> Slice {
     Slice::new(start as isize, end.map(|e| e as isize), 1)
 }
 
+/// Panics unless `real` gives each of `batch` windows 1 to `count` real frames.
+#[track_caller]
+fn check_real(real: &[usize], batch: usize, count: usize) {
+    assert_eq!(real.len(), batch, "one real-frame count per window");
+    assert!(
+        real.iter().all(|&r| (1..=count).contains(&r)),
+        "real frames {real:?} out of 1..={count}"
+    );
+}
+
 /// A value recorded on a [`Tape`]: an index into it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct Var(usize);
@@ -59,7 +69,17 @@ enum Op<T> {
     Sum(Var),
     Mean(Var),
     MeanSquaredError(Var, Var),
-    Smoothness(Var),
+    /// Over `(batch, frames, channels)`, each window's first `real[w]` frames only.
+    MeanSquaredErrorOverFrames {
+        a: Var,
+        b: Var,
+        real: Vec<usize>,
+    },
+    /// Each window's frame pairs within its first `real[w]` frames.
+    Smoothness {
+        x: Var,
+        real: Vec<usize>,
+    },
 }
 
 #[derive(Debug)]
@@ -362,24 +382,82 @@ impl<'p, T: Scalar> Tape<'p, T> {
         self.derived(value, Op::MeanSquaredError(a, b), &[a, b])
     }
 
+    /// [`Tape::mse`] of `a` and `b (batch, frames, channels)` over each window's first
+    /// `real[w]` frames: the mean of the squares there, the frames after left out (a short
+    /// clip padded to a window). With every window whole it is `mse`, to the bit (the same
+    /// squares summed in the same order).
+    pub fn mse_over_frames(&mut self, a: Var, b: Var, real: &[usize]) -> Var {
+        let (av, bv) = (self.v(a), self.v(b));
+        assert_eq!(av.shape(), bv.shape(), "mse: shapes differ");
+        let (av, bv) = (
+            av.view()
+                .into_dimensionality::<Ix3>()
+                .expect("mse_over_frames: 3-d"),
+            bv.view()
+                .into_dimensionality::<Ix3>()
+                .expect("mse_over_frames: 3-d"),
+        );
+        let (batch, count, channels) = av.dim();
+        check_real(real, batch, count);
+        let mut total = T::zero();
+        for (w, &r) in real.iter().enumerate() {
+            let (av, bv) = (av.view(), bv.view());
+            let (p, q) = (
+                av.index_axis_move(Axis(0), w)
+                    .slice_axis_move(Axis(0), frames(0, Some(r))),
+                bv.index_axis_move(Axis(0), w)
+                    .slice_axis_move(Axis(0), frames(0, Some(r))),
+            );
+            total = ndarray::Zip::from(&p)
+                .and(&q)
+                .fold(total, |acc, &p, &q| acc + (p - q) * (p - q));
+        }
+        let n = real.iter().sum::<usize>() * channels;
+        let value = ArrayD::from_elem(IxDyn(&[]), total / T::from_f64(n as f64));
+        let real = real.to_vec();
+        self.derived(
+            value,
+            Op::MeanSquaredErrorOverFrames { a, b, real },
+            &[a, b],
+        )
+    }
+
     /// The temporal smoothness term: mean over batch, frames 1.. and channels of
     /// (x_t - x_{t-1})², for `x (batch, frames, channels)`.
     pub fn smoothness(&mut self, x: Var) -> Var {
+        let shape = self.v(x).shape().to_vec();
+        assert_eq!(shape.len(), 3, "smoothness: x is 3-d");
+        self.smoothness_over_frames(x, &vec![shape[1]; shape[0]])
+    }
+
+    /// [`Tape::smoothness`] over each window's first `real[w]` frames (its pairs of frames
+    /// both among them).
+    pub fn smoothness_over_frames(&mut self, x: Var, real: &[usize]) -> Var {
         let xv = self
             .v(x)
             .view()
             .into_dimensionality::<Ix3>()
             .expect("smoothness: x is 3-d");
-        let count = xv.dim().1;
+        let (batch, count, channels) = xv.dim();
         assert!(count >= 2, "smoothness: at least two frames");
-        let later = xv.slice_axis(Axis(1), frames(1, None));
-        let earlier = xv.slice_axis(Axis(1), frames(0, Some(count - 1)));
-        let count = later.len();
-        let total = ndarray::Zip::from(&later)
-            .and(&earlier)
-            .fold(T::zero(), |acc, &p, &q| acc + (p - q) * (p - q));
-        let value = ArrayD::from_elem(IxDyn(&[]), total / T::from_f64(count as f64));
-        self.derived(value, Op::Smoothness(x), &[x])
+        check_real(real, batch, count);
+        assert!(
+            real.iter().all(|&r| r >= 2),
+            "smoothness: at least two real frames"
+        );
+        let mut total = T::zero();
+        for (w, &r) in real.iter().enumerate() {
+            let window = xv.index_axis(Axis(0), w);
+            let later = window.slice_axis(Axis(0), frames(1, Some(r)));
+            let earlier = window.slice_axis(Axis(0), frames(0, Some(r - 1)));
+            total = ndarray::Zip::from(&later)
+                .and(&earlier)
+                .fold(total, |acc, &p, &q| acc + (p - q) * (p - q));
+        }
+        let n = real.iter().map(|r| r - 1).sum::<usize>() * channels;
+        let value = ArrayD::from_elem(IxDyn(&[]), total / T::from_f64(n as f64));
+        let real = real.to_vec();
+        self.derived(value, Op::Smoothness { x, real }, &[x])
     }
 
     /// The gradient of the scalar `output` with respect to every value that needs one.
@@ -636,18 +714,38 @@ impl<'p, T: Scalar> Tape<'p, T> {
                 }
                 give(a, diff);
             }
-            Op::Smoothness(x) => {
-                let xv = self.v(x).view().into_dimensionality::<Ix3>().expect("3-d");
-                let (batch, count, channels) = xv.dim();
-                let n = T::from_f64((batch * (count - 1) * channels) as f64);
+            Op::MeanSquaredErrorOverFrames { a, b, ref real } => {
+                let channels = self.v(a).shape()[2];
+                let n = T::from_f64((real.iter().sum::<usize>() * channels) as f64);
                 let factor = grad.first().copied().expect("scalar") * T::from_f64(2.0) / n;
-                let diff = (&xv.slice_axis(Axis(1), frames(1, None))
-                    - &xv.slice_axis(Axis(1), frames(0, Some(count - 1))))
-                    .mapv(|d| d * factor);
+                let mut diff = (&self.v(a).view() - &self.v(b).view()).mapv(|d| d * factor);
+                for (w, &r) in real.iter().enumerate() {
+                    diff.index_axis_mut(Axis(0), w)
+                        .slice_axis_mut(Axis(0), frames(r, None))
+                        .fill(T::zero());
+                }
+                if self.wants(b) {
+                    give(b, diff.mapv(|d| -d));
+                }
+                give(a, diff);
+            }
+            Op::Smoothness { x, ref real } => {
+                let xv = self.v(x).view().into_dimensionality::<Ix3>().expect("3-d");
+                let channels = xv.dim().2;
+                let n = T::from_f64((real.iter().map(|r| r - 1).sum::<usize>() * channels) as f64);
+                let factor = grad.first().copied().expect("scalar") * T::from_f64(2.0) / n;
                 let mut gx = ndarray::Array3::<T>::zeros(xv.dim());
-                gx.slice_axis_mut(Axis(1), frames(1, None)).assign(&diff);
-                let mut earlier = gx.slice_axis_mut(Axis(1), frames(0, Some(count - 1)));
-                earlier -= &diff;
+                for (w, &r) in real.iter().enumerate() {
+                    let window = xv.index_axis(Axis(0), w);
+                    let diff = (&window.slice_axis(Axis(0), frames(1, Some(r)))
+                        - &window.slice_axis(Axis(0), frames(0, Some(r - 1))))
+                        .mapv(|d| d * factor);
+                    let mut g = gx.index_axis_mut(Axis(0), w);
+                    let mut later = g.slice_axis_mut(Axis(0), frames(1, Some(r)));
+                    later += &diff;
+                    let mut earlier = g.slice_axis_mut(Axis(0), frames(0, Some(r - 1)));
+                    earlier -= &diff;
+                }
                 give(x, gx.into_dyn());
             }
         }

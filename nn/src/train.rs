@@ -1,16 +1,89 @@
 //! Training: shuffled mini-batches, the paper's loss, Adam; evaluation without gradients.
 
 use crate::adam::{Adam, AdamConfig};
-use crate::model::{LossWeights, Model, ModelVars, training_loss};
+use crate::model::{LossWeights, Model, ModelVars, training_loss_over_frames};
 use crate::rng::Rng;
 use crate::tape::{Gradients, Tape, Var};
 use ndarray::{ArrayD, ArrayView2, ArrayView3, Axis};
 use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
 
-/// One batch as the network takes it: `x`, `y` `(windows, frames, channels)`, `z` `(windows,
-/// ratios)`, standardized.
-pub type Batch = (ArrayD<f32>, ArrayD<f32>, ArrayD<f32>);
+/// One batch as the network takes it, standardized.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Batch {
+    /// Inputs (source features), `(windows, frames, channels)`.
+    pub x: ArrayD<f32>,
+    /// Targets (retargeted features), as `x`.
+    pub y: ArrayD<f32>,
+    /// Bone ratios of the target bodies, `(windows, ratios)`.
+    pub z: ArrayD<f32>,
+    /// Per window, the frames of real motion at its start: the loss counts only those (a
+    /// clip shorter than a window is padded to one with its last pose).
+    pub real_frames: Vec<usize>,
+}
+
+impl Batch {
+    /// A batch of windows that are motion to their end.
+    pub fn whole(x: ArrayD<f32>, y: ArrayD<f32>, z: ArrayD<f32>) -> Batch {
+        let (windows, frames) = (x.shape()[0], x.shape()[1]);
+        Batch {
+            x,
+            y,
+            z,
+            real_frames: vec![frames; windows],
+        }
+    }
+}
+
+/// Denoising (Holden et al. 2015 trained their motion manifold so): each training step
+/// corrupts its inputs X, the targets Y staying clean, so that the network learns to map
+/// noisy capture onto clean motion. Drawn from the run's seed and the step, so a resumed run
+/// corrupts as the uninterrupted one would.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Corruption {
+    /// Per channel of X, the largest deviation of the Gaussian noise added (standardized
+    /// units): each window draws its own share of it, uniform in 0 to 1, so that clean and
+    /// noisy inputs are both seen.
+    pub noise: Vec<f32>,
+    /// The chance that a frame of X repeats the one before it: a frame dropped and its
+    /// neighbour held, as capture hiccups.
+    pub hold: f64,
+}
+
+impl Corruption {
+    /// Corrupts `x (windows, frames, channels)` in place, drawing from `rng`.
+    ///
+    /// # Panics
+    /// When `x`'s channels are not `noise`'s.
+    pub fn apply(&self, x: &mut ArrayD<f32>, rng: &mut Rng) {
+        let shape = x.shape().to_vec();
+        assert_eq!(
+            shape[2],
+            self.noise.len(),
+            "one noise deviation per channel"
+        );
+        let mut x = x
+            .view_mut()
+            .into_dimensionality::<ndarray::Ix3>()
+            .expect("x is (windows, frames, channels)");
+        for mut window in x.outer_iter_mut() {
+            let share = rng.uniform() as f32;
+            for t in 1..shape[1] {
+                if self.hold > 0.0 && rng.uniform() < self.hold {
+                    let before = window.index_axis(Axis(0), t - 1).to_owned();
+                    window.index_axis_mut(Axis(0), t).assign(&before);
+                }
+            }
+            for mut frame in window.outer_iter_mut() {
+                for (value, &deviation) in frame.iter_mut().zip(&self.noise) {
+                    if deviation > 0.0 {
+                        *value += share * deviation * rng.normal() as f32;
+                    }
+                }
+            }
+        }
+    }
+}
 
 /// Where training windows come from: memory ([`Windows`]) or files read as batches are needed
 /// (a dataset larger than memory). The trainer asks for the next batch on a second thread
@@ -52,9 +125,9 @@ impl Windows<'_> {
         self.len() == 0
     }
 
-    /// The windows at `indices` as one batch (x, y, z).
+    /// The windows at `indices` as one batch.
     pub fn batch(&self, indices: &[usize]) -> Batch {
-        (
+        Batch::whole(
             self.x.select(Axis(0), indices).into_dyn(),
             self.y.select(Axis(0), indices).into_dyn(),
             self.z.select(Axis(0), indices).into_dyn(),
@@ -120,6 +193,33 @@ pub struct TrainingState {
     pub batch_size: usize,
     /// The loss's term weights.
     pub loss_weights: LossWeights,
+    /// How training inputs are corrupted (denoising); none by default.
+    #[serde(default)]
+    pub corruption: Option<Corruption>,
+    /// How the learning rate falls over the run; Adam's rate stays as set without one.
+    #[serde(default)]
+    pub schedule: Option<CosineSchedule>,
+}
+
+/// The learning rate from `start` at the first step down to `end` at the last of `steps`
+/// (and after), along half a cosine (Loshchilov and Hutter's annealing, without restarts).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CosineSchedule {
+    /// The rate of the first step.
+    pub start: f64,
+    /// The rate of the last step.
+    pub end: f64,
+    /// Steps of the run.
+    pub steps: u64,
+}
+
+impl CosineSchedule {
+    /// The rate of step `step` (counted from 0).
+    pub fn rate(&self, step: u64) -> f64 {
+        let last = self.steps.saturating_sub(1).max(1);
+        let progress = (step as f64 / last as f64).min(1.0);
+        self.end + (self.start - self.end) * 0.5 * (1.0 + (std::f64::consts::PI * progress).cos())
+    }
 }
 
 /// The loss of one batch or a mean over many.
@@ -180,6 +280,8 @@ impl Trainer {
                 global_step: 0,
                 batch_size,
                 loss_weights,
+                corruption: None,
+                schedule: None,
             },
             spare: None,
         }
@@ -195,8 +297,22 @@ impl Trainer {
         }
     }
 
-    /// One Adam step on one batch; returns the batch's loss before the step.
+    /// One Adam step on one batch of whole windows; returns the batch's loss before the step.
     pub fn step(&mut self, x: ArrayD<f32>, y: ArrayD<f32>, z: ArrayD<f32>) -> Losses {
+        self.step_batch(Batch::whole(x, y, z))
+    }
+
+    /// One Adam step on `batch` (its inputs corrupted first, if the run says so); returns the
+    /// batch's loss before the step.
+    pub fn step_batch(&mut self, mut batch: Batch) -> Losses {
+        if let Some(schedule) = &self.state.schedule {
+            self.adam.config.learning_rate = schedule.rate(self.state.global_step);
+        }
+        if let Some(corruption) = &self.state.corruption {
+            let stream = self.state.seed.rotate_left(17)
+                ^ self.state.global_step.wrapping_mul(0xD1B5_4A32_D192_ED03);
+            corruption.apply(&mut batch.x, &mut Rng::new(stream));
+        }
         let spare = self.spare.take().unwrap_or_else(Gradients::empty);
         let (losses, grads, vars) = {
             let mut tape = Tape::new();
@@ -205,7 +321,7 @@ impl Trainer {
                 &self.model,
                 &mut tape,
                 &vars,
-                (x, y, z),
+                batch,
                 self.state.loss_weights,
             );
             let mut gradients = tape.backward_reusing(total, spare);
@@ -253,8 +369,8 @@ impl Trainer {
         let mut windows = 0usize;
         let total = batches.len();
         let start = self.state.batch_in_epoch.min(total);
-        prefetched(data, &batches[start..], |indices, (x, y, z)| {
-            let losses = self.step(x, y, z);
+        prefetched(data, &batches[start..], |indices, batch| {
+            let losses = self.step_batch(batch);
             self.state.batch_in_epoch += 1;
             add_weighted(&mut sum, &losses, indices.len());
             windows += indices.len();
@@ -295,22 +411,23 @@ pub fn evaluate<S: WindowSource + ?Sized>(
     Ok(mean(sum, data.len()))
 }
 
-/// Records the network and the training loss of one batch `(x, y, z)` on `tape`: the loss to
+/// Records the network and the training loss of one batch on `tape`: the loss to
 /// differentiate, and the values of its terms.
 fn batch_loss<'p>(
     model: &Model<f32>,
     tape: &mut Tape<'p, f32>,
     vars: &ModelVars,
-    (x, y, z): Batch,
+    batch: Batch,
     weights: LossWeights,
 ) -> (Var, Losses) {
     let (x, y, z) = (
-        tape.input(x, false),
-        tape.input(y, false),
-        tape.input(z, false),
+        tape.input(batch.x, false),
+        tape.input(batch.y, false),
+        tape.input(batch.z, false),
     );
     let (_, output) = model.forward(tape, vars, x, z);
-    let (total, reconstruction, smoothness) = training_loss(tape, output, y, weights);
+    let (total, reconstruction, smoothness) =
+        training_loss_over_frames(tape, output, y, &batch.real_frames, weights);
     let losses = Losses {
         total: scalar(tape, total),
         reconstruction: scalar(tape, reconstruction),

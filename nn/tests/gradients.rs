@@ -143,6 +143,22 @@ fn every_op_matches_central_differences() {
         check("smoothness", seed, vec![x3.clone()], |tape, v| {
             tape.smoothness(v[0])
         });
+        // Windows of every real length, one of them whole.
+        let real: Vec<usize> = (0..b)
+            .map(|w| if w == 0 { t } else { 2 + rng.below(t - 1) })
+            .collect();
+        check(
+            "mse_over_frames",
+            seed,
+            vec![x3.clone(), random(&mut rng, &[b, t, c])],
+            |tape, v| tape.mse_over_frames(v[0], v[1], &real),
+        );
+        check(
+            "smoothness_over_frames",
+            seed,
+            vec![x3.clone()],
+            |tape, v| tape.smoothness_over_frames(v[0], &real),
+        );
         // A value used twice accumulates both gradients.
         check("shared input", seed, vec![x3.clone()], |tape, v| {
             let r = tape.relu(v[0]);
@@ -248,4 +264,86 @@ fn the_decoder_gradient_reaches_the_latent_code_with_frozen_weights() {
         let vars = model.record(tape, false);
         model.decode(tape, &vars, v[0])
     });
+}
+
+/// The loss over each window's real frames is the loss of those frames alone: what follows
+/// them (a padded clip's held pose) changes neither its value nor its gradient; and with every
+/// window whole it is the plain loss to the bit.
+#[test]
+fn the_loss_over_real_frames_ignores_the_frames_after() {
+    for seed in 0..5u64 {
+        let mut rng = Rng::new(300 + seed);
+        let (frames, channels) = (4 + rng.below(8), 1 + rng.below(4));
+        let real = 2 + rng.below(frames - 1);
+        let output = random(&mut rng, &[1, frames, channels]);
+        let target = random(&mut rng, &[1, frames, channels]);
+        let over_frames = |output: &ArrayD<f64>| {
+            let mut tape = Tape::new();
+            let (o, y) = (
+                tape.input(output.clone(), true),
+                tape.input(target.clone(), false),
+            );
+            let (loss, _, _) = mocap_nn::training_loss_over_frames(
+                &mut tape,
+                o,
+                y,
+                &[real],
+                LossWeights::default(),
+            );
+            let value = tape.value(loss).first().copied().unwrap();
+            let gradient = tape.backward(loss).get(o).unwrap().clone();
+            (value, gradient)
+        };
+        let (value, gradient) = over_frames(&output);
+        // The same frames cut out, as a window of `real` frames.
+        let cut = |a: &ArrayD<f64>| {
+            a.slice_axis(ndarray::Axis(1), ndarray::Slice::from(0..real))
+                .to_owned()
+        };
+        let mut tape = Tape::new();
+        let (o, y) = (
+            tape.input(cut(&output), true),
+            tape.input(cut(&target), false),
+        );
+        let (loss, _, _) = training_loss(&mut tape, o, y, LossWeights::default());
+        let expected = tape.value(loss).first().copied().unwrap();
+        assert!(
+            (value - expected).abs() <= 1e-12 * expected.abs(),
+            "{value} {expected}"
+        );
+        let expected_gradient = tape.backward(loss).get(o).unwrap().clone();
+        let tail = gradient.slice_axis(ndarray::Axis(1), ndarray::Slice::from(real..));
+        assert!(
+            tail.iter().all(|&g| g == 0.0),
+            "the held frames get a gradient"
+        );
+        let head = cut(&gradient);
+        let worst = (&head - &expected_gradient)
+            .mapv(f64::abs)
+            .fold(0.0, |m: f64, &d| m.max(d));
+        assert!(worst <= 1e-12, "gradients differ by {worst}");
+        // Other values after the real frames: nothing changes.
+        let mut changed = output.clone();
+        changed
+            .slice_axis_mut(ndarray::Axis(1), ndarray::Slice::from(real..))
+            .mapv_inplace(|v| v * 3.0 + 1.0);
+        assert_eq!(over_frames(&changed).0.to_bits(), value.to_bits());
+
+        // Whole windows: the plain loss, bit for bit.
+        let whole = random(&mut rng, &[3, frames, channels]);
+        let aim = random(&mut rng, &[3, frames, channels]);
+        let mut tape = Tape::<f64>::new();
+        let (o, y) = (
+            tape.input(whole.clone(), false),
+            tape.input(aim.clone(), false),
+        );
+        let plain = [tape.mse(o, y), tape.smoothness(o)];
+        let masked = [
+            tape.mse_over_frames(o, y, &[frames; 3]),
+            tape.smoothness_over_frames(o, &[frames; 3]),
+        ];
+        for (p, m) in plain.into_iter().zip(masked) {
+            assert_eq!(tape.value(p), tape.value(m));
+        }
+    }
 }

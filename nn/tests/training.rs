@@ -1,10 +1,11 @@
 //! Training: a small model overfits a few windows; seeds reproduce bit for bit; a resumed run
 //! equals an uninterrupted one; checkpoints keep everything; a source read a batch ahead
-//! trains the same, and a failed read keeps the steps before it.
+//! trains the same, and a failed read keeps the steps before it; denoising corrupts inputs as
+//! asked, from the seed and the step.
 
 use mocap_nn::{
-    AdamConfig, Checkpoint, FeatureStats, LossWeights, Model, ModelConfig, Rng, Trainer, Windows,
-    evaluate,
+    AdamConfig, Checkpoint, Corruption, CosineSchedule, FeatureStats, LossWeights, Model,
+    ModelConfig, Rng, Trainer, Windows, evaluate,
 };
 use ndarray::{Array2, Array3};
 use std::ops::ControlFlow;
@@ -113,11 +114,25 @@ fn a_run_resumed_from_a_checkpoint_equals_an_uninterrupted_one() {
         y: y.view(),
         z: z.view(),
     };
-    let mut whole = trainer(7, 1e-3, 3);
+    // With denoising and a falling learning rate: both resume where they were.
+    let denoising = |mut t: Trainer| {
+        t.state.corruption = Some(Corruption {
+            noise: vec![0.3; 9],
+            hold: 0.1,
+        });
+        t.state.schedule = Some(CosineSchedule {
+            start: 1e-3,
+            end: 1e-5,
+            steps: 12,
+        });
+        t
+    };
+    let mut whole = denoising(trainer(7, 1e-3, 3));
     run(&mut whole, &data, 3);
+    assert!((whole.adam.config.learning_rate - 1e-5).abs() < 1e-9);
 
     // Stop in the middle of the second epoch, save, load, go on.
-    let mut first = trainer(7, 1e-3, 3);
+    let mut first = denoising(trainer(7, 1e-3, 3));
     run(&mut first, &data, 1);
     let mut steps = 0;
     let (_, finished) = first
@@ -259,4 +274,57 @@ fn a_streamed_source_trains_the_same_and_a_failed_read_keeps_the_steps_before() 
     );
     assert_eq!(cut.state.global_step, 2);
     assert_eq!(cut.state.epoch, 0, "the epoch did not end");
+}
+
+/// Denoising corrupts each window by its own share of the noise (uniform in 0 to 1, so the
+/// variance is a third of the largest), holds frames at the rate asked, and draws the same
+/// corruption from the same generator.
+#[test]
+fn corruption_adds_the_noise_asked_and_holds_frames() {
+    let (windows, frames, channels) = (400, 50, 3);
+    let clean = ndarray::Array3::<f32>::from_shape_fn((windows, frames, channels), |(w, t, c)| {
+        (w * 1000 + t * 10 + c) as f32
+    })
+    .into_dyn();
+    let noise = Corruption {
+        noise: vec![0.0, 0.5, 2.0],
+        hold: 0.0,
+    };
+    let mut noisy = clean.clone();
+    noise.apply(&mut noisy, &mut Rng::new(5));
+    let mut again = clean.clone();
+    noise.apply(&mut again, &mut Rng::new(5));
+    assert_eq!(noisy, again, "the same draws give the same corruption");
+    let difference = &noisy - &clean;
+    for (c, &deviation) in noise.noise.iter().enumerate() {
+        let values = difference.index_axis(ndarray::Axis(2), c);
+        let variance =
+            values.iter().map(|&d| f64::from(d).powi(2)).sum::<f64>() / values.len() as f64;
+        let expected = f64::from(deviation).powi(2) / 3.0;
+        assert!(
+            (variance - expected).abs() <= 0.1 * expected + 1e-12,
+            "channel {c}: variance {variance}, expected {expected}"
+        );
+    }
+    let hold = Corruption {
+        noise: vec![0.0; 3],
+        hold: 0.2,
+    };
+    let mut held = clean.clone();
+    hold.apply(&mut held, &mut Rng::new(6));
+    let repeats = (0..windows)
+        .flat_map(|w| (1..frames).map(move |t| (w, t)))
+        .filter(|&(w, t)| held[[w, t, 0]].to_bits() == held[[w, t - 1, 0]].to_bits())
+        .count();
+    let share = repeats as f64 / (windows * (frames - 1)) as f64;
+    assert!((share - 0.2).abs() < 0.02, "{share} of frames held");
+    // A held frame repeats a real one: values never leave the clean window's.
+    for w in 0..windows {
+        for t in 0..frames {
+            let first = held[[w, t, 0]];
+            let source = (first as usize % 1000) / 10;
+            assert!(source <= t);
+            assert_eq!(held[[w, t, 2]].to_bits(), clean[[w, source, 2]].to_bits());
+        }
+    }
 }

@@ -52,11 +52,29 @@ class Retargeter(nn.Module):
         return self.decode(self.encode(x, z))
 
 
-def training_loss(output, target, reconstruction=1.0, smoothness=0.2):
-    """SPEC.md's loss on standardized values: the three terms (total, mse, smoothness)."""
-    mse = ((output - target) ** 2).mean()
-    smooth = ((output[:, 1:] - output[:, :-1]) ** 2).mean()
+def training_loss(output, target, reconstruction=1.0, smoothness=0.2, real=None, counts=None):
+    """SPEC.md's loss on standardized values: the three terms (total, mse, smoothness).
+
+    `real` (a tensor, per window): the frames of real motion at each window's start; the
+    frames after (a short clip's last pose, held) are in neither term. `counts`: the two
+    terms' denominators (squares counted) when this is one process's share of a larger batch,
+    so that the shares add up to the whole batch's means; by default this batch's own."""
+    if real is None:
+        real = torch.full((output.shape[0],), output.shape[1], device=output.device)
+    frames = torch.arange(output.shape[1], device=output.device)
+    mask = (frames[None, :] < real.to(output.device)[:, None]).to(output.dtype)[:, :, None]
+    pairs = mask[:, 1:]  # frame t and t - 1 both real: real frames are a prefix
+    if counts is None:
+        counts = (float(mask.sum()) * output.shape[2], float(pairs.sum()) * output.shape[2])
+    mse = (((output - target) ** 2) * mask).sum() / counts[0]
+    smooth = (((output[:, 1:] - output[:, :-1]) ** 2) * pairs).sum() / counts[1]
     return reconstruction * mse + smoothness * smooth, mse, smooth
+
+
+def loss_counts(real, channels):
+    """The denominators of `training_loss` for windows with these real frames."""
+    real = [int(r) for r in real]
+    return float(sum(real) * channels), float(sum(r - 1 for r in real) * channels)
 
 
 class Rng:
@@ -131,9 +149,12 @@ class Datasets:
                 manifest = json.load(f)
             X, Y, Z = load("X.npy"), load("Y.npy"), load("Z.npy")
             index = load("X_index.npy") if os.path.exists(os.path.join(folder, "X_index.npy")) else np.arange(Y.shape[0])
+            # Format 3: per row, the frames of real motion (a short clip padded to a window).
+            real = (np.asarray(load("real_frames.npy")) if os.path.exists(os.path.join(folder, "real_frames.npy"))
+                    else np.full(Y.shape[0], Y.shape[1], dtype=np.uint32))
             split = np.asarray(load("split.npy"))
             stats = {n: np.asarray(load(f"{n}.npy")) for n in ["X_mean", "X_std", "Y_mean", "Y_std"]}
-            self.parts.append({"X": X, "Y": Y, "Z": Z, "index": index, "split": split, "stats": stats,
+            self.parts.append({"X": X, "Y": Y, "Z": Z, "index": index, "real": real, "split": split, "stats": stats,
                                "moments": manifest.get("training_moments")})
         if len(self.parts) == 1:
             s = self.parts[0]["stats"]
@@ -153,6 +174,10 @@ class Datasets:
         self.validation = rows(True)[: (None if max_windows is None else -(-max_windows // 9))]
         first = self.parts[0]["Y"]
         self.frames, self.channels = first.shape[1], first.shape[2]
+
+    def real_frames(self, rows):
+        """The real frames of these (dataset, row) pairs, as an int64 tensor."""
+        return torch.tensor([int(self.parts[d]["real"][r]) for d, r in rows], dtype=torch.int64)
 
     def batch(self, rows):
         """Standardized (x, y, z) of these (dataset, row) pairs, as float32 tensors."""

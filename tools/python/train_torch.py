@@ -19,7 +19,8 @@ import argparse, gc, json, os, sys, time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import torch
 import torch.distributed as dist
-from mocap_torch import Datasets, Retargeter, epoch_order, load_checkpoint, save_checkpoint, training_loss
+from mocap_torch import (Datasets, Retargeter, epoch_order, load_checkpoint, loss_counts, save_checkpoint,
+                         training_loss)
 
 
 def main():
@@ -66,6 +67,10 @@ def main():
             sys.exit(f"{a.resume} was trained on other data (its feature statistics differ)")
         if "training" in meta:
             state = json.loads(meta["training"])
+            for key, what in (("corruption", "denoising (--noise-cm, --hold)"), ("schedule", "--lr-end")):
+                if state.get(key) is not None:
+                    sys.exit(f"{a.resume} was trained with {what}, which train_torch.py does not do yet: "
+                             "go on with `mocap train --resume`")
     else:
         torch.manual_seed(a.seed)
         widths = tuple(int(w) for w in a.widths.split(","))
@@ -98,9 +103,15 @@ def main():
             indices = batches[state["batch_in_epoch"]]
             # This process's share of the global batch; DDP averages the shares' gradients.
             share = indices[rank::world] if world > 1 else indices
-            x, y, z = (t.to(device, non_blocking=True) for t in data.batch([data.training[i] for i in share]))
+            rows = [data.training[i] for i in share]
+            x, y, z = (t.to(device, non_blocking=True) for t in data.batch(rows))
+            # The whole batch's denominators, times the processes DDP averages over: the
+            # shares' gradients then add up to the whole batch's.
+            n_mse, n_smooth = loss_counts(data.real_frames([data.training[i] for i in indices]), data.channels)
+            counts = (n_mse / world, n_smooth / world)
             optimizer.zero_grad(set_to_none=True)
-            total, mse, smooth = training_loss(trained(x, z), y, weights["reconstruction"], weights["smoothness"])
+            total, mse, smooth = training_loss(trained(x, z), y, weights["reconstruction"], weights["smoothness"],
+                                               data.real_frames(rows), counts)
             total.backward()
             optimizer.step()
             losses = torch.stack([total.detach(), mse.detach(), smooth.detach()])
@@ -150,7 +161,8 @@ def evaluate(model, data, batch, weights, device):
     for i in range(0, len(data.validation), batch):
         rows = data.validation[i:i + batch]
         x, y, z = (t.to(device) for t in data.batch(rows))
-        loss, _, _ = training_loss(model(x, z), y, weights["reconstruction"], weights["smoothness"])
+        loss, _, _ = training_loss(model(x, z), y, weights["reconstruction"], weights["smoothness"],
+                                   data.real_frames(rows))
         total += loss.item() * len(rows)
     return total / len(data.validation)
 
