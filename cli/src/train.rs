@@ -40,9 +40,10 @@ pub(crate) struct TrainArgs {
     /// cosine; constant without it.
     #[arg(long, value_name = "LR")]
     lr_end: Option<f64>,
-    /// Denoising: Gaussian noise of this deviation (cm) on each joint position of the
-    /// network's inputs at every training step (the targets stay clean); the root velocities
-    /// get the noise that such positions give them. Validation is not corrupted.
+    /// Denoising: at every training step, each window's inputs get Gaussian noise on every
+    /// joint position, of RMS length up to this (cm; each window draws its share, uniform in
+    /// 0 to 1), as `eval --jitter` corrupts a source; the root velocities get the noise such
+    /// positions give them. The targets stay clean; validation is not corrupted.
     #[arg(long, value_name = "CM", default_value_t = 0.0)]
     noise_cm: f64,
     /// Denoising: the chance that a frame of the inputs repeats the one before (a capture
@@ -213,11 +214,13 @@ pub(crate) fn feature_stats(datasets: &[Dataset]) -> anyhow::Result<FeatureStats
     })
 }
 
-/// Per channel of X (standardized), the noise that `cm` of Gaussian noise on each joint
-/// position gives (SPEC's features: 22 points, the first the reference point, always zero;
-/// then root velocity x, z in cm/frame, and yaw velocity in rad/frame).
+/// Per channel of X (standardized), the noise that Gaussian noise of RMS length `cm` on each
+/// joint position gives (SPEC's features: 22 points, the first the reference point, always
+/// zero; then root velocity x, z in cm/frame, and yaw velocity in rad/frame).
 fn input_noise(stats: &FeatureStats, cm: f64) -> Vec<f32> {
     let channels = stats.x_std.len();
+    // Per coordinate, as `eval --jitter` draws it.
+    let cm = cm / 3f64.sqrt();
     (0..channels)
         .map(|c| {
             let cm_noise = match c {

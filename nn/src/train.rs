@@ -145,19 +145,23 @@ impl WindowSource for Windows<'_> {
     }
 }
 
-/// Calls `each` on the batches of `data` at `batches`, in order, each read on a second thread
-/// while the one before is in `each` (one batch ahead: memory for two). Stops at the first
-/// error, or when `each` breaks.
+/// Calls `each` on the batches of `data` at `batches`, in order, each read (and passed to
+/// `prepare` with its position in `batches`) on a second thread while the one before is in
+/// `each` (one batch ahead: memory for two). Stops at the first error, or when `each` breaks.
 fn prefetched<S: WindowSource + ?Sized>(
     data: &S,
     batches: &[&[usize]],
+    prepare: impl Fn(usize, &mut Batch) + Send,
     mut each: impl FnMut(&[usize], Batch) -> ControlFlow<()>,
 ) -> std::io::Result<()> {
     std::thread::scope(|scope| {
         let (sender, receiver) = std::sync::mpsc::sync_channel(1);
         scope.spawn(move || {
-            for indices in batches {
-                let batch = data.batch(indices);
+            for (position, indices) in batches.iter().enumerate() {
+                let batch = data.batch(indices).map(|mut batch| {
+                    prepare(position, &mut batch);
+                    batch
+                });
                 let failed = batch.is_err();
                 // A closed channel: the consumer stopped early.
                 if sender.send(batch).is_err() || failed {
@@ -305,13 +309,19 @@ impl Trainer {
     /// One Adam step on `batch` (its inputs corrupted first, if the run says so); returns the
     /// batch's loss before the step.
     pub fn step_batch(&mut self, mut batch: Batch) -> Losses {
+        corrupt(
+            self.state.corruption.as_ref(),
+            self.state.seed,
+            self.state.global_step,
+            &mut batch,
+        );
+        self.step_corrupted(batch)
+    }
+
+    /// [`Trainer::step_batch`] on a batch already corrupted for this step.
+    fn step_corrupted(&mut self, batch: Batch) -> Losses {
         if let Some(schedule) = &self.state.schedule {
             self.adam.config.learning_rate = schedule.rate(self.state.global_step);
-        }
-        if let Some(corruption) = &self.state.corruption {
-            let stream = self.state.seed.rotate_left(17)
-                ^ self.state.global_step.wrapping_mul(0xD1B5_4A32_D192_ED03);
-            corruption.apply(&mut batch.x, &mut Rng::new(stream));
         }
         let spare = self.spare.take().unwrap_or_else(Gradients::empty);
         let (losses, grads, vars) = {
@@ -369,8 +379,23 @@ impl Trainer {
         let mut windows = 0usize;
         let total = batches.len();
         let start = self.state.batch_in_epoch.min(total);
-        prefetched(data, &batches[start..], |indices, batch| {
-            let losses = self.step_batch(batch);
+        // Denoising draws on the reader's thread, beside the step before: its normals cost
+        // as much as a fifth of a small model's step.
+        let (corruption, seed, first_step) = (
+            self.state.corruption.clone(),
+            self.state.seed,
+            self.state.global_step,
+        );
+        let prepare = |position: usize, batch: &mut Batch| {
+            corrupt(
+                corruption.as_ref(),
+                seed,
+                first_step + position as u64,
+                batch,
+            );
+        };
+        prefetched(data, &batches[start..], prepare, |indices, batch| {
+            let losses = self.step_corrupted(batch);
             self.state.batch_in_epoch += 1;
             add_weighted(&mut sum, &losses, indices.len());
             windows += indices.len();
@@ -401,14 +426,28 @@ pub fn evaluate<S: WindowSource + ?Sized>(
     let mut sum = Losses::default();
     let indices: Vec<usize> = (0..data.len()).collect();
     let batches: Vec<&[usize]> = indices.chunks(batch_size.max(1)).collect();
-    prefetched(data, &batches, |chunk, batch| {
-        let mut tape = Tape::new();
-        let vars = model.record(&mut tape, false);
-        let (_, losses) = batch_loss(model, &mut tape, &vars, batch, weights);
-        add_weighted(&mut sum, &losses, chunk.len());
-        ControlFlow::Continue(())
-    })?;
+    prefetched(
+        data,
+        &batches,
+        |_, _| {},
+        |chunk, batch| {
+            let mut tape = Tape::new();
+            let vars = model.record(&mut tape, false);
+            let (_, losses) = batch_loss(model, &mut tape, &vars, batch, weights);
+            add_weighted(&mut sum, &losses, chunk.len());
+            ControlFlow::Continue(())
+        },
+    )?;
     Ok(mean(sum, data.len()))
+}
+
+/// Corrupts `batch`'s inputs as `corruption` says (if any) for step `step` of the run seeded
+/// `seed`: the same draws whichever thread makes them and however the run was interrupted.
+fn corrupt(corruption: Option<&Corruption>, seed: u64, step: u64, batch: &mut Batch) {
+    if let Some(corruption) = corruption {
+        let stream = seed.rotate_left(17) ^ step.wrapping_mul(0xD1B5_4A32_D192_ED03);
+        corruption.apply(&mut batch.x, &mut Rng::new(stream));
+    }
 }
 
 /// Records the network and the training loss of one batch on `tape`: the loss to

@@ -130,6 +130,14 @@ fn a_run_resumed_from_a_checkpoint_equals_an_uninterrupted_one() {
     let mut whole = denoising(trainer(7, 1e-3, 3));
     run(&mut whole, &data, 3);
     assert!((whole.adam.config.learning_rate - 1e-5).abs() < 1e-9);
+    // The epochs' corruption is drawn on the reader's thread: the same as step by step.
+    let mut by_hand = denoising(trainer(7, 1e-3, 3));
+    for epoch in 0..3 {
+        for batch in by_hand.epoch_order(epoch, data.len()).chunks(3) {
+            by_hand.step_batch(data.batch(batch));
+        }
+    }
+    assert_eq!(by_hand.model, whole.model);
 
     // Stop in the middle of the second epoch, save, load, go on.
     let mut first = denoising(trainer(7, 1e-3, 3));
