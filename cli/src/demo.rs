@@ -16,7 +16,9 @@ use mocap_dataset::{
     DatasetConfig, DatasetWriter, prepare_clip, retarget_baseline, retarget_positions_onto,
 };
 use mocap_ik::{fit_body, fitting_ik};
-use mocap_nn::{AdamConfig, Checkpoint, LossWeights, Model, Trainer, WindowSource, evaluate};
+use mocap_nn::{
+    AdamConfig, Checkpoint, Corruption, LossWeights, Model, Trainer, WindowSource, evaluate,
+};
 use mocap_skeleton::{Body, JOINT_COUNT, JointMap, Ratios, symmetric_ratios};
 use serde_json::json;
 
@@ -25,7 +27,7 @@ use crate::model::{OptimizerArgs, TrainedModel, retarget_with_model};
 use crate::output::{print_result, write_output};
 use crate::render::render_files;
 use crate::synthetic::synthetic_walk;
-use crate::train::{feature_stats, model_config, open_datasets, split};
+use crate::train::{feature_stats, input_noise, model_config, open_datasets, split};
 
 /// Arguments of `demo`.
 #[derive(Debug, clap::Args)]
@@ -78,6 +80,12 @@ fn train_small(
         ..AdamConfig::default()
     };
     let mut trainer = Trainer::new(Model::new(config, 0), adam, 0, 8, LossWeights::default());
+    // Denoising at the demo's own jitter, so that the network has seen noise like the
+    // jittered walk's (`train --noise-cm`).
+    trainer.state.corruption = Some(Corruption {
+        noise: input_noise(&stats, DEMO_JITTER_CM),
+        hold: 0.0,
+    });
     let bar = ProgressBar::new(epochs as u64);
     bar.set_style(
         ProgressStyle::with_template(

@@ -89,6 +89,11 @@ pub(crate) struct OptimizerArgs {
     /// paper: its root drifts from the source's path).
     #[arg(long)]
     pub(crate) source_root: bool,
+    /// With --source-root: take from the baseline only the path's motion slower than this
+    /// (Hz, a zero-phase Butterworth split), the faster from the network, whose answer is
+    /// smooth where a noisy source's path is not.
+    #[arg(long, value_name = "HZ", requires = "source_root")]
+    pub(crate) root_split_hz: Option<f64>,
 }
 
 impl OptimizerArgs {
@@ -171,6 +176,24 @@ fn with_path_of(frames: &[FeatureFrame], path: &[FeatureFrame]) -> Vec<FeatureFr
         .collect()
 }
 
+/// The root velocities of `slow` below `hz` plus those of `fast` above it (frames at 60 fps):
+/// the complementary split of two estimates of one path, the slow one drift-free, the fast
+/// one smooth.
+fn split_path(slow: &[FeatureFrame], fast: &[FeatureFrame], hz: f64) -> Vec<FeatureFrame> {
+    let mut out = slow.to_vec();
+    let frames = slow.len().min(fast.len());
+    for k in [VELOCITY_X, VELOCITY_Z, YAW_VELOCITY] {
+        let mut low_slow: Vec<f64> = slow[..frames].iter().map(|f| f[k]).collect();
+        let mut low_fast: Vec<f64> = fast[..frames].iter().map(|f| f[k]).collect();
+        mocap_dataset::filter::low_pass_in_place(&mut low_slow, hz, 60.0);
+        mocap_dataset::filter::low_pass_in_place(&mut low_fast, hz, 60.0);
+        for t in 0..frames {
+            out[t][k] = low_slow[t] + fast[t][k] - low_fast[t];
+        }
+    }
+    out
+}
+
 /// Positions rebuilt from features start at the origin facing +Z; this puts them where the
 /// baseline's motion starts, so that both can be compared and drawn together.
 fn place(frames: &[FeatureFrame], start: &[Positions]) -> Vec<Positions> {
@@ -224,7 +247,12 @@ pub(crate) fn retarget_with_model(
     bar.finish_and_clear();
     let start = &baseline.retargeted.positions;
     let optimized_positions = if optimizer.source_root {
-        place(&with_path_of(&result.optimized, &features(start)), start)
+        let path = features(start);
+        let path = match optimizer.root_split_hz {
+            Some(hz) => split_path(&path, &result.optimized, hz),
+            None => path,
+        };
+        place(&with_path_of(&result.optimized, &path), start)
     } else {
         place(&result.optimized, start)
     };

@@ -217,7 +217,7 @@ pub(crate) fn feature_stats(datasets: &[Dataset]) -> anyhow::Result<FeatureStats
 /// Per channel of X (standardized), the noise that Gaussian noise of RMS length `cm` on each
 /// joint position gives (SPEC's features: 22 points, the first the reference point, always
 /// zero; then root velocity x, z in cm/frame, and yaw velocity in rad/frame).
-fn input_noise(stats: &FeatureStats, cm: f64) -> Vec<f32> {
+pub(crate) fn input_noise(stats: &FeatureStats, cm: f64) -> Vec<f32> {
     let channels = stats.x_std.len();
     // Per coordinate, as `eval --jitter` draws it.
     let cm = cm / 3f64.sqrt();
