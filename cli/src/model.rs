@@ -80,20 +80,26 @@ pub(crate) struct OptimizerArgs {
     /// instead of to the network's first answer (the paper's choice).
     #[arg(long)]
     pub(crate) source_trajectory: bool,
-    /// After the IK fit, hold the feet the source has in contact where they land and keep
-    /// them above the floor, by the baseline's leg IK (not in the paper).
+    /// Leave the feet as the IK fit puts them. By default the feet the source has in contact
+    /// are then held where they land and kept above the floor by the baseline's leg IK (not
+    /// in the paper; on Bandai validation clips it takes skating from 22.7 to 3.6 cm/s).
     #[arg(long)]
-    pub(crate) plant_feet: bool,
-    /// After the optimizer, take the root's path (its velocities and turning) from the
-    /// baseline's answer, the scaled source's, and the pose from the network (not in the
-    /// paper: its root drifts from the source's path).
-    #[arg(long)]
-    pub(crate) source_root: bool,
-    /// With --source-root: take from the baseline only the path's motion slower than this
-    /// (Hz, a zero-phase Butterworth split), the faster from the network, whose answer is
-    /// smooth where a noisy source's path is not.
-    #[arg(long, value_name = "HZ", requires = "source_root")]
-    pub(crate) root_split_hz: Option<f64>,
+    pub(crate) no_plant_feet: bool,
+    /// Whose path the root travels: `baseline` (the default; not in the paper), the
+    /// baseline's answer, the scaled source's, with the pose from the network; or `network`,
+    /// the paper's, the optimized answer's own, which drifts from the source's path (on
+    /// Bandai validation clips 44 cm from the baseline's joints, against 5.7).
+    #[arg(long, value_enum, default_value_t = RootPath::Baseline)]
+    pub(crate) root: RootPath,
+}
+
+/// Whose path the network's output root travels (`--root`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum RootPath {
+    /// The baseline's: the scaled source's path.
+    Baseline,
+    /// The network's optimized answer's (the paper).
+    Network,
 }
 
 impl OptimizerArgs {
@@ -176,24 +182,6 @@ fn with_path_of(frames: &[FeatureFrame], path: &[FeatureFrame]) -> Vec<FeatureFr
         .collect()
 }
 
-/// The root velocities of `slow` below `hz` plus those of `fast` above it (frames at 60 fps):
-/// the complementary split of two estimates of one path, the slow one drift-free, the fast
-/// one smooth.
-fn split_path(slow: &[FeatureFrame], fast: &[FeatureFrame], hz: f64) -> Vec<FeatureFrame> {
-    let mut out = slow.to_vec();
-    let frames = slow.len().min(fast.len());
-    for k in [VELOCITY_X, VELOCITY_Z, YAW_VELOCITY] {
-        let mut low_slow: Vec<f64> = slow[..frames].iter().map(|f| f[k]).collect();
-        let mut low_fast: Vec<f64> = fast[..frames].iter().map(|f| f[k]).collect();
-        mocap_dataset::filter::low_pass_in_place(&mut low_slow, hz, 60.0);
-        mocap_dataset::filter::low_pass_in_place(&mut low_fast, hz, 60.0);
-        for t in 0..frames {
-            out[t][k] = low_slow[t] + fast[t][k] - low_fast[t];
-        }
-    }
-    out
-}
-
 /// Positions rebuilt from features start at the origin facing +Z; this puts them where the
 /// baseline's motion starts, so that both can be compared and drawn together.
 fn place(frames: &[FeatureFrame], start: &[Positions]) -> Vec<Positions> {
@@ -246,13 +234,8 @@ pub(crate) fn retarget_with_model(
     )?;
     bar.finish_and_clear();
     let start = &baseline.retargeted.positions;
-    let optimized_positions = if optimizer.source_root {
-        let path = features(start);
-        let path = match optimizer.root_split_hz {
-            Some(hz) => split_path(&path, &result.optimized, hz),
-            None => path,
-        };
-        place(&with_path_of(&result.optimized, &path), start)
+    let optimized_positions = if optimizer.root == RootPath::Baseline {
+        place(&with_path_of(&result.optimized, &features(start)), start)
     } else {
         place(&result.optimized, start)
     };
@@ -263,7 +246,7 @@ pub(crate) fn retarget_with_model(
         &[1.0; JOINT_COUNT],
         fitting_ik(),
     );
-    if optimizer.plant_feet {
+    if !optimizer.no_plant_feet {
         motion = plant_feet(body.clone(), ratios, motion, &baseline.contacts, leg_ik()).motion;
     }
     Ok(ModelRetarget {

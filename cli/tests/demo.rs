@@ -199,7 +199,7 @@ fn optimizer_options_do_what_their_help_says(walk: &Path, model: &Path, dir: &Pa
             .collect()
     };
     let default = run(&[]);
-    let own = hips(&out);
+    let follows = hips(&out);
     for flags in [
         &["--solver", "cg"][..],
         &["--solver", "steepest-descent"],
@@ -246,8 +246,8 @@ fn optimizer_options_do_what_their_help_says(walk: &Path, model: &Path, dir: &Pa
         );
     }
 
-    // --source-root: the hips travel the baseline's path (the scaled source's), the network
-    // shaping the pose; without it they go their own way.
+    // By default the hips travel the baseline's path (the scaled source's), the network
+    // shaping the pose; with --root network (the paper's) they go their own way.
     let baseline_out = dir.join("root-baseline.bvh");
     cli_ok(&[
         "retarget",
@@ -259,8 +259,8 @@ fn optimizer_options_do_what_their_help_says(walk: &Path, model: &Path, dir: &Pa
         "1.2",
     ]);
     let baseline = hips(&baseline_out);
-    run(&["--source-root"]);
-    let follows = hips(&out);
+    run(&["--root", "network"]);
+    let own = hips(&out);
     // (mean, worst) horizontal distance of the hips from the baseline's.
     let apart = |path: &[(f64, f64)]| {
         let d: Vec<f64> = path
@@ -276,7 +276,7 @@ fn optimizer_options_do_what_their_help_says(walk: &Path, model: &Path, dir: &Pa
     // them, a few cm.
     assert!(
         source_apart.0 < 3.0 && source_apart.1 < 10.0 && source_apart.1 < 0.2 * own_apart.1,
-        "hips from the baseline's path (mean, worst): {source_apart:?} cm with --source-root, \
-         {own_apart:?} without"
+        "hips from the baseline's path (mean, worst): {source_apart:?} cm by default, \
+         {own_apart:?} with --root network"
     );
 }

@@ -107,16 +107,17 @@ fn prepare_train_retarget_and_eval_with_a_small_network() {
         &symmetric_ratios(0.8, 1.3, 1.0),
     );
 
-    // Planting the feet after the fit: fewer slides than the fit alone, nothing under the
-    // floor. (This toy network's feet are too far off for the holds to beat a plain scaled
-    // copy, 339 slides against 52; the 3-epoch paper model on the README's CMU walk does:
-    // 277 against 371.)
-    let planted = retarget(&path("old-planted.bvh"), &["--plant-feet"]);
+    // Planting the feet after the fit (the default): fewer slides than the fit alone, nothing
+    // under the floor. (This toy network's feet are too far off for the holds to beat a plain
+    // scaled copy, 339 slides against 52; the 3-epoch paper model on the README's CMU walk
+    // does: 277 against 371.)
+    let planted = report.clone();
+    let unplanted = retarget(&path("old-unplanted.bvh"), &["--no-plant-feet"]);
     let slides = |r: &serde_json::Value, key: &str| r[key].as_u64().unwrap();
     assert!(
         slides(&planted, "contact_steps_over_0.5_cm")
-            < slides(&report, "contact_steps_over_0.5_cm"),
-        "{planted}"
+            < slides(&unplanted, "contact_steps_over_0.5_cm"),
+        "{planted} {unplanted}"
     );
     assert!(
         planted["deepest_under_floor_cm"].as_f64().unwrap() < 0.1,
@@ -124,7 +125,7 @@ fn prepare_train_retarget_and_eval_with_a_small_network() {
     );
     check_output(
         &style.join("OLD-1.bvh"),
-        &dir.join("old-planted.bvh"),
+        &dir.join("old-unplanted.bvh"),
         &symmetric_ratios(0.8, 1.3, 1.0),
     );
 
