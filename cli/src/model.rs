@@ -182,6 +182,13 @@ fn with_path_of(frames: &[FeatureFrame], path: &[FeatureFrame]) -> Vec<FeatureFr
         .collect()
 }
 
+/// The low-pass (Hz at 60 fps) of the source whose feet the network's path holds in contact
+/// (not in the paper, which takes the source's as they are). On 30 Bandai validation clips
+/// with 1 cm of jitter it took the output's skating from 22.3 to 4.1 cm/s (the baseline on
+/// that noise: 70); on the clean clips from 3.6 to 4.1, contacts measured as the clean source
+/// has them (6 Hz: 4.2 and 4.1; 15 Hz: 4.7 and 3.9).
+const CONTACT_CUTOFF_HZ: f64 = 10.0;
+
 /// Positions rebuilt from features start at the origin facing +Z; this puts them where the
 /// baseline's motion starts, so that both can be compared and drawn together.
 fn place(frames: &[FeatureFrame], start: &[Positions]) -> Vec<Positions> {
@@ -223,11 +230,18 @@ pub(crate) fn retarget_with_model(
         .progress_chars("=> "),
     );
     let tick = || bar.inc(1);
+    // The feet the optimizer and the planting hold: found on the source low-passed, so that
+    // capture noise does not flicker them (ARCHITECTURE.md).
+    let contacts = mocap_skeleton::foot_contacts(&mocap_dataset::filter::low_pass(
+        &baseline.normalized.positions,
+        CONTACT_CUTOFF_HZ,
+        60.0,
+    ));
     let result = retarget_clip(
         &trained.model,
         &trained.stats,
         &source,
-        &baseline.contacts,
+        &contacts,
         ratios,
         &optimizer.options(),
         &tick,
@@ -247,7 +261,7 @@ pub(crate) fn retarget_with_model(
         fitting_ik(),
     );
     if !optimizer.no_plant_feet {
-        motion = plant_feet(body.clone(), ratios, motion, &baseline.contacts, leg_ik()).motion;
+        motion = plant_feet(body.clone(), ratios, motion, &contacts, leg_ik()).motion;
     }
     Ok(ModelRetarget {
         positions: body_positions(&motion),
