@@ -398,6 +398,11 @@ fn numpy_reads(folder: &std::path::Path, data: &mocap_dataset::Dataset) {
             .map(|v| v.as_f64().unwrap() as f32)
             .collect();
         assert_eq!(z, data.ratios(row), "row {row}: Z");
+        assert_eq!(
+            numpy["real_frames"].as_u64().unwrap(),
+            u64::from(data.real_frames[row]),
+            "row {row}: real frames"
+        );
     }
 }
 
