@@ -42,6 +42,11 @@ fn pass(signal: &mut [f64], [b0, b1, b2, a1, a2]: [f64; 5]) {
 /// When the cutoff is not between 0 and half of `fps`.
 #[track_caller]
 pub fn low_pass(positions: &[Positions], cutoff_hz: f64, fps: f64) -> Vec<Positions> {
+    assert!(
+        cutoff_hz > 0.0 && cutoff_hz < fps / 2.0,
+        "the cutoff must be between 0 and half the frame rate"
+    );
+    let coefficients = butterworth(cutoff_hz, fps);
     let mut out = positions.to_vec();
     let mut signal = vec![0.0; positions.len()];
     for j in 0..mocap_skeleton::JOINT_COUNT {
@@ -49,30 +54,16 @@ pub fn low_pass(positions: &[Positions], cutoff_hz: f64, fps: f64) -> Vec<Positi
             for (s, p) in signal.iter_mut().zip(positions) {
                 *s = p[j][axis];
             }
-            low_pass_in_place(&mut signal, cutoff_hz, fps);
+            pass(&mut signal, coefficients);
+            signal.reverse();
+            pass(&mut signal, coefficients);
+            signal.reverse();
             for (o, s) in out.iter_mut().zip(&signal) {
                 o[j][axis] = *s;
             }
         }
     }
     out
-}
-
-/// One series (a value per frame) low-passed in place as [`low_pass`] does each coordinate.
-///
-/// # Panics
-/// When the cutoff is not between 0 and half of `fps`.
-#[track_caller]
-pub fn low_pass_in_place(signal: &mut [f64], cutoff_hz: f64, fps: f64) {
-    assert!(
-        cutoff_hz > 0.0 && cutoff_hz < fps / 2.0,
-        "the cutoff must be between 0 and half the frame rate"
-    );
-    let coefficients = butterworth(cutoff_hz, fps);
-    pass(signal, coefficients);
-    signal.reverse();
-    pass(signal, coefficients);
-    signal.reverse();
 }
 
 /// The filter's cutoff for `eval --jitter`'s filtered baseline: chosen once, on 24 Bandai clips
