@@ -83,6 +83,10 @@ fn f32_le(b: &[u8]) -> f32 {
     f32::from_le_bytes(b.try_into().expect("4 bytes"))
 }
 
+fn u32_le(b: &[u8]) -> u32 {
+    u32::from_le_bytes(b.try_into().expect("4 bytes"))
+}
+
 impl Dataset {
     /// Opens a dataset folder: reads its manifest, statistics, ratios, split and index, and
     /// checks that the shapes of every file agree.
@@ -94,16 +98,23 @@ impl Dataset {
         })?;
         let head: ManifestHead = serde_json::from_reader(std::io::BufReader::new(file))
             .map_err(|e| bad(&manifest_path, format!("not a dataset manifest: {e}")))?;
-        let known = ["1", "2", "3"].map(|n| format!("mocap-retarget dataset {n}"));
-        if !known.contains(&head.format) {
-            return Err(bad(
-                &manifest_path,
-                format!(
-                    "format \"{}\" is not one this version reads (1 to 3): prepare it again, or update",
-                    head.format
-                ),
-            ));
-        }
+        // 1: an X row per row; 2: X once per window with X_index.npy; 3: real_frames.npy.
+        let version = match head
+            .format
+            .strip_prefix("mocap-retarget dataset ")
+            .and_then(|n| n.parse::<u32>().ok())
+        {
+            Some(v @ 1..=3) => v,
+            _ => {
+                return Err(bad(
+                    &manifest_path,
+                    format!(
+                        "format \"{}\" is not one this version reads (1 to 3): prepare it again, or update",
+                        head.format
+                    ),
+                ));
+            }
+        };
         let x = NpyRows::open(&folder.join("X.npy"))?;
         let y = NpyRows::open(&folder.join("Y.npy"))?;
         let f = NpyRows::open(&folder.join("F.npy"))?;
@@ -131,7 +142,7 @@ impl Dataset {
             }
         }
         let index_path = folder.join("X_index.npy");
-        let x_index = if head.format == "mocap-retarget dataset 1" {
+        let x_index = if version == 1 {
             if windows != rows {
                 return Err(bad(
                     &folder.join("X.npy"),
@@ -140,9 +151,7 @@ impl Dataset {
             }
             (0..rows as u32).collect()
         } else {
-            let index = whole(&index_path, Dtype::U32, &[rows], |b| {
-                u32::from_le_bytes(b.try_into().expect("4 bytes"))
-            })?;
+            let index = whole(&index_path, Dtype::U32, &[rows], u32_le)?;
             if let Some(bad_row) = index.iter().position(|&w| w as usize >= windows) {
                 return Err(bad(
                     &index_path,
@@ -154,11 +163,9 @@ impl Dataset {
             }
             index
         };
-        let real_frames = if head.format == crate::FORMAT {
+        let real_frames = if version >= 3 {
             let path = folder.join("real_frames.npy");
-            let real = whole(&path, Dtype::U32, &[rows], |b| {
-                u32::from_le_bytes(b.try_into().expect("4 bytes"))
-            })?;
+            let real = whole(&path, Dtype::U32, &[rows], u32_le)?;
             if let Some(bad_row) = real.iter().position(|&r| r == 0 || r as usize > window) {
                 return Err(bad(
                     &path,
