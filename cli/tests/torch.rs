@@ -287,12 +287,7 @@ fn pytorch_trains_our_network_into_our_checkpoints() {
         "--check",
         sample.to_str().unwrap(),
     ]);
-    let [difference, largest]: [f64; 2] = text
-        .split_whitespace()
-        .map(|v| v.parse().unwrap())
-        .collect::<Vec<_>>()
-        .try_into()
-        .unwrap();
+    let [difference, largest] = mocap_data::difference_and_largest(&text);
     assert!(largest > 0.01, "the output is not trivially zero: {text}");
     assert!(
         difference < 1e-5 * largest.max(1.0),

@@ -73,12 +73,7 @@ fn numpy_computes_our_output_from_our_checkpoint() {
         String::from_utf8_lossy(&run.stderr)
     );
     let text = String::from_utf8(run.stdout).unwrap();
-    let [difference, largest]: [f64; 2] = text
-        .split_whitespace()
-        .map(|v| v.parse().unwrap())
-        .collect::<Vec<_>>()
-        .try_into()
-        .unwrap();
+    let [difference, largest] = mocap_data::difference_and_largest(&text);
     assert!(largest > 0.1, "the output is not trivially zero: {text}");
     assert!(
         difference < 1e-5 * largest.max(1.0),

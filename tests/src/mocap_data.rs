@@ -140,3 +140,20 @@ pub fn bvh_files(folder: &Path) -> Vec<PathBuf> {
     out.sort();
     out
 }
+
+/// What the checking scripts print (`forward_numpy.py`, `export_onnx.py --check`): the largest
+/// difference from our forward pass and the largest value, as two numbers.
+///
+/// # Panics
+/// When `printed` is not two numbers.
+pub fn difference_and_largest(printed: &str) -> [f64; 2] {
+    printed
+        .split_whitespace()
+        .map(|v| {
+            v.parse()
+                .unwrap_or_else(|_| panic!("not a number: {printed}"))
+        })
+        .collect::<Vec<_>>()
+        .try_into()
+        .unwrap_or_else(|_| panic!("not two numbers: {printed}"))
+}
