@@ -6,9 +6,10 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use mocap_io::{Bvh, Channel};
+use mocap_skeleton::nalgebra::{UnitQuaternion, Vector3};
 use mocap_skeleton::{
     Body, BoneGroup, CONTACT_NAMES, JOINT_COUNT, JOINT_NAMES, JointMap, MapDraft, MappedClip,
-    Motion, Skeleton, foot_contacts,
+    Motion, Pose, Skeleton, foot_contacts,
 };
 use serde_json::json;
 
@@ -54,6 +55,7 @@ pub(crate) fn run(args: &InspectArgs) -> anyhow::Result<ExitCode> {
             bvh.joints().len()
         );
     }
+    let first_pose = (file_motion.frame_count() > 0).then(|| file_motion.pose(0));
     let mapped = match MappedClip::new(&bvh, map) {
         Ok(mapped) => mapped,
         Err(error) => {
@@ -61,7 +63,7 @@ pub(crate) fn run(args: &InspectArgs) -> anyhow::Result<ExitCode> {
                 path: &args.clip,
                 bvh: &bvh,
                 motion: &file_motion,
-                draft: JointMap::draft(file_motion.skeleton()),
+                draft: JointMap::draft(file_motion.skeleton(), pose_of(&first_pose)),
                 error: error.to_string(),
             };
             let mut out = if args.json {
@@ -84,7 +86,7 @@ pub(crate) fn run(args: &InspectArgs) -> anyhow::Result<ExitCode> {
         origin,
         mapped,
     };
-    let report = Report::new(&clip, file_motion.skeleton());
+    let report = Report::new(&clip, file_motion.skeleton(), pose_of(&first_pose));
     let mut out = if args.json {
         serde_json::to_string_pretty(&report.json(&clip))? + "\n"
     } else {
@@ -120,37 +122,47 @@ fn csv_field(name: &str) -> String {
     }
 }
 
+/// A pose held as owned vectors (world positions, world rotations), as `Motion::pose` gives it.
+type OwnedPose = (Vec<Vector3<f64>>, Vec<UnitQuaternion<f64>>);
+
+/// A pose held as owned vectors, lent as the slices the guess takes.
+fn pose_of(pose: &Option<OwnedPose>) -> Option<Pose<'_>> {
+    pose.as_ref().map(|(p, r)| (p.as_slice(), r.as_slice()))
+}
+
 /// What inspect computes once and shows as text or JSON.
 struct Report {
     body: Body,
     contacts: Vec<[bool; 4]>,
-    /// How the guess made the points the rig has no joint for (empty for other maps).
-    virtual_points: Vec<String>,
+    /// The guess's reading of the rig, when the map is the guess (not a built-in or a file).
+    guess: Option<MapDraft>,
 }
 
 impl Report {
-    fn new(clip: &Clip, file_skeleton: &Skeleton) -> Report {
+    fn new(clip: &Clip, file_skeleton: &Skeleton, pose: Option<Pose<'_>>) -> Report {
         let positions = clip.mapped.positions_60fps();
-        let virtual_points = if clip.mapped.map.name == "guess" {
-            JointMap::draft(file_skeleton).virtual_points
-        } else {
-            Vec::new()
-        };
+        let guess = (clip.mapped.map.name == "guess").then(|| JointMap::draft(file_skeleton, pose));
         Report {
             body: Body::measure_median(&positions),
             contacts: foot_contacts(&positions),
-            virtual_points,
+            guess,
         }
     }
 
-    fn origin(clip: &Clip) -> String {
-        match &clip.origin {
-            MapOrigin::BuiltIn => "built-in".to_string(),
-            MapOrigin::File(path) => format!("from {}", path.display()),
-            MapOrigin::Guessed if clip.mapped.map.name == "guess" => {
-                "guessed from the joint names".to_string()
+    /// How the guess made the points the rig has no joint for (empty for other maps).
+    fn virtual_points(&self) -> &[String] {
+        self.guess.as_ref().map_or(&[], |g| &g.virtual_points)
+    }
+
+    fn origin(&self, clip: &Clip) -> String {
+        match (&clip.origin, &self.guess) {
+            (MapOrigin::BuiltIn, _) => "built-in".to_string(),
+            (MapOrigin::File(path), _) => format!("from {}", path.display()),
+            (MapOrigin::Guessed, Some(guess)) if guess.by_structure => {
+                "guessed from the rig's structure: its joint names do not say".to_string()
             }
-            MapOrigin::Guessed => "built-in, chosen because it fits".to_string(),
+            (MapOrigin::Guessed, Some(_)) => "guessed from the joint names".to_string(),
+            (MapOrigin::Guessed, None) => "built-in, chosen because it fits".to_string(),
         }
     }
 
@@ -167,14 +179,14 @@ impl Report {
             out,
             "  joint map  {} ({})",
             clip.mapped.map.name,
-            Report::origin(clip)
+            self.origin(clip)
         );
         for (i, point) in clip.mapped.resolved.points.iter().enumerate() {
             let _ = writeln!(out, "    {:<13} <- {}", JOINT_NAMES[i], point.source);
         }
-        if !self.virtual_points.is_empty() {
+        if !self.virtual_points().is_empty() {
             out.push_str("    virtual points (the rig has no joint there):\n");
-            for how in &self.virtual_points {
+            for how in self.virtual_points() {
                 let _ = writeln!(out, "      {how}");
             }
         }
@@ -246,10 +258,10 @@ impl Report {
             "joints": joints,
             "map": {
                 "name": clip.mapped.map.name,
-                "origin": Report::origin(clip),
+                "origin": self.origin(clip),
                 "points": map,
                 "unmapped": clip.mapped.resolved.unmapped_joints(clip.mapped.motion.skeleton()),
-                "virtual": self.virtual_points,
+                "virtual": self.virtual_points(),
                 "not_rigid": (1..JOINT_COUNT).filter(|&c| !clip.mapped.resolved.rigid[c]).map(|c| JOINT_NAMES[c]).collect::<Vec<_>>(),
             },
             "body": {

@@ -347,17 +347,50 @@ fn a_rig_no_built_in_map_knows_is_guessed_from_its_names() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// A rig the guess cannot read (its feet named as no vocabulary names them) is still shown:
-/// frames, hierarchy and positions need no map, and in place of the map inspect says what it
-/// found, what is missing and how to write the map, with a draft to complete.
+/// A rig whose feet are named as no vocabulary names them is read from its structure, and
+/// inspect says so.
 #[test]
-fn a_rig_that_does_not_map_still_shows_itself_and_how_to_map_it() {
-    let dir = scratch_dir("unmapped");
+fn a_rig_whose_names_do_not_say_is_read_by_its_structure() {
+    let dir = scratch_dir("structure");
     let path = dir.join("odd-feet.bvh");
     let frame = vec!["0"; 6 + 3 * 21].join(" ") + "\n";
     let text = MIXAMO_LIKE
         .replace("mixamorig:LeftFoot", "mixamorig:LeftTarsus")
         .replace("mixamorig:RightFoot", "mixamorig:RightTarsus")
+        + &frame.repeat(2);
+    std::fs::write(&path, text).unwrap();
+    let out = cli(&["inspect", path.to_str().unwrap()]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for expected in [
+        "joint map  guess (guessed from the rig's structure: its joint names do not say)",
+        "LeftFoot      <- mixamorig:LeftTarsus\n",
+        "RightFoot     <- mixamorig:RightTarsus\n",
+        "LeftHand      <- mixamorig:LeftHand\n",
+    ] {
+        assert!(stdout.contains(expected), "no `{expected}` in\n{stdout}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A rig the guess cannot read is still shown: frames, hierarchy and positions need no map,
+/// and in place of the map inspect says what it found, what is missing and how to write the
+/// map, with a draft to complete. Its feet are named as no vocabulary names them, and its
+/// left upper arm is 30 cm longer than its right, so its arms do not mirror each other.
+#[test]
+fn a_rig_that_does_not_map_still_shows_itself_and_how_to_map_it() {
+    let dir = scratch_dir("unmapped");
+    let path = dir.join("odd-feet.bvh");
+    let frame = vec!["0"; 6 + 3 * 21].join(" ") + "\n";
+    assert_eq!(MIXAMO_LIKE.matches("{ OFFSET 28 0 0").count(), 1);
+    let text = MIXAMO_LIKE
+        .replace("mixamorig:LeftFoot", "mixamorig:LeftTarsus")
+        .replace("mixamorig:RightFoot", "mixamorig:RightTarsus")
+        .replace("{ OFFSET 28 0 0", "{ OFFSET 58 0 0")
         + &frame.repeat(2);
     std::fs::write(&path, text).unwrap();
     let out = cli(&["inspect", path.to_str().unwrap(), "--print-map"]);

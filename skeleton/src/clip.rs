@@ -26,7 +26,15 @@ impl MappedClip {
         let file_skeleton = Skeleton::from_bvh(bvh, 1.0)?;
         let map = match map {
             Some(map) => map,
-            None => JointMap::guess(&file_skeleton)?,
+            None => {
+                // The first frame tells left from right where names and rest pose cannot.
+                let first = match bvh.frame_count() {
+                    0 => None,
+                    _ => Some(Motion::from_bvh(bvh, 1.0)?.pose(0)),
+                };
+                let pose = first.as_ref().map(|(p, r)| (p.as_slice(), r.as_slice()));
+                JointMap::guess_in_pose(&file_skeleton, pose)?
+            }
         };
         let unit = map.unit_for(&file_skeleton);
         let motion = Motion::from_bvh(bvh, unit)?;

@@ -11,9 +11,16 @@
 //! foot proportion. A rig the guess cannot read whole still gets a [`MapDraft`]: what was
 //! found, what is missing, and a TOML map to complete.
 
+use nalgebra::{UnitQuaternion, Vector3};
+
 use crate::canonical::{JOINT_COUNT, JOINT_NAMES, joint};
 use crate::joint_map::{JointMap, SourcePoint, Unit, nearest_unit, point_to_toml};
 use crate::{Skeleton, SkeletonError};
+
+mod structure;
+
+/// A pose of a rig: every joint's world position and world rotation.
+pub type Pose<'a> = (&'a [Vector3<f64>], &'a [UnitQuaternion<f64>]);
 
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 enum Side {
@@ -144,33 +151,64 @@ impl Rig<'_> {
         self.skeleton.offsets()[j].norm() > 1e-9
     }
 
-    /// Where a limb ends beyond `joint` (a foot or a hand): its first child with length (a
-    /// middle or index finger preferred), else its End Site; `None` for a leaf with no length.
-    fn limb_end(&self, joint: usize) -> Option<SourcePoint> {
-        let children: Vec<usize> = self.skeleton.children(joint).collect();
-        let preferred = children
-            .iter()
-            .copied()
-            .find(|&c| {
-                // `middle`, Character Creator's `Mid1`, or the index finger.
-                self.normalized[c].contains("mid") || self.normalized[c].contains("index")
-            })
-            .or_else(|| children.first().copied());
-        if let Some(mut child) = preferred {
-            // Skip a zero-length helper (CMU's LeftFingerBase) to the finger beyond it.
-            if !self.has_length(child) {
-                if let Some(next) = self.skeleton.children(child).next() {
-                    child = next;
-                }
-            }
+    /// Where a limb ends beyond `joint` (a foot or a hand): a child with length, else its
+    /// End Site; `None` for a leaf with no length. Which child: read by names, a middle or
+    /// index finger, else the first; read by structure, the one that goes furthest along the
+    /// bone into `joint` (a finger, not the thumb).
+    fn limb_end(&self, joint: usize, reading: Reading) -> Option<SourcePoint> {
+        // Past a zero-length helper (CMU's LeftFingerBase) to the joint beyond it.
+        let past_helper = |child: usize| {
             if self.has_length(child) {
-                return Some(SourcePoint::Joint(self.name(child)));
+                return child;
             }
+            self.skeleton.children(child).next().unwrap_or(child)
+        };
+        let children: Vec<usize> = self.skeleton.children(joint).map(past_helper).collect();
+        let preferred = match reading {
+            Reading::Names => children
+                .iter()
+                .copied()
+                .find(|&c| {
+                    // `middle`, Character Creator's `Mid1`, or the index finger.
+                    self.normalized[c].contains("mid") || self.normalized[c].contains("index")
+                })
+                .or_else(|| children.first().copied()),
+            Reading::Structure => {
+                let along = self.skeleton.offsets()[joint].normalize();
+                let rest = self.skeleton.rest_positions();
+                children
+                    .iter()
+                    .copied()
+                    .filter(|&c| self.has_length(c))
+                    .max_by(|&a, &b| {
+                        let ahead = |c: usize| (rest[c] - rest[joint]).dot(&along);
+                        ahead(a).total_cmp(&ahead(b))
+                    })
+            }
+        };
+        if let Some(child) = preferred.filter(|&c| self.has_length(c)) {
+            return Some(SourcePoint::Joint(self.name(child)));
         }
         if self.skeleton.end_sites()[joint].is_some_and(|e| e.norm() > 1e-9) {
             return Some(SourcePoint::EndSite(self.name(joint)));
         }
         None
+    }
+
+    /// Of the joints strictly between a chain's first joint and `end` (`path`, in order), the
+    /// one whose distance along the chain, as a share of the chain's length, is nearest
+    /// `share`.
+    fn at_proportion(&self, path: &[usize], end: usize, share: f64) -> Option<usize> {
+        let length = |j: usize| self.skeleton.offsets()[j].norm();
+        let total: f64 = path.iter().map(|&j| length(j)).sum::<f64>() + length(end);
+        let mut along = 0.0;
+        path.iter()
+            .map(|&j| {
+                along += length(j);
+                (j, (along / total.max(1e-12) - share).abs())
+            })
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(j, _)| j)
     }
 
     /// A virtual point continuing the bone into `joint` by `fraction` of its length.
@@ -189,6 +227,24 @@ fn reference_hand_over_forearm() -> f64 {
     let side =
         |[_, _, hand, hand_end]: [usize; 4]| reference.length(hand_end) / reference.length(hand);
     0.5 * (side(joint::ARMS[0]) + side(joint::ARMS[1]))
+}
+
+/// How far up the reference body's spine, from the hips to the chest (Spine1), its Spine
+/// joint sits: where a rig read by structure gets its Spine among the joints between.
+fn reference_spine_share() -> f64 {
+    let reference = crate::Body::reference();
+    let (low, high) = (
+        reference.length(joint::SPINE),
+        reference.length(joint::SPINE1),
+    );
+    low / (low + high)
+}
+
+/// How far up the reference body's neck, from the chest to the head, its Neck joint sits.
+fn reference_neck_share() -> f64 {
+    let reference = crate::Body::reference();
+    let (low, high) = (reference.length(joint::NECK), reference.length(joint::HEAD));
+    low / (low + high)
 }
 
 /// The reference body's foot (ankle to toe) over its shin: how far ahead of the ankle a rig
@@ -214,6 +270,8 @@ pub struct MapDraft {
     /// Virtual points the draft made where the rig has no joint, with how: `Spine halfway
     /// from Hips to Chest`.
     pub virtual_points: Vec<String>,
+    /// Whether the limbs were read from the rig's structure (its names did not give them).
+    pub by_structure: bool,
 }
 
 impl MapDraft {
@@ -276,85 +334,108 @@ impl JointMap {
     /// virtual points in cm). Show the result
     /// to the user ([`JointMap::to_toml`]) so a wrong guess can be corrected in a file.
     pub fn guess(skeleton: &Skeleton) -> Result<JointMap, SkeletonError> {
+        JointMap::guess_in_pose(skeleton, None)
+    }
+
+    /// [`JointMap::guess`], with a pose of the rig (its world positions and rotations, as
+    /// [`crate::Motion::pose`] gives them) to tell left from right by when the names do not
+    /// and the rest pose cannot (a rig whose zero rotations fold it along one line, as
+    /// Bandai's do).
+    pub fn guess_in_pose(
+        skeleton: &Skeleton,
+        pose: Option<Pose<'_>>,
+    ) -> Result<JointMap, SkeletonError> {
         for name in ["canonical", "cmu", "cmu21", "bandai", "cmu-3dsmax"] {
             let map = JointMap::builtin(name).expect("built-in");
             if map.resolve(skeleton).is_ok() {
                 return Ok(map);
             }
         }
-        JointMap::guess_from_names(skeleton)
+        draft_from_names(skeleton, pose).into_map()
     }
 
     /// The map read from the joint names and structure alone, built-in maps not tried.
     pub fn guess_from_names(skeleton: &Skeleton) -> Result<JointMap, SkeletonError> {
-        JointMap::draft(skeleton).into_map()
+        JointMap::draft(skeleton, None).into_map()
     }
 
-    /// What the names and structure of a rig (read in file units) say, complete or not.
-    pub fn draft(skeleton: &Skeleton) -> MapDraft {
-        draft_from_names(skeleton)
+    /// What the names and structure of a rig (read in file units) say, complete or not; the
+    /// pose as for [`JointMap::guess_in_pose`].
+    pub fn draft(skeleton: &Skeleton, pose: Option<Pose<'_>>) -> MapDraft {
+        draft_from_names(skeleton, pose)
     }
 }
 
-fn draft_from_names(skeleton: &Skeleton) -> MapDraft {
-    let rig = Rig {
-        skeleton,
-        normalized: skeleton.names().iter().map(|n| normalized(n)).collect(),
-    };
-    let mut points: [Vec<SourcePoint>; JOINT_COUNT] = Default::default();
-    let mut problems: Vec<String> = Vec::new();
-    let mut virtual_points: Vec<String> = Vec::new();
-    let mut legs = [None; 2];
-    let mut toeless = [None; 2];
-    let mut ups = [None; 2];
-    let mut arms = [None; 2];
+/// A leg as the guess read it: the joints at the top of the thigh, at the knee and at the ankle.
+#[derive(Clone, Copy, Debug)]
+struct Leg {
+    hip: usize,
+    knee: usize,
+    ankle: usize,
+}
+
+/// Where an arm's wrist is: a joint, or the forearm's End Site (a rig cut at the wrist).
+#[derive(Clone, Copy, Debug)]
+enum Wrist {
+    Joint(usize),
+    ForearmEnd,
+}
+
+/// An arm as the guess read it: the joints at the shoulder and the elbow, and the wrist.
+#[derive(Clone, Copy, Debug)]
+struct Arm {
+    shoulder: usize,
+    elbow: usize,
+    wrist: Wrist,
+}
+
+/// The four limbs, left first, as far as they were found, and why any was not.
+#[derive(Debug, Default)]
+struct Limbs {
+    legs: [Option<Leg>; 2],
+    arms: [Option<Arm>; 2],
+    problems: Vec<String>,
+}
+
+/// The limbs the joint names give: a foot and a hand (or, with no hand, a forearm) of each
+/// side, and the joints above them up the chain.
+fn limbs_by_name(rig: &Rig<'_>) -> Limbs {
+    let mut limbs = Limbs::default();
     let sides = [(Side::Left, 0usize), (Side::Right, 1usize)];
     for (side_wanted, s) in sides {
-        let [up_leg, leg, foot, toe] = joint::LEGS[s];
         match rig.find(side_wanted, is_foot) {
             Some(f) => {
                 let knee = rig.limb_parent(f);
                 let hip = knee.and_then(|k| rig.limb_parent(k));
-                if let (Some(k), Some(h)) = (knee, hip) {
-                    points[foot] = vec![SourcePoint::Joint(rig.name(f))];
-                    points[leg] = vec![SourcePoint::Joint(rig.name(k))];
-                    points[up_leg] = vec![SourcePoint::Joint(rig.name(h))];
-                    match rig.limb_end(f) {
-                        Some(end) => points[toe] = vec![end],
-                        None => toeless[s] = Some(f),
-                    }
-                    ups[s] = Some(h);
-                    legs[s] = Some((h, k, f));
+                if let (Some(knee), Some(hip)) = (knee, hip) {
+                    limbs.legs[s] = Some(Leg {
+                        hip,
+                        knee,
+                        ankle: f,
+                    });
                 } else {
-                    problems.push(format!(
+                    limbs.problems.push(format!(
                         "the {side_wanted:?} foot `{}` has no knee and hip above it",
                         rig.name(f)
                     ));
                 }
             }
-            None => problems.push(format!("no {side_wanted:?} foot or ankle")),
+            None => limbs
+                .problems
+                .push(format!("no {side_wanted:?} foot or ankle")),
         }
-        let [arm, fore_arm, hand, hand_end] = joint::ARMS[s];
         match rig.find(side_wanted, is_hand) {
             Some(h) => {
                 let elbow = rig.limb_parent(h);
                 let shoulder = elbow.and_then(|e| rig.limb_parent(e));
-                if let (Some(e), Some(a)) = (elbow, shoulder) {
-                    points[hand] = vec![SourcePoint::Joint(rig.name(h))];
-                    points[fore_arm] = vec![SourcePoint::Joint(rig.name(e))];
-                    points[arm] = vec![SourcePoint::Joint(rig.name(a))];
-                    points[hand_end] = vec![rig.limb_end(h).unwrap_or_else(|| {
-                        virtual_points.push(format!(
-                            "{}: the forearm continued {:.2} of its length beyond `{}`",
-                            JOINT_NAMES[hand_end],
-                            reference_hand_over_forearm(),
-                            rig.name(h)
-                        ));
-                        rig.continued(h, reference_hand_over_forearm())
-                    })];
-                    arms[s] = Some(a);
+                if let (Some(elbow), Some(shoulder)) = (elbow, shoulder) {
+                    limbs.arms[s] = Some(Arm {
+                        shoulder,
+                        elbow,
+                        wrist: Wrist::Joint(h),
+                    });
                 } else {
-                    problems.push(format!(
+                    limbs.problems.push(format!(
                         "the {side_wanted:?} hand `{}` has no elbow and shoulder above it",
                         rig.name(h)
                     ));
@@ -363,34 +444,121 @@ fn draft_from_names(skeleton: &Skeleton) -> MapDraft {
             // No hand (a rig cut at the wrist): the forearm's End Site is the wrist.
             None => match rig.find(side_wanted, is_forearm) {
                 Some(e) => match (rig.limb_parent(e), rig.skeleton.end_sites()[e]) {
-                    (Some(a), Some(wrist)) if wrist.norm() > 1e-9 => {
-                        points[hand] = vec![SourcePoint::EndSite(rig.name(e))];
-                        virtual_points.push(format!(
-                            "{}: the End Site of `{}` (the rig has no hand); {}: {:.2} of the \
-                             forearm beyond it",
-                            JOINT_NAMES[hand],
-                            rig.name(e),
-                            JOINT_NAMES[hand_end],
-                            reference_hand_over_forearm()
-                        ));
-                        points[fore_arm] = vec![SourcePoint::Joint(rig.name(e))];
-                        points[arm] = vec![SourcePoint::Joint(rig.name(a))];
-                        points[hand_end] = vec![SourcePoint::Virtual {
-                            joint: rig.name(e),
-                            offset: (wrist * (1.0 + reference_hand_over_forearm())).into(),
-                        }];
-                        arms[s] = Some(a);
+                    (Some(shoulder), Some(wrist)) if wrist.norm() > 1e-9 => {
+                        limbs.arms[s] = Some(Arm {
+                            shoulder,
+                            elbow: e,
+                            wrist: Wrist::ForearmEnd,
+                        });
                     }
-                    _ => problems.push(format!(
+                    _ => limbs.problems.push(format!(
                         "no {side_wanted:?} hand or wrist, and the forearm `{}` has no End Site \
                          or no upper arm above it",
                         rig.name(e)
                     )),
                 },
-                None => problems.push(format!("no {side_wanted:?} hand, wrist or forearm")),
+                None => limbs
+                    .problems
+                    .push(format!("no {side_wanted:?} hand, wrist or forearm")),
             },
         }
     }
+    limbs
+}
+
+/// What the names say; where they do not give all four limbs, what the structure says (see
+/// [`structure`]); where neither does, the names' partial reading with both reasons.
+fn draft_from_names(skeleton: &Skeleton, pose: Option<Pose<'_>>) -> MapDraft {
+    let rig = Rig {
+        skeleton,
+        normalized: skeleton.names().iter().map(|n| normalized(n)).collect(),
+    };
+    let by_name = limbs_by_name(&rig);
+    if by_name.problems.is_empty() {
+        return draft_from_limbs(&rig, by_name, Reading::Names);
+    }
+    match structure::limbs(skeleton, pose) {
+        Ok(found) => draft_from_limbs(&rig, found, Reading::Structure),
+        Err(why) => {
+            let mut draft = draft_from_limbs(&rig, by_name, Reading::Names);
+            draft.problems.push(format!(
+                "and the rig's structure does not say either: {why}"
+            ));
+            draft
+        }
+    }
+}
+
+/// How the limbs were read, which decides how the joints between them are chosen: by name
+/// (`spine`, `neck`, `head`) or by the reference body's proportions.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Reading {
+    Names,
+    Structure,
+}
+
+fn draft_from_limbs(rig: &Rig<'_>, limbs: Limbs, reading: Reading) -> MapDraft {
+    let skeleton = rig.skeleton;
+    let mut points: [Vec<SourcePoint>; JOINT_COUNT] = Default::default();
+    let mut problems = limbs.problems;
+    let mut virtual_points: Vec<String> = Vec::new();
+    let mut toeless = [None; 2];
+    for s in 0..2 {
+        if let Some(Leg { hip, knee, ankle }) = limbs.legs[s] {
+            let [up_leg, leg, foot, toe] = joint::LEGS[s];
+            points[foot] = vec![SourcePoint::Joint(rig.name(ankle))];
+            points[leg] = vec![SourcePoint::Joint(rig.name(knee))];
+            points[up_leg] = vec![SourcePoint::Joint(rig.name(hip))];
+            match rig.limb_end(ankle, Reading::Names) {
+                Some(end) => points[toe] = vec![end],
+                None => toeless[s] = Some(ankle),
+            }
+        }
+        let Some(Arm {
+            shoulder,
+            elbow,
+            wrist,
+        }) = limbs.arms[s]
+        else {
+            continue;
+        };
+        let [arm, fore_arm, hand, hand_end] = joint::ARMS[s];
+        points[fore_arm] = vec![SourcePoint::Joint(rig.name(elbow))];
+        points[arm] = vec![SourcePoint::Joint(rig.name(shoulder))];
+        match wrist {
+            Wrist::Joint(h) => {
+                points[hand] = vec![SourcePoint::Joint(rig.name(h))];
+                points[hand_end] = vec![rig.limb_end(h, reading).unwrap_or_else(|| {
+                    virtual_points.push(format!(
+                        "{}: the forearm continued {:.2} of its length beyond `{}`",
+                        JOINT_NAMES[hand_end],
+                        reference_hand_over_forearm(),
+                        rig.name(h)
+                    ));
+                    rig.continued(h, reference_hand_over_forearm())
+                })];
+            }
+            Wrist::ForearmEnd => {
+                let end_site = skeleton.end_sites()[elbow].expect("a forearm End Site");
+                points[hand] = vec![SourcePoint::EndSite(rig.name(elbow))];
+                virtual_points.push(format!(
+                    "{}: the End Site of `{}` (the rig has no hand); {}: {:.2} of the forearm \
+                     beyond it",
+                    JOINT_NAMES[hand],
+                    rig.name(elbow),
+                    JOINT_NAMES[hand_end],
+                    reference_hand_over_forearm()
+                ));
+                points[hand_end] = vec![SourcePoint::Virtual {
+                    joint: rig.name(elbow),
+                    offset: (end_site * (1.0 + reference_hand_over_forearm())).into(),
+                }];
+            }
+        }
+    }
+    let legs = limbs.legs.map(|leg| leg.map(|l| (l.hip, l.knee, l.ankle)));
+    let ups = limbs.legs.map(|leg| leg.map(|l| l.hip));
+    let arms = limbs.arms.map(|arm| arm.map(|a| a.shoulder));
     let hips = match ups {
         [Some(l), Some(r)] => rig.common_ancestor(l, r),
         _ => None,
@@ -403,11 +571,14 @@ fn draft_from_names(skeleton: &Skeleton) -> MapDraft {
         points[joint::HIPS] = vec![SourcePoint::Joint(rig.name(hips))];
         points[joint::SPINE1] = vec![SourcePoint::Joint(rig.name(chest))];
         let spine_path = rig.between(hips, chest);
-        let spine = spine_path
-            .iter()
-            .copied()
-            .find(|&j| rig.normalized[j].contains("spine"))
-            .or_else(|| spine_path.first().copied());
+        let spine = match reading {
+            Reading::Names => spine_path
+                .iter()
+                .copied()
+                .find(|&j| rig.normalized[j].contains("spine"))
+                .or_else(|| spine_path.first().copied()),
+            Reading::Structure => rig.at_proportion(&spine_path, chest, reference_spine_share()),
+        };
         points[joint::SPINE] = vec![match spine {
             Some(j) => SourcePoint::Joint(rig.name(j)),
             // No joint between: a virtual point halfway up to the chest.
@@ -434,25 +605,33 @@ fn draft_from_names(skeleton: &Skeleton) -> MapDraft {
                 skeleton.ancestors(a).any(|x| x == j) || skeleton.ancestors(j).any(|x| x == a)
             })
         };
-        let head = (chest + 1..skeleton.len())
-            .find(|&j| rig.normalized[j].contains("head") && above_chest(j))
-            // Not named (a metarig's `spine.006`): the deepest unsided joint above the chest,
-            // off the arms' paths: the end of the neck and head chain.
-            .or_else(|| {
-                (chest + 1..skeleton.len())
-                    .filter(|&j| above_chest(j) && !on_an_arm(j) && rig.has_length(j))
-                    .max_by_key(|&j| (skeleton.ancestors(j).count(), std::cmp::Reverse(j)))
-            });
+        let head = match reading {
+            Reading::Names => (chest + 1..skeleton.len())
+                .find(|&j| rig.normalized[j].contains("head") && above_chest(j))
+                // Not named (a metarig's `spine.006`): the deepest unsided joint above the
+                // chest, off the arms' paths: the end of the neck and head chain.
+                .or_else(|| {
+                    (chest + 1..skeleton.len())
+                        .filter(|&j| above_chest(j) && !on_an_arm(j) && rig.has_length(j))
+                        .max_by_key(|&j| (skeleton.ancestors(j).count(), std::cmp::Reverse(j)))
+                }),
+            Reading::Structure => structure::head(skeleton, chest, &upper_arms),
+        };
         match head {
             Some(head) => {
                 points[joint::HEAD] = vec![SourcePoint::Joint(rig.name(head))];
                 let neck_path = rig.between(chest, head);
-                let neck = neck_path
-                    .iter()
-                    .rev()
-                    .copied()
-                    .find(|&j| rig.normalized[j].contains("neck"))
-                    .or_else(|| neck_path.last().copied());
+                let neck = match reading {
+                    Reading::Names => neck_path
+                        .iter()
+                        .rev()
+                        .copied()
+                        .find(|&j| rig.normalized[j].contains("neck"))
+                        .or_else(|| neck_path.last().copied()),
+                    Reading::Structure => {
+                        rig.at_proportion(&neck_path, head, reference_neck_share())
+                    }
+                };
                 points[joint::NECK] = vec![match neck {
                     Some(n) => SourcePoint::Joint(rig.name(n)),
                     // The head sits on the chest: a virtual neck halfway up to it.
@@ -531,6 +710,7 @@ fn draft_from_names(skeleton: &Skeleton) -> MapDraft {
         unit,
         problems,
         virtual_points,
+        by_structure: reading == Reading::Structure,
     }
 }
 

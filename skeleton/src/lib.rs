@@ -78,7 +78,7 @@ pub use features::{
     VELOCITY_Z, YAW_VELOCITY, features, features_with_trajectory, gaussian_smooth,
     positions_from_features, trajectory,
 };
-pub use guess::MapDraft;
+pub use guess::{MapDraft, Pose};
 pub use joint_map::{JointMap, MappedPoint, ResolvedMap, SourcePoint, Unit, estimate_unit};
 pub use motion::Motion;
 pub use skeleton::Skeleton;

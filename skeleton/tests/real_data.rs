@@ -255,15 +255,16 @@ fn every_bandai_clip_maps_and_keeps_its_bones() {
     }
 }
 
-/// The guess from names alone (the built-in maps not tried) places every canonical joint
-/// where the hand-written map does, to 0.5 cm over every frame, on one clip of each real rig.
-/// Where the two disagree by construction it says so: the hand-written maps of rigs whose
-/// hand End Sites have no length put the hand's end at a measured proportion along the hand.
+/// The guess places every canonical joint where the hand-written map does, to 0.5 cm over
+/// every frame, on one clip of each real rig: read from the names alone (the built-in maps not
+/// tried), and read from the structure alone (every joint renamed `bone<i>`, the first frame
+/// telling left from right). Where the guess and the map disagree by construction it says so:
+/// the hand-written maps of rigs whose hand End Sites have no length put the hand's end at a
+/// measured proportion along the hand.
 #[test]
-fn the_guess_from_names_agrees_with_the_hand_written_maps() {
-    let Some(data) =
-        mocap_data::mocap_data("the_guess_from_names_agrees_with_the_hand_written_maps")
-    else {
+fn the_guess_agrees_with_the_hand_written_maps_by_names_and_by_structure() {
+    let test = "the_guess_agrees_with_the_hand_written_maps_by_names_and_by_structure";
+    let Some(data) = mocap_data::mocap_data(test) else {
         return;
     };
     let files = mocap_data::bvh_files(&data);
@@ -273,46 +274,54 @@ fn the_guess_from_names_agrees_with_the_hand_written_maps() {
         if rigs_seen.contains_key(map_name) {
             continue;
         }
-        let bvh = Bvh::read_file(path).unwrap();
-        let file_skeleton = Skeleton::from_bvh(&bvh, 1.0).unwrap();
-        let guessed = JointMap::guess_from_names(&file_skeleton)
-            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let text = std::fs::read_to_string(path).unwrap();
+        let bvh = Bvh::parse(&text).unwrap();
         let written = MappedClip::new(&bvh, JointMap::builtin(map_name)).unwrap();
-        let by_guess = MappedClip::new(&bvh, Some(guessed)).unwrap();
-        assert!(
-            (by_guess.unit - written.unit).abs() < 1e-9,
-            "{}: unit",
-            path.display()
-        );
-        let a = written.resolved.motion_positions(&written.motion);
-        let b = by_guess.resolved.motion_positions(&by_guess.motion);
-        let mut worst = [0.0f64; JOINT_COUNT];
-        for (fa, fb) in a.iter().zip(&b) {
-            for j in 0..JOINT_COUNT {
-                worst[j] = worst[j].max((fa[j] - fb[j]).norm());
-            }
-        }
-        let (farthest, distance) = (0..JOINT_COUNT)
-            .map(|j| (JOINT_NAMES[j], worst[j]))
-            .max_by(|a, b| a.1.total_cmp(&b.1))
-            .expect("joints");
-        mocap_data::note(
-            "the_guess_from_names_agrees_with_the_hand_written_maps",
-            &format!(
-                "{map_name} ({}): the guess from names is within {distance:.2} cm of the \
-                 hand-written map ({farthest}) over {} frames",
-                path.display(),
-                a.len()
-            ),
-        );
-        for j in 0..JOINT_COUNT {
+        let file_skeleton = Skeleton::from_bvh(&bvh, 1.0).unwrap();
+        let by_names = JointMap::guess_from_names(&file_skeleton)
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let by_names = MappedClip::new(&bvh, Some(by_names)).unwrap();
+        let unnamed = Bvh::parse(&mocap_data::without_names(&text)).unwrap();
+        let by_structure = MappedClip::new(&unnamed, None)
+            .unwrap_or_else(|e| panic!("{} without names: {e}", path.display()));
+        for (reading, guessed) in [("names", by_names), ("structure", by_structure)] {
             assert!(
-                worst[j] <= 0.5,
-                "{}: {} is {:.2} cm from where the `{map_name}` map puts it",
+                (guessed.unit - written.unit).abs() < 1e-9,
+                "{} by {reading}: unit {} against {}",
                 path.display(),
-                JOINT_NAMES[j],
-                worst[j]
+                guessed.unit,
+                written.unit
             );
+            let a = written.resolved.motion_positions(&written.motion);
+            let b = guessed.resolved.motion_positions(&guessed.motion);
+            let mut worst = [0.0f64; JOINT_COUNT];
+            for (fa, fb) in a.iter().zip(&b) {
+                for j in 0..JOINT_COUNT {
+                    worst[j] = worst[j].max((fa[j] - fb[j]).norm());
+                }
+            }
+            let (farthest, distance) = (0..JOINT_COUNT)
+                .map(|j| (JOINT_NAMES[j], worst[j]))
+                .max_by(|a, b| a.1.total_cmp(&b.1))
+                .expect("joints");
+            mocap_data::note(
+                test,
+                &format!(
+                    "{map_name} ({}): the guess by {reading} is within {distance:.2} cm of the \
+                     hand-written map ({farthest}) over {} frames",
+                    path.display(),
+                    a.len()
+                ),
+            );
+            for j in 0..JOINT_COUNT {
+                assert!(
+                    worst[j] <= 0.5,
+                    "{} by {reading}: {} is {:.2} cm from where the `{map_name}` map puts it",
+                    path.display(),
+                    JOINT_NAMES[j],
+                    worst[j]
+                );
+            }
         }
         rigs_seen.insert(map_name, ());
     }

@@ -3,6 +3,9 @@
 //! joints missing (no hands, no neck, one spine joint): the guessed map must place every
 //! canonical joint where the rig has it, and a rig with no body is refused.
 
+#[path = "../../tests/src/mocap_data.rs"]
+mod mocap_data;
+
 use mocap_io::Bvh;
 use mocap_skeleton::nalgebra::Vector3;
 use mocap_skeleton::{JOINT_COUNT, JOINT_NAMES, MappedClip, SkeletonError, joint};
@@ -496,6 +499,79 @@ fn every_vocabulary_maps_by_guess_onto_the_joints_it_has() {
     }
 }
 
+/// With every joint renamed `bone<i>`, each vocabulary's rig is read from its structure
+/// alone, to the same places as from its names; and a rig with no toes, whose rest pose then
+/// does not say which way it faces, is refused with why.
+#[test]
+fn every_vocabulary_maps_by_structure_with_its_names_taken_away() {
+    // Read by structure, Spine is the joint between hips and chest nearest the reference's
+    // share of the way up, not the one a vocabulary names so.
+    let reference = mocap_skeleton::Body::reference();
+    let spine_share = reference.length(joint::SPINE)
+        / (reference.length(joint::SPINE) + reference.length(joint::SPINE1));
+    for (vocabulary, names, _) in VOCABULARIES {
+        let (_, world) = write_rig(names, 1.0, 0);
+        let at = |role: Role| world.iter().find(|(r, _)| *r == role).unwrap().1;
+        let mut below = at(Hips);
+        let mut along = 0.0;
+        let mut between = Vec::new();
+        for role in [SpineA, SpineB, Chest] {
+            if names(role).is_some() {
+                along += (at(role) - below).norm();
+                below = at(role);
+                between.push((role, along));
+            }
+        }
+        let (_, total) = between.pop().expect("a chest");
+        let spine = between
+            .iter()
+            .min_by(|a, b| {
+                (a.1 / total - spine_share)
+                    .abs()
+                    .total_cmp(&(b.1 / total - spine_share).abs())
+            })
+            .map(|&(role, _)| role);
+        for (seed, scale) in [(0, 1.0), (4, 1.0), (5, 0.01)] {
+            let what = format!("{vocabulary} without names (order {seed}, {scale} units per cm)");
+            let (text, world) = write_rig(names, scale, seed);
+            let bvh = Bvh::parse(&mocap_data::without_names(&text)).unwrap();
+            let skeleton = mocap_skeleton::Skeleton::from_bvh(&bvh, 1.0).unwrap();
+            let draft = mocap_skeleton::JointMap::draft(&skeleton, None);
+            assert!(draft.by_structure, "{what}: {:?}", draft.problems);
+            let clip = MappedClip::new(&bvh, None).unwrap_or_else(|e| panic!("{what}: {e}"));
+            assert!(
+                (clip.unit * scale - 1.0).abs() < 1e-9,
+                "{what}: unit {}",
+                clip.unit
+            );
+            let found = clip.resolved.motion_positions(&clip.motion)[0];
+            let want = expected(names, spine, &world);
+            for j in 0..JOINT_COUNT {
+                let off = (found[j] - want[j]).norm();
+                assert!(
+                    off < 0.5,
+                    "{what}: {} is {off:.2} cm from the rig's (map: {})",
+                    JOINT_NAMES[j],
+                    clip.map.to_toml()
+                );
+            }
+        }
+        // Read by names, the draft says so.
+        let (text, _) = write_rig(names, 1.0, 0);
+        let skeleton =
+            mocap_skeleton::Skeleton::from_bvh(&Bvh::parse(&text).unwrap(), 1.0).unwrap();
+        assert!(
+            !mocap_skeleton::JointMap::draft(&skeleton, None).by_structure,
+            "{vocabulary} by names"
+        );
+    }
+    let (text, _) = write_rig(mixamo_no_toes, 1.0, 0);
+    let no_toes = text.replace("OFFSET 0 -6 13", "OFFSET 0 0 0");
+    let bvh = Bvh::parse(&mocap_data::without_names(&no_toes)).unwrap();
+    let error = MappedClip::new(&bvh, None).unwrap_err().to_string();
+    assert!(error.contains("left cannot be told from right"), "{error}");
+}
+
 #[test]
 fn a_rig_with_no_length_is_refused_with_what_was_found() {
     let (text, _) = write_rig(mixamo, 1.0, 0);
@@ -562,6 +638,7 @@ fn a_rig_with_no_toes_gets_them_ahead_of_the_ankles() {
         let bvh = Bvh::parse(&text).unwrap();
         let draft = mocap_skeleton::JointMap::draft(
             &mocap_skeleton::Skeleton::from_bvh(&bvh, 1.0).unwrap(),
+            None,
         );
         assert!(draft.problems.is_empty(), "{:?}", draft.problems);
         for toe in ["LeftToe", "RightToe"] {
@@ -608,15 +685,31 @@ fn mixamo_odd_feet(role: Role) -> Option<String> {
     }
 }
 
+/// Neither names nor structure read it: its feet are named as no vocabulary names them, and
+/// its left hand is 20 cm longer than its right, so its arms do not mirror each other.
 #[test]
 fn a_rig_the_guess_cannot_read_gets_a_draft_map_to_complete() {
-    let (text, world) = write_rig(mixamo_odd_feet, 1.0, 0);
+    let (text, mut world) = write_rig(mixamo_odd_feet, 1.0, 0);
+    let left_hand = "OFFSET 24 0 0";
+    assert_eq!(text.matches(left_hand).count(), 1, "{text}");
+    let text = text.replace(left_hand, "OFFSET 44 0 0");
+    for (role, at) in &mut world {
+        if matches!(role, Hand(Side::L) | Finger(Side::L)) {
+            at.x += 20.0;
+        }
+    }
     let bvh = Bvh::parse(&text).unwrap();
     let error = MappedClip::new(&bvh, None).unwrap_err().to_string();
     assert!(error.contains("no Left foot or ankle"), "{error}");
+    assert!(
+        error.contains("structure does not say either") && error.contains("the arms"),
+        "{error}"
+    );
     assert!(error.contains("--print-map"), "{error}");
-    let draft =
-        mocap_skeleton::JointMap::draft(&mocap_skeleton::Skeleton::from_bvh(&bvh, 1.0).unwrap());
+    let draft = mocap_skeleton::JointMap::draft(
+        &mocap_skeleton::Skeleton::from_bvh(&bvh, 1.0).unwrap(),
+        None,
+    );
     let toml = draft.to_toml();
     // What was found is written as a map has it; the rest is marked to fill in.
     assert!(toml.contains("LeftHand = \"mixamorig:LeftHand\""), "{toml}");

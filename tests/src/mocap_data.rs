@@ -157,3 +157,26 @@ pub fn difference_and_largest(printed: &str) -> [f64; 2] {
         .try_into()
         .unwrap_or_else(|_| panic!("not two numbers: {printed}"))
 }
+
+/// BVH text with every joint renamed `bone<i>` (`i` its place in the file), so that a rig can
+/// be read by its structure alone; nothing else changes.
+pub fn without_names(text: &str) -> String {
+    let mut joint = 0;
+    let mut out = String::with_capacity(text.len());
+    for line in text.lines() {
+        let trimmed = line.trim_start();
+        let keyword = ["ROOT", "JOINT"]
+            .into_iter()
+            .find(|k| trimmed.starts_with(k) && trimmed[k.len()..].starts_with([' ', '\t']));
+        match keyword {
+            Some(keyword) => {
+                let indent = &line[..line.len() - trimmed.len()];
+                out.push_str(&format!("{indent}{keyword} bone{joint:02}"));
+                joint += 1;
+            }
+            None => out.push_str(line),
+        }
+        out.push('\n');
+    }
+    out
+}
