@@ -565,6 +565,39 @@ fn every_vocabulary_maps_by_structure_with_its_names_taken_away() {
             "{vocabulary} by names"
         );
     }
+    // A joint marking the top of the head (Mixamo's `HeadTop_End`, nothing beyond it) in
+    // place of the head's End Site: the head is still the joint below it.
+    let (text, world) = write_rig(mixamo, 1.0, 0);
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let top = lines
+        .iter()
+        .position(|l| l.trim() == "OFFSET 0 16 0")
+        .expect("the head's End Site");
+    assert_eq!(lines[top - 2].trim(), "End Site");
+    let pad = lines[top - 2].replace("End Site", "");
+    lines.splice(
+        top - 2..=top + 1,
+        [
+            format!("{pad}JOINT HeadTop_End"),
+            format!("{pad}{{"),
+            format!("{pad}  OFFSET 0 16 0"),
+            format!("{pad}  CHANNELS 3 Zrotation Yrotation Xrotation"),
+            format!("{pad}  End Site"),
+            format!("{pad}  {{"),
+            format!("{pad}    OFFSET 0 0 0"),
+            format!("{pad}  }}"),
+            format!("{pad}}}"),
+        ],
+    );
+    lines.last_mut().unwrap().push_str(" 0 0 0");
+    let bvh = Bvh::parse(&mocap_data::without_names(&lines.join("\n"))).unwrap();
+    let clip = MappedClip::new(&bvh, None).unwrap();
+    let found = clip.resolved.motion_positions(&clip.motion)[0];
+    let want = expected(mixamo, Some(SpineB), &world);
+    for j in [joint::NECK, joint::HEAD] {
+        assert!((found[j] - want[j]).norm() < 0.5, "{}", JOINT_NAMES[j]);
+    }
+
     let (text, _) = write_rig(mixamo_no_toes, 1.0, 0);
     let no_toes = text.replace("OFFSET 0 -6 13", "OFFSET 0 0 0");
     let bvh = Bvh::parse(&mocap_data::without_names(&no_toes)).unwrap();
