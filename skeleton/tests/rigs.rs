@@ -226,6 +226,51 @@ fn optitrack(role: Role) -> Option<String> {
     })
 }
 
+/// Rokoko Smartsuit: Thigh, Shin, four spine joints, fingers numbered from the thumb.
+fn rokoko(role: Role) -> Option<String> {
+    let s = |side, part: &str| format!("{}{part}", sided(side, "Left", "Right"));
+    Some(match role {
+        Hips => "Hips".into(),
+        SpineA => "Spine1".into(),
+        SpineB => "Spine2".into(),
+        Chest => "Spine4".into(),
+        Neck => "Neck".into(),
+        Head => "Head".into(),
+        Clavicle(x) => s(x, "Shoulder"),
+        UpperArm(x) => s(x, "Arm"),
+        UpperArmTwist(_) | ThighTwist(_) => return None,
+        ForeArm(x) => s(x, "ForeArm"),
+        Hand(x) => s(x, "Hand"),
+        Finger(x) => s(x, "Finger3Metacarpal"),
+        Thigh(x) => s(x, "Thigh"),
+        Shin(x) => s(x, "Shin"),
+        Foot(x) => s(x, "Foot"),
+        Toe(x) => s(x, "Toe"),
+    })
+}
+
+/// Perception Neuron: MotionBuilder-like names, the feet ending in End Sites (no toe joint).
+fn perception_neuron(role: Role) -> Option<String> {
+    let s = |side, part: &str| format!("{}{part}", sided(side, "Left", "Right"));
+    Some(match role {
+        Hips => "Hips".into(),
+        SpineA => "Spine".into(),
+        SpineB => "Spine1".into(),
+        Chest => "Spine2".into(),
+        Neck => "Neck".into(),
+        Head => "Head".into(),
+        Clavicle(x) => s(x, "Shoulder"),
+        UpperArm(x) => s(x, "Arm"),
+        UpperArmTwist(_) | ThighTwist(_) | Toe(_) => return None,
+        ForeArm(x) => s(x, "ForeArm"),
+        Hand(x) => s(x, "Hand"),
+        Finger(x) => s(x, "HandMiddle1"),
+        Thigh(x) => s(x, "UpLeg"),
+        Shin(x) => s(x, "Leg"),
+        Foot(x) => s(x, "Foot"),
+    })
+}
+
 fn xsens(role: Role) -> Option<String> {
     let s = |side, part: &str| format!("{}{part}", sided(side, "Left", "Right"));
     Some(match role {
@@ -458,13 +503,15 @@ fn expected(
     p
 }
 
-const VOCABULARIES: [(&str, Names, Option<Role>); 10] = [
+const VOCABULARIES: [(&str, Names, Option<Role>); 12] = [
     ("Mixamo", mixamo, Some(SpineA)),
     ("Unreal mannequin", unreal, Some(SpineA)),
     ("Character Creator", character_creator, Some(SpineB)),
     ("Blender metarig", metarig, Some(SpineA)),
     ("OptiTrack Motive", optitrack, Some(SpineA)),
     ("Xsens", xsens, Some(SpineA)),
+    ("Rokoko", rokoko, Some(SpineA)),
+    ("Perception Neuron", perception_neuron, Some(SpineA)),
     ("DAZ", daz, Some(SpineA)),
     ("Kinect", kinect, Some(SpineA)),
     ("one spine joint, no neck", one_spine_no_neck, None),
