@@ -5,74 +5,71 @@
 //! `t - k/2 ..= t + k/2` (zeros past either end): column `c * k + j`. That is the order of
 //! PyTorch's weight `(out, in, k)` seen as an `(out, in * k)` matrix, so the product takes the
 //! weight as stored (transposed in place, no copy) and its gradient comes out in that layout.
-//! The rows are gathered from the input transposed to `(batch, in, frames)`, where each
-//! channel's `k` frames lie side by side.
+//! Each row is gathered tap by tap: tap `j` of output frame `t` is input frame `t + j - k/2`,
+//! whose channels go to every `k`-th place of the row.
 
 use crate::scalar::Scalar;
 use ndarray::{Array2, Array3, ArrayView2, ArrayView3};
 
-// Plain slices rather than ndarray's `s!` macro, whose expansion allows unsafe code, which
-// the workspace forbids outright.
-
-/// The column matrix `(batch * frames, in * kernel)` of `x (batch, frames, in)`.
+/// The column matrix `(batch * frames, in * kernel)` of `x (batch, frames, in)`, one window
+/// per rayon task.
 pub(crate) fn im2col<T: Scalar>(x: ArrayView3<'_, T>, kernel: usize) -> Array2<T> {
+    use rayon::prelude::*;
     let (batch, frames, channels) = x.dim();
     let pad = kernel / 2;
-    // (batch, in, frames), row-major: each channel's frames contiguous.
-    let by_channel = x.permuted_axes([0, 2, 1]).as_standard_layout().into_owned();
-    let source = by_channel.as_slice().expect("standard layout");
-    let mut columns = Array2::<T>::zeros((batch * frames, channels * kernel));
-    let out = columns.as_slice_mut().expect("standard layout");
-    for b in 0..batch {
-        for t in 0..frames {
-            let row = &mut out[(b * frames + t) * channels * kernel..][..channels * kernel];
-            // Kernel taps j with a frame t + j - pad inside the clip.
-            let first = pad.saturating_sub(t);
-            let last = (frames + pad - t).min(kernel);
-            for c in 0..channels {
-                let frames_of_c = &source[(b * channels + c) * frames..][..frames];
-                let taps = &mut row[c * kernel..][..kernel];
-                taps[first..last].copy_from_slice(&frames_of_c[t + first - pad..t + last - pad]);
-            }
-        }
-    }
+    let x = x.as_standard_layout();
+    let source = x.as_slice().expect("standard layout");
+    let width = channels * kernel;
+    // Zeros where a tap falls past either end of the window.
+    let mut columns = vec![T::zero(); batch * frames * width];
     columns
+        .par_chunks_mut(frames * width)
+        .zip(source.par_chunks(frames * channels))
+        .for_each(|(rows, window)| {
+            for (t, row) in rows.chunks_exact_mut(width).enumerate() {
+                // Tap j reads frame t + j - pad, where that is inside the window; its values
+                // go to every kernel-th place of the row, channel c's at c * kernel + j.
+                for j in pad.saturating_sub(t)..kernel.min(frames + pad - t) {
+                    let frame = &window[(t + j - pad) * channels..][..channels];
+                    for (taps, &value) in row.chunks_exact_mut(kernel).zip(frame) {
+                        taps[j] = value;
+                    }
+                }
+            }
+        });
+    Array2::from_shape_vec((batch * frames, width), columns).expect("sizes")
 }
 
-/// Adds the column gradient back onto the input frames it was copied from.
+/// Adds the column gradient back onto the input frames it was copied from, one window per
+/// rayon task. Each input value sums its taps in order of the output frame that read it, as a
+/// loop over the whole matrix would.
 pub(crate) fn col2im<T: Scalar>(
     columns: ArrayView2<'_, T>,
     batch: usize,
     frames: usize,
     channels: usize,
 ) -> Array3<T> {
+    use rayon::prelude::*;
     let kernel = columns.ncols() / channels;
     let pad = kernel / 2;
+    let width = channels * kernel;
     let columns = columns.as_standard_layout();
     let source = columns.as_slice().expect("standard layout");
-    let mut by_channel = Array3::<T>::zeros((batch, channels, frames));
-    let target = by_channel.as_slice_mut().expect("standard layout");
-    for b in 0..batch {
-        for t in 0..frames {
-            let row = &source[(b * frames + t) * channels * kernel..][..channels * kernel];
-            let first = pad.saturating_sub(t);
-            let last = (frames + pad - t).min(kernel);
-            for c in 0..channels {
-                let frames_of_c = &mut target[(b * channels + c) * frames..][..frames];
-                let taps = &row[c * kernel..][..kernel];
-                for (out, &g) in frames_of_c[t + first - pad..t + last - pad]
-                    .iter_mut()
-                    .zip(&taps[first..last])
-                {
-                    *out += g;
+    let mut gradient = vec![T::zero(); batch * frames * channels];
+    gradient
+        .par_chunks_mut(frames * channels)
+        .zip(source.par_chunks(frames * width))
+        .for_each(|(window, rows)| {
+            for (t, row) in rows.chunks_exact(width).enumerate() {
+                for j in pad.saturating_sub(t)..kernel.min(frames + pad - t) {
+                    let frame = &mut window[(t + j - pad) * channels..][..channels];
+                    for (value, taps) in frame.iter_mut().zip(row.chunks_exact(kernel)) {
+                        *value += taps[j];
+                    }
                 }
             }
-        }
-    }
-    by_channel
-        .permuted_axes([0, 2, 1])
-        .as_standard_layout()
-        .into_owned()
+        });
+    Array3::from_shape_vec((batch, frames, channels), gradient).expect("sizes")
 }
 
 /// PyTorch's weight `(out, in, k)` as the `(out, in * k)` matrix it is in memory.

@@ -12,7 +12,7 @@
 //!
 //! Tensors are `(batch, frames, channels)`, as the paper writes a window (240 x 69); weights
 //! are stored in PyTorch's layouts (`Conv1d`: `(out, in, kernel)`, `Linear`: `(out, in)`).
-//! Products run through matrixmultiply on all cores.
+//! Products run through matrixmultiply, one block of the output per rayon thread.
 //!
 //! ```
 //! use mocap_nn::{Model, ModelConfig, Tape, training_loss, LossWeights};
@@ -42,6 +42,7 @@
 mod adam;
 mod checkpoint;
 mod conv;
+mod matmul;
 mod model;
 mod rng;
 pub mod safetensors;

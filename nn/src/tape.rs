@@ -5,8 +5,12 @@
 //! `(batch, frames, channels)`; a dense layer's input is `(batch, features)`. Parameters are
 //! borrowed, not copied, so recording the 59 M-value dense layer costs nothing.
 
-use crate::conv;
 use crate::scalar::Scalar;
+use crate::{conv, matmul};
+
+/// Up to this many rows, a dense layer's forward product is dot products along the weight's
+/// rows (one pass over it) instead of a packed product: batch 1, the latent optimizer's.
+const GEMV_ROWS: usize = 2;
 use ndarray::{Array2, ArrayD, ArrayView2, ArrayViewD, Axis, CowArray, Ix2, Ix3, IxDyn, Slice};
 
 /// Every other frame from `first` (0 or 1) on. (`slice_axis` rather than `s!`, whose
@@ -192,7 +196,7 @@ impl<'p, T: Scalar> Tape<'p, T> {
     pub fn matmul(&mut self, a: Var, b: Var) -> Var {
         let (av, bv) = (self.matrix(a), self.matrix(b));
         assert_eq!(av.ncols(), bv.nrows(), "matmul: inner sizes differ");
-        let value = av.dot(&bv).into_dyn();
+        let value = matmul::product(av, bv).into_dyn();
         self.derived(value, Op::MatMul(a, b), &[a, b])
     }
 
@@ -210,12 +214,21 @@ impl<'p, T: Scalar> Tape<'p, T> {
             [wv.nrows()],
             "linear: bias length differs from outputs"
         );
-        // (w · xᵀ)ᵀ: the big matrix as the left operand is twice as fast at small batches.
-        let mut value = wv
-            .dot(&xv.t())
-            .reversed_axes()
-            .as_standard_layout()
-            .into_owned();
+        let mut value = if xv.nrows() <= GEMV_ROWS {
+            matmul::rows_times_transposed(xv, wv)
+        } else {
+            // Written as (w · xᵀ)ᵀ into a row-major result: the big matrix as the left operand
+            // is twice as fast at small batches.
+            let mut value = Array2::zeros((xv.nrows(), wv.nrows()));
+            matmul::product_into(
+                T::one(),
+                wv,
+                xv.t(),
+                T::zero(),
+                value.view_mut().reversed_axes(),
+            );
+            value
+        };
         value += &bv
             .view()
             .into_dimensionality::<ndarray::Ix1>()
@@ -267,7 +280,7 @@ impl<'p, T: Scalar> Tape<'p, T> {
         );
         let columns = conv::im2col(xv, wv.dim().2);
         let (batch, frames, _) = xv.dim();
-        let mut out = columns.dot(&conv::weight_rows(wv).t());
+        let mut out = matmul::product(columns.view(), conv::weight_rows(wv).t());
         out += &bv
             .view()
             .into_dimensionality::<ndarray::Ix1>()
@@ -550,18 +563,26 @@ impl<'p, T: Scalar> Tape<'p, T> {
             Op::MatMul(a, b) => {
                 let g = as_matrix(&grad);
                 if self.wants(a) {
-                    give(a, g.dot(&self.matrix(b).t()).into_dyn());
+                    give(a, matmul::product(g.view(), self.matrix(b).t()).into_dyn());
                 }
                 if self.wants(b) {
-                    give(b, self.matrix(a).t().dot(&g).into_dyn());
+                    give(b, matmul::product(self.matrix(a).t(), g.view()).into_dyn());
                 }
             }
             Op::Linear { x, w, b } => {
                 let g = as_matrix(&grad);
                 if self.wants(x) {
                     // (wᵀ · gᵀ)ᵀ, for the same reason as in the forward pass.
-                    let gx = self.matrix(w).t().dot(&g.t()).reversed_axes();
-                    give(x, gx.as_standard_layout().into_owned().into_dyn());
+                    let wv = self.matrix(w);
+                    let mut gx = Array2::zeros((g.nrows(), wv.ncols()));
+                    matmul::product_into(
+                        T::one(),
+                        wv.t(),
+                        g.t(),
+                        T::zero(),
+                        gx.view_mut().reversed_axes(),
+                    );
+                    give(x, gx.into_dyn());
                 }
                 if self.wants(w) {
                     // Written straight into row-major order: `dot` would return this
@@ -575,7 +596,7 @@ impl<'p, T: Scalar> Tape<'p, T> {
                         .filter(|a| a.dim() == shape && a.is_standard_layout())
                         .unwrap_or_else(|| Array2::<T>::zeros(shape));
                     // beta = 0: the product overwrites whatever the buffer held.
-                    ndarray::linalg::general_mat_mul(T::one(), &g.t(), &xv, T::zero(), &mut gw);
+                    matmul::product_into(T::one(), g.t(), xv, T::zero(), gw.view_mut());
                     give(w, gw.into_dyn());
                 }
                 if self.wants(b) {
@@ -612,13 +633,12 @@ impl<'p, T: Scalar> Tape<'p, T> {
                 if self.wants(w) {
                     // gᵀ · columns is (out, in * k): PyTorch's layout, written row-major.
                     let mut weight_grad = Array2::<T>::zeros((out_channels, columns.ncols()));
-                    let gt = g.t();
-                    ndarray::linalg::general_mat_mul(
+                    matmul::product_into(
                         T::one(),
-                        &gt,
-                        columns,
+                        g.t(),
+                        columns.view(),
                         T::zero(),
-                        &mut weight_grad,
+                        weight_grad.view_mut(),
                     );
                     let weight_grad = weight_grad
                         .into_shape_with_order(wv.dim())
@@ -629,7 +649,7 @@ impl<'p, T: Scalar> Tape<'p, T> {
                     give(b, g.sum_axis(Axis(0)).into_dyn());
                 }
                 if self.wants(x) {
-                    let column_grad = g.dot(&conv::weight_rows(wv));
+                    let column_grad = matmul::product(g.view(), conv::weight_rows(wv));
                     let in_channels = wv.dim().1;
                     give(
                         x,

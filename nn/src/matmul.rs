@@ -1,0 +1,177 @@
+//! Matrix products over rayon's threads: the output is cut into one block per thread, along
+//! its longer side, and each block is one single-threaded matrixmultiply product.
+//!
+//! Why not matrixmultiply's own `threading`: it packs the left operand on one thread, and
+//! the dense layer's left operand is its 236 MB weight. Measured on this 2-core machine, the
+//! dense forward at batch 32 took 45 ms through matrixmultiply's threads and 38 ms as two
+//! row halves on rayon, each packing its own half (`nn/examples` probe, session 8). A GEMV
+//! for one or two rows (the kinematic optimizer's batch of 1) skips packing altogether.
+
+use ndarray::linalg::general_mat_mul;
+use ndarray::{Array2, ArrayView2, ArrayViewMut2, Axis};
+
+use crate::scalar::Scalar;
+
+/// Below this many multiply-adds a product is not worth a second thread.
+const SMALL: usize = 1 << 18;
+
+/// `c = alpha a · b + beta c`, the output's blocks on rayon's threads.
+pub(crate) fn product_into<T: Scalar>(
+    alpha: T,
+    a: ArrayView2<'_, T>,
+    b: ArrayView2<'_, T>,
+    beta: T,
+    c: ArrayViewMut2<'_, T>,
+) {
+    assert_eq!(a.ncols(), b.nrows(), "product: inner sizes differ");
+    assert_eq!(
+        (a.nrows(), b.ncols()),
+        c.dim(),
+        "product: the output's shape differs"
+    );
+    split(rayon::current_num_threads(), alpha, a, b, beta, c);
+}
+
+fn split<T: Scalar>(
+    parts: usize,
+    alpha: T,
+    a: ArrayView2<'_, T>,
+    b: ArrayView2<'_, T>,
+    beta: T,
+    mut c: ArrayViewMut2<'_, T>,
+) {
+    let (m, n) = c.dim();
+    if parts <= 1 || m * n * a.ncols() < SMALL || m.max(n) < 2 {
+        general_mat_mul(alpha, &a, &b, beta, &mut c);
+        return;
+    }
+    let first = parts / 2;
+    if m >= n {
+        let cut = m * first / parts;
+        let (a_top, a_bottom) = a.split_at(Axis(0), cut);
+        let (c_top, c_bottom) = c.split_at(Axis(0), cut);
+        rayon::join(
+            || split(first, alpha, a_top, b, beta, c_top),
+            || split(parts - first, alpha, a_bottom, b, beta, c_bottom),
+        );
+    } else {
+        let cut = n * first / parts;
+        let (b_left, b_right) = b.split_at(Axis(1), cut);
+        let (c_left, c_right) = c.split_at(Axis(1), cut);
+        rayon::join(
+            || split(first, alpha, a, b_left, beta, c_left),
+            || split(parts - first, alpha, a, b_right, beta, c_right),
+        );
+    }
+}
+
+/// `a · b`, row-major.
+pub(crate) fn product<T: Scalar>(a: ArrayView2<'_, T>, b: ArrayView2<'_, T>) -> Array2<T> {
+    let mut c = Array2::zeros((a.nrows(), b.ncols()));
+    product_into(T::one(), a, b, T::zero(), c.view_mut());
+    c
+}
+
+/// `x · wᵀ` for a few rows of `x` (`w (out, in)` row-major, as a dense layer holds it): each
+/// output a dot product along a row of `w`, rows of `w` on rayon's threads. Reads `w` once,
+/// where a product would first copy it into packed panels.
+pub(crate) fn rows_times_transposed<T: Scalar>(
+    x: ArrayView2<'_, T>,
+    w: ArrayView2<'_, T>,
+) -> Array2<T> {
+    use rayon::prelude::*;
+    assert_eq!(x.ncols(), w.ncols(), "rows_times_transposed: widths differ");
+    let (rows, outputs) = (x.nrows(), w.nrows());
+    let x = x.as_standard_layout();
+    let w = w.as_standard_layout();
+    let width = w.ncols();
+    let (xs, ws) = (
+        x.as_slice().expect("standard layout"),
+        w.as_slice().expect("standard layout"),
+    );
+    // out^T (outputs, rows), row by row of w, then turned.
+    let mut out_t = vec![T::zero(); outputs * rows];
+    const BLOCK: usize = 64;
+    out_t
+        .par_chunks_mut(BLOCK * rows)
+        .zip(ws.par_chunks(BLOCK * width))
+        .for_each(|(out, w_rows)| {
+            for (w_row, out_row) in w_rows.chunks_exact(width).zip(out.chunks_exact_mut(rows)) {
+                for (x_row, o) in xs.chunks_exact(width).zip(out_row.iter_mut()) {
+                    *o = dot(w_row, x_row);
+                }
+            }
+        });
+    Array2::from_shape_vec((outputs, rows), out_t)
+        .expect("sizes")
+        .reversed_axes()
+        .as_standard_layout()
+        .into_owned()
+}
+
+/// A dot product in 16 running sums, which the compiler keeps in vector registers.
+fn dot<T: Scalar>(a: &[T], b: &[T]) -> T {
+    const LANES: usize = 16;
+    let mut sums = [T::zero(); LANES];
+    let (a_body, b_body) = (a.chunks_exact(LANES), b.chunks_exact(LANES));
+    let (a_tail, b_tail) = (a_body.remainder(), b_body.remainder());
+    for (x, y) in a_body.zip(b_body) {
+        for i in 0..LANES {
+            sums[i] += x[i] * y[i];
+        }
+    }
+    let mut total = sums.iter().fold(T::zero(), |s, &v| s + v);
+    for (&x, &y) in a_tail.iter().zip(b_tail) {
+        total += x * y;
+    }
+    total
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn matrix(rows: usize, cols: usize, seed: u64) -> Array2<f64> {
+        let mut rng = crate::Rng::new(seed);
+        Array2::from_shape_simple_fn((rows, cols), || rng.normal())
+    }
+
+    #[test]
+    fn split_products_equal_one_product() {
+        // Tall, wide and square outputs, large enough to be split, and a transposed operand.
+        for (m, k, n) in [(300, 40, 30), (30, 40, 300), (90, 70, 80), (1, 500, 700)] {
+            let (a, b) = (matrix(m, k, 1), matrix(k, n, 2));
+            let want = a.dot(&b);
+            let got = product(a.view(), b.view());
+            let bt = b.t().as_standard_layout().into_owned();
+            let got_t = product(a.view(), bt.t());
+            for (g, w) in got
+                .iter()
+                .chain(got_t.iter())
+                .zip(want.iter().chain(want.iter()))
+            {
+                assert!((g - w).abs() < 1e-12 * (1.0 + w.abs()), "{g} against {w}");
+            }
+            let mut c = matrix(m, n, 3);
+            let mut want_c = c.clone();
+            product_into(2.0, a.view(), b.view(), 0.5, c.view_mut());
+            general_mat_mul(2.0, &a, &b, 0.5, &mut want_c);
+            for (g, w) in c.iter().zip(&want_c) {
+                assert!((g - w).abs() < 1e-12 * (1.0 + w.abs()), "{g} against {w}");
+            }
+        }
+    }
+
+    #[test]
+    fn few_rows_times_a_transposed_weight_equal_the_product() {
+        for (rows, width, outputs) in [(1, 37, 130), (2, 700, 65), (3, 16, 1)] {
+            let (x, w) = (matrix(rows, width, 4), matrix(outputs, width, 5));
+            let want = x.dot(&w.t());
+            let got = rows_times_transposed(x.view(), w.view());
+            assert_eq!(got.dim(), want.dim());
+            for (g, v) in got.iter().zip(&want) {
+                assert!((g - v).abs() < 1e-12 * (1.0 + v.abs()), "{g} against {v}");
+            }
+        }
+    }
+}
