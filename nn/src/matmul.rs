@@ -29,7 +29,13 @@ pub(crate) fn product_into<T: Scalar>(
         c.dim(),
         "product: the output's shape differs"
     );
-    split(rayon::current_num_threads(), alpha, a, b, beta, c);
+    // OpenBLAS runs its own threads: one call, not one per rayon thread.
+    let parts = if cfg!(feature = "openblas") {
+        1
+    } else {
+        rayon::current_num_threads()
+    };
+    split(parts, alpha, a, b, beta, c);
 }
 
 fn split<T: Scalar>(
