@@ -168,34 +168,90 @@ pub(crate) fn open_datasets(folders: &[PathBuf]) -> anyhow::Result<Vec<Dataset>>
     Ok(datasets)
 }
 
-/// The training and validation rows of `datasets` (at most `limit` training rows, and a
-/// ninth as many for validation), standardized by `stats` as they are read.
+/// The rows of `datasets`, standardized by `stats` as they are read: training (at most
+/// `limit`), and validation in its two groups (each at most a ninth of `limit`).
+pub(crate) struct Split<'a> {
+    pub(crate) training: StreamedRows<'a>,
+    /// Clips of whole actions never trained on (`prepare --hold-out`).
+    pub(crate) held_out: StreamedRows<'a>,
+    /// The random validation clips of the actions trained on.
+    pub(crate) other: StreamedRows<'a>,
+}
+
+/// See [`Split`].
 pub(crate) fn split<'a>(
     datasets: &'a [Dataset],
     stats: &FeatureStats,
     limit: Option<usize>,
-) -> (StreamedRows<'a>, StreamedRows<'a>) {
-    let rows = |validation: bool, limit: Option<usize>| -> Vec<(u32, u32)> {
-        datasets
+) -> Split<'a> {
+    let rows = |keep: &dyn Fn(&Dataset, usize) -> bool, limit: Option<usize>| {
+        let rows: Vec<(u32, u32)> = datasets
             .iter()
             .enumerate()
             .flat_map(|(d, data)| {
                 (0..data.rows)
-                    .filter(move |&r| data.validation[r] == validation)
+                    .filter(move |&r| keep(data, r))
                     .map(move |r| (d as u32, r as u32))
             })
             .take(limit.unwrap_or(usize::MAX))
-            .collect()
+            .collect();
+        StreamedRows {
+            datasets,
+            rows,
+            stats: stats.clone(),
+        }
     };
-    let streamed = |rows| StreamedRows {
-        datasets,
-        rows,
-        stats: stats.clone(),
+    let validation_limit = limit.map(|n| n.div_ceil(9));
+    Split {
+        training: rows(&|data, r| !data.validation[r], limit),
+        held_out: rows(
+            &|data, r| data.validation[r] && data.held_out[r],
+            validation_limit,
+        ),
+        other: rows(
+            &|data, r| data.validation[r] && !data.held_out[r],
+            validation_limit,
+        ),
+    }
+}
+
+/// The validation losses of one epoch: of each group (`None` for an empty one), and of both
+/// together, each group weighted by its windows.
+#[derive(Default)]
+struct ValidationLosses {
+    pooled: Losses,
+    held_out: Option<Losses>,
+    other: Option<Losses>,
+}
+
+fn validate(
+    model: &mocap_nn::Model<f32>,
+    split: &Split<'_>,
+    batch_size: usize,
+    weights: mocap_nn::LossWeights,
+) -> std::io::Result<ValidationLosses> {
+    let group = |rows: &StreamedRows<'_>| -> std::io::Result<Option<Losses>> {
+        if rows.len() == 0 {
+            return Ok(None);
+        }
+        evaluate(model, rows, batch_size, weights).map(Some)
     };
-    (
-        streamed(rows(false, limit)),
-        streamed(rows(true, limit.map(|n| n.div_ceil(9)))),
-    )
+    let (held_out, other) = (group(&split.held_out)?, group(&split.other)?);
+    let mut pooled = Losses::default();
+    let windows = (split.held_out.len() + split.other.len()).max(1) as f64;
+    for (losses, rows) in [(held_out, &split.held_out), (other, &split.other)] {
+        if let Some(l) = losses {
+            let share = rows.len() as f64 / windows;
+            pooled.total += share * l.total;
+            pooled.reconstruction += share * l.reconstruction;
+            pooled.smoothness += share * l.smoothness;
+        }
+    }
+    Ok(ValidationLosses {
+        pooled,
+        held_out,
+        other,
+    })
 }
 
 /// The statistics a model trained on `datasets` keeps: their standardization, pooled.
@@ -247,19 +303,46 @@ pub(crate) fn model_config(data: &Dataset, widths: [usize; 3], kernel: usize) ->
     }
 }
 
-fn csv_line(epoch: usize, step: u64, train: &Losses, validation: &Losses, seconds: f64) -> String {
+fn csv_line(
+    epoch: usize,
+    step: u64,
+    train: &Losses,
+    validation: &ValidationLosses,
+    seconds: f64,
+) -> String {
+    let group = |l: Option<Losses>| l.map_or(String::new(), |l| format!("{:.6}", l.total));
     format!(
-        "{epoch},{step},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{seconds:.1}\n",
+        "{epoch},{step},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{seconds:.1},{},{}\n",
         train.total,
         train.reconstruction,
         train.smoothness,
-        validation.total,
-        validation.reconstruction,
-        validation.smoothness
+        validation.pooled.total,
+        validation.pooled.reconstruction,
+        validation.pooled.smoothness,
+        group(validation.held_out),
+        group(validation.other),
     )
 }
 
-const CSV_HEADER: &str = "epoch,step,train_loss,train_reconstruction,train_smoothness,validation_loss,validation_reconstruction,validation_smoothness,seconds\n";
+/// The loss curve's columns. The last two came later (session 8): a curve written before
+/// them gets them, empty, when a run resumes.
+const CSV_HEADER: &str = "epoch,step,train_loss,train_reconstruction,train_smoothness,validation_loss,validation_reconstruction,validation_smoothness,seconds,validation_held_out_loss,validation_other_loss\n";
+const CSV_HEADER_BEFORE_GROUPS: &str = "epoch,step,train_loss,train_reconstruction,train_smoothness,validation_loss,validation_reconstruction,validation_smoothness,seconds\n";
+
+/// A loss curve to resume, in today's columns.
+fn curve_in_current_columns(text: String) -> String {
+    match text.strip_prefix(CSV_HEADER_BEFORE_GROUPS) {
+        Some(lines) => {
+            let mut out = CSV_HEADER.to_string();
+            for line in lines.lines() {
+                out.push_str(line);
+                out.push_str(",,\n");
+            }
+            out
+        }
+        None => text,
+    }
+}
 
 fn default_csv(out: &Path) -> PathBuf {
     let mut name = out.file_name().unwrap_or_default().to_os_string();
@@ -331,7 +414,8 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
             )
         }
     };
-    let (training, validation) = split(&datasets, &stats, args.max_windows);
+    let split = split(&datasets, &stats, args.max_windows);
+    let training = &split.training;
     if training.len() == 0 {
         bail!("{named}: no training windows");
     }
@@ -349,19 +433,22 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         .clone()
         .unwrap_or_else(|| default_csv(&args.out));
     let mut csv = match std::fs::read_to_string(&csv_path) {
-        Ok(text) if resumed => text,
+        Ok(text) if resumed => curve_in_current_columns(text),
         _ => CSV_HEADER.to_string(),
     };
     eprintln!(
-        "training {} parameters on {} windows ({} for validation), batch {}, learning rate {}, from epoch {}",
+        "training {} parameters on {} windows ({} for validation: {} of actions held out, {} \
+         of the actions trained on), batch {}, learning rate {}, from epoch {}",
         trainer.model.params.count(),
         training.len(),
-        validation.len(),
+        split.held_out.len() + split.other.len(),
+        split.held_out.len(),
+        split.other.len(),
         trainer.state.batch_size,
         trainer.adam.config.learning_rate,
         trainer.state.epoch + 1
     );
-    let mut last = (Losses::default(), Losses::default());
+    let mut last = (Losses::default(), ValidationLosses::default());
     while trainer.state.epoch < args.epochs {
         let epoch = trainer.state.epoch + 1;
         let batches = training.len().div_ceil(trainer.state.batch_size);
@@ -377,7 +464,7 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         bar.set_position(trainer.state.batch_in_epoch as u64);
         let epoch_start = Instant::now();
         let mut windows = 0usize;
-        let train_loss = trainer.train_epoch(&training, |report| {
+        let train_loss = trainer.train_epoch(training, |report| {
             windows += report.windows;
             let rate = windows as f64 / epoch_start.elapsed().as_secs_f64();
             bar.set_position(report.batch as u64);
@@ -402,17 +489,13 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
                 );
             }
         };
-        let validation_loss = if validation.len() == 0 {
-            Losses::default()
-        } else {
-            evaluate(
-                &trainer.model,
-                &validation,
-                trainer.state.batch_size,
-                trainer.state.loss_weights,
-            )
-            .with_context(|| format!("reading the validation rows of {named}"))?
-        };
+        let validation_loss = validate(
+            &trainer.model,
+            &split,
+            trainer.state.batch_size,
+            trainer.state.loss_weights,
+        )
+        .with_context(|| format!("reading the validation rows of {named}"))?;
         Checkpoint::save_trainer(&trainer, Some(&stats), &args.out)
             .with_context(|| format!("saving the checkpoint {}", args.out.display()))?;
         let seconds = start.elapsed().as_secs_f64();
@@ -424,10 +507,17 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
             seconds,
         ));
         write_output(&csv_path, csv.as_bytes(), true)?;
+        let groups = match (validation_loss.held_out, validation_loss.other) {
+            (Some(h), Some(o)) => format!(
+                " (actions held out {:.5}, actions trained on {:.5})",
+                h.total, o.total
+            ),
+            _ => String::new(),
+        };
         eprintln!(
-            "epoch {epoch}: training loss {:.5}, validation loss {:.5}, {:.0} windows/s; saved {}",
+            "epoch {epoch}: training loss {:.5}, validation loss {:.5}{groups}, {:.0} windows/s; saved {}",
             train_loss.total,
-            validation_loss.total,
+            validation_loss.pooled.total,
             windows as f64 / epoch_start.elapsed().as_secs_f64(),
             args.out.display()
         );
@@ -441,9 +531,17 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         "epochs": trainer.state.epoch,
         "steps": trainer.state.global_step,
         "training_windows": training.len(),
-        "validation_windows": validation.len(),
+        "validation_windows": split.held_out.len() + split.other.len(),
         "training_loss": last.0,
-        "validation_loss": last.1,
+        "validation_loss": last.1.pooled,
+        "validation_held_out": {
+            "windows": split.held_out.len(),
+            "loss": last.1.held_out,
+        },
+        "validation_other": {
+            "windows": split.other.len(),
+            "loss": last.1.other,
+        },
         "seconds": start.elapsed().as_secs_f64(),
     });
     let text = if args.json {
@@ -455,7 +553,7 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
             trainer.state.epoch,
             trainer.state.global_step,
             last.0.total,
-            last.1.total,
+            last.1.pooled.total,
             csv_path.display()
         )
     };

@@ -12,6 +12,105 @@ mod mocap_data;
 use common::{check_output, cli_ok};
 use mocap_skeleton::{JOINT_COUNT, MappedClip, symmetric_ratios};
 
+/// The loss curve's first line, as `train` writes it.
+fn csv_header() -> String {
+    [
+        "epoch",
+        "step",
+        "train_loss",
+        "train_reconstruction",
+        "train_smoothness",
+        "validation_loss",
+        "validation_reconstruction",
+        "validation_smoothness",
+        "seconds",
+        "validation_held_out_loss",
+        "validation_other_loss",
+    ]
+    .join(",")
+}
+
+/// Validation in its two groups: the clips of an action held out whole (`prepare
+/// --hold-out`) and the random validation clips of the actions trained on. Each has its
+/// column in the loss curve and its entry in the report, and the validation loss is their
+/// mean weighted by windows.
+#[test]
+fn train_reports_validation_on_held_out_actions_apart() {
+    let Some(data) = mocap_data::mocap_data("train_reports_validation_on_held_out_actions_apart")
+    else {
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("mocap-cli-groups-{}", std::process::id()));
+    let path = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    let style = data.join("cmu21/style");
+    let clips: Vec<String> = ["HAPPY", "SNEAKY", "DEPRESSED", "ZOMBIE", "STRUTTING-1"]
+        .iter()
+        .map(|c| style.join(format!("{c}.bvh")).to_str().unwrap().to_string())
+        .collect();
+    let dataset = path("dataset");
+    let mut prepare: Vec<&str> = vec!["prepare"];
+    prepare.extend(clips.iter().map(String::as_str));
+    prepare.extend([
+        "--out",
+        &dataset,
+        "--hold-out",
+        "ZOMBIE",
+        "--validation",
+        "0.5",
+    ]);
+    cli_ok(&prepare);
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("dataset/manifest.json")).unwrap()).unwrap();
+    let windows = manifest["windows"].as_array().unwrap();
+    let count = |f: &dyn Fn(&serde_json::Value) -> bool| windows.iter().filter(|w| f(w)).count();
+    let held_out = count(&|w| w["held_out"] == true);
+    let other = count(&|w| w["split"] == "validation" && w["held_out"] == false);
+    assert!(held_out > 0, "{manifest}");
+    // Every held-out row is ZOMBIE's and in validation.
+    assert_eq!(
+        held_out,
+        count(&|w| w["clip"].as_str().unwrap().contains("ZOMBIE") && w["split"] == "validation")
+    );
+    let report: serde_json::Value = serde_json::from_slice(&cli_ok(&[
+        "train",
+        &path("dataset"),
+        "--out",
+        &path("model.safetensors"),
+        "--widths",
+        "4,4,4",
+        "--batch",
+        "8",
+        "--epochs",
+        "1",
+        "--json",
+    ]))
+    .unwrap();
+    assert_eq!(
+        report["validation_held_out"]["windows"], held_out,
+        "{report}"
+    );
+    assert_eq!(report["validation_other"]["windows"], other, "{report}");
+    let csv = std::fs::read_to_string(dir.join("model.safetensors.loss.csv")).unwrap();
+    assert!(csv.starts_with(&csv_header()), "{csv}");
+    let line: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    let held_out_loss: f64 = line[9].parse().unwrap();
+    assert!(held_out_loss > 0.0, "{csv}");
+    let other_loss: f64 = if other > 0 {
+        line[10].parse().unwrap()
+    } else {
+        assert_eq!(line[10], "", "{csv}");
+        0.0
+    };
+    let pooled: f64 = line[5].parse().unwrap();
+    let weighted =
+        (held_out as f64 * held_out_loss + other as f64 * other_loss) / (held_out + other) as f64;
+    assert!(
+        (pooled - weighted).abs() <= 1e-5 * weighted.abs().max(1.0),
+        "pooled {pooled} against {weighted} ({csv})"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn prepare_train_retarget_and_eval_with_a_small_network() {
     let Some(data) = mocap_data::mocap_data("prepare_train_retarget_and_eval_with_a_small_network")
@@ -74,6 +173,30 @@ fn prepare_train_retarget_and_eval_with_a_small_network() {
     ]);
     let csv = std::fs::read_to_string(dir.join("model.safetensors.loss.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 6, "{csv}");
+    // A curve written before the validation groups had columns gets them, empty, on resume.
+    let old_columns: String = csv
+        .lines()
+        .map(|l| l.split(',').take(9).collect::<Vec<_>>().join(",") + "\n")
+        .collect();
+    std::fs::write(dir.join("model.safetensors.loss.csv"), &old_columns).unwrap();
+    cli_ok(&[
+        "train",
+        &path("dataset"),
+        "--out",
+        &path("model.safetensors"),
+        "--resume",
+        &path("model.safetensors"),
+        "--epochs",
+        "7",
+        "--lr",
+        "1e-3",
+    ]);
+    let csv = std::fs::read_to_string(dir.join("model.safetensors.loss.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 7, "{csv}");
+    assert!(csv.starts_with(&csv_header()), "{csv}");
+    for line in csv.lines() {
+        assert_eq!(line.split(',').count(), 11, "{line}");
+    }
 
     // Retarget a clip the network never saw: the target body's bones, the source's frames.
     let held_out = clip("OLD-1.bvh");

@@ -527,6 +527,7 @@ impl DatasetWriter {
                     "clip": name,
                     "start": start,
                     "frames": real,
+                    "held_out": held_out,
                     "ratios": ratios,
                     "split": if validation { "validation" } else { "training" },
                 }));

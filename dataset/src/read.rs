@@ -27,6 +27,10 @@ pub struct Dataset {
     pub z: Vec<f32>,
     /// Whether each row belongs to the validation split.
     pub validation: Vec<bool>,
+    /// Whether each row's clip was sent to validation by `prepare --hold-out` (a whole action
+    /// never trained on), rather than by the random split; all false for datasets prepared
+    /// before this was recorded.
+    pub held_out: Vec<bool>,
     /// Per row, its window of X (the source is the same for every body).
     pub x_index: Vec<u32>,
     /// Per row, the frames of real motion at the window's start (the rest repeat the last
@@ -48,12 +52,21 @@ pub struct Dataset {
     f: NpyRows,
 }
 
-/// What the reader takes from `manifest.json` (the per-row `windows` list is skipped unread).
+/// What the reader takes from `manifest.json`: of the per-row `windows` list, only whether each
+/// row was held out.
 #[derive(Deserialize)]
 struct ManifestHead {
     format: String,
     #[serde(default)]
     training_moments: Option<serde_json::Value>,
+    #[serde(default)]
+    windows: Vec<WindowHead>,
+}
+
+#[derive(Deserialize)]
+struct WindowHead {
+    #[serde(default)]
+    held_out: bool,
 }
 
 fn bad(path: &Path, what: String) -> DatasetError {
@@ -190,6 +203,16 @@ impl Dataset {
             None => None,
         };
         let stats = |name: &str| whole(&folder.join(name), Dtype::F32, &[channels], f32_le);
+        let held_out: Vec<bool> = match head.windows.len() {
+            0 => vec![false; rows],
+            n if n == rows => head.windows.iter().map(|w| w.held_out).collect(),
+            n => {
+                return Err(bad(
+                    &manifest_path,
+                    format!("{n} entries in `windows` for {rows} rows"),
+                ));
+            }
+        };
         Ok(Dataset {
             folder: folder.to_path_buf(),
             rows,
@@ -197,6 +220,7 @@ impl Dataset {
             channels,
             z: whole(&folder.join("Z.npy"), Dtype::F32, &[rows, 5], f32_le)?,
             validation: whole(&folder.join("split.npy"), Dtype::U8, &[rows], |b| b[0] == 1)?,
+            held_out,
             x_index,
             real_frames,
             x_mean: stats("X_mean.npy")?,
