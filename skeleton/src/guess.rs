@@ -498,80 +498,170 @@ enum Reading {
 }
 
 fn draft_from_limbs(rig: &Rig<'_>, limbs: Limbs, reading: Reading) -> MapDraft {
-    let skeleton = rig.skeleton;
-    let mut points: [Vec<SourcePoint>; JOINT_COUNT] = Default::default();
-    let mut problems = limbs.problems;
-    let mut virtual_points: Vec<String> = Vec::new();
-    let mut toeless = [None; 2];
-    for s in 0..2 {
-        if let Some(Leg { hip, knee, ankle }) = limbs.legs[s] {
-            let [up_leg, leg, foot, toe] = joint::LEGS[s];
-            points[foot] = vec![SourcePoint::Joint(rig.name(ankle))];
-            points[leg] = vec![SourcePoint::Joint(rig.name(knee))];
-            points[up_leg] = vec![SourcePoint::Joint(rig.name(hip))];
-            match rig.limb_end(ankle, Reading::Names) {
-                Some(end) => points[toe] = vec![end],
-                None => toeless[s] = Some(ankle),
-            }
-        }
-        let Some(Arm {
-            shoulder,
-            elbow,
-            wrist,
-        }) = limbs.arms[s]
-        else {
-            continue;
-        };
-        let [arm, fore_arm, hand, hand_end] = joint::ARMS[s];
-        points[fore_arm] = vec![SourcePoint::Joint(rig.name(elbow))];
-        points[arm] = vec![SourcePoint::Joint(rig.name(shoulder))];
-        match wrist {
-            Wrist::Joint(h) => {
-                points[hand] = vec![SourcePoint::Joint(rig.name(h))];
-                points[hand_end] = vec![rig.limb_end(h, reading).unwrap_or_else(|| {
-                    virtual_points.push(format!(
-                        "{}: the forearm continued {:.2} of its length beyond `{}`",
-                        JOINT_NAMES[hand_end],
-                        reference_hand_over_forearm(),
-                        rig.name(h)
-                    ));
-                    rig.continued(h, reference_hand_over_forearm())
-                })];
-            }
-            Wrist::ForearmEnd => {
-                let end_site = skeleton.end_sites()[elbow].expect("a forearm End Site");
-                points[hand] = vec![SourcePoint::EndSite(rig.name(elbow))];
-                virtual_points.push(format!(
-                    "{}: the End Site of `{}` (the rig has no hand); {}: {:.2} of the forearm \
-                     beyond it",
-                    JOINT_NAMES[hand],
-                    rig.name(elbow),
-                    JOINT_NAMES[hand_end],
-                    reference_hand_over_forearm()
-                ));
-                points[hand_end] = vec![SourcePoint::Virtual {
-                    joint: rig.name(elbow),
-                    offset: (end_site * (1.0 + reference_hand_over_forearm())).into(),
-                }];
+    let mut draft = Filling {
+        rig,
+        reading,
+        points: Default::default(),
+        problems: limbs.problems.clone(),
+        virtual_points: Vec::new(),
+    };
+    let toeless = draft.limbs(&limbs);
+    let ups = limbs.legs.map(|leg| leg.map(|l| l.hip));
+    let shoulders = limbs.arms.map(|arm| arm.map(|a| a.shoulder));
+    draft.torso(ups, shoulders);
+    draft.virtual_toes(&limbs.legs, toeless);
+    // The unit from the leg, as `estimate_unit` finds it; virtual points were measured in
+    // the file's units and maps hold them in centimetres.
+    let rest = rig.skeleton.rest_positions();
+    let unit = limbs.legs.iter().flatten().next().map(|l| {
+        nearest_unit((rest[l.knee] - rest[l.hip]).norm() + (rest[l.ankle] - rest[l.knee]).norm())
+    });
+    if let Some(unit) = unit {
+        for point in draft.points.iter_mut().flatten() {
+            if let SourcePoint::Virtual { offset, .. } = point {
+                *offset = offset.map(|v| v * unit);
             }
         }
     }
-    let legs = limbs.legs.map(|leg| leg.map(|l| (l.hip, l.knee, l.ankle)));
-    let ups = limbs.legs.map(|leg| leg.map(|l| l.hip));
-    let arms = limbs.arms.map(|arm| arm.map(|a| a.shoulder));
-    let hips = match ups {
-        [Some(l), Some(r)] => rig.common_ancestor(l, r),
-        _ => None,
-    };
-    let chest = match arms {
-        [Some(l), Some(r)] => rig.common_ancestor(l, r),
-        _ => None,
-    };
-    if let (Some(hips), Some(chest)) = (hips, chest) {
-        points[joint::HIPS] = vec![SourcePoint::Joint(rig.name(hips))];
-        points[joint::SPINE1] = vec![SourcePoint::Joint(rig.name(chest))];
+    MapDraft {
+        points: draft.points,
+        unit,
+        problems: draft.problems,
+        virtual_points: draft.virtual_points,
+        by_structure: reading == Reading::Structure,
+    }
+}
+
+/// A draft as the guess fills it in: the point found per canonical joint, what is missing, and
+/// how each virtual point was made.
+struct Filling<'r, 'a> {
+    rig: &'r Rig<'a>,
+    reading: Reading,
+    points: [Vec<SourcePoint>; JOINT_COUNT],
+    problems: Vec<String>,
+    virtual_points: Vec<String>,
+}
+
+impl Filling<'_, '_> {
+    fn set(&mut self, canonical: usize, point: SourcePoint) {
+        self.points[canonical] = vec![point];
+    }
+
+    fn joint(&self, j: usize) -> SourcePoint {
+        SourcePoint::Joint(self.rig.name(j))
+    }
+
+    /// The legs' and arms' points; the ankles with no toe beyond them, per side.
+    fn limbs(&mut self, limbs: &Limbs) -> [Option<usize>; 2] {
+        let rig = self.rig;
+        let mut toeless = [None; 2];
+        for s in 0..2 {
+            if let Some(Leg { hip, knee, ankle }) = limbs.legs[s] {
+                let [up_leg, leg, foot, toe] = joint::LEGS[s];
+                self.set(foot, self.joint(ankle));
+                self.set(leg, self.joint(knee));
+                self.set(up_leg, self.joint(hip));
+                match rig.limb_end(ankle, Reading::Names) {
+                    Some(end) => self.set(toe, end),
+                    None => toeless[s] = Some(ankle),
+                }
+            }
+            if let Some(arm) = limbs.arms[s] {
+                self.arm(s, arm);
+            }
+        }
+        toeless
+    }
+
+    fn arm(&mut self, side: usize, limb: Arm) {
+        let rig = self.rig;
+        let [arm, fore_arm, hand, hand_end] = joint::ARMS[side];
+        self.set(fore_arm, self.joint(limb.elbow));
+        self.set(arm, self.joint(limb.shoulder));
+        let beyond = reference_hand_over_forearm();
+        match limb.wrist {
+            Wrist::Joint(h) => {
+                self.set(hand, self.joint(h));
+                let end = rig.limb_end(h, self.reading).unwrap_or_else(|| {
+                    self.virtual_points.push(format!(
+                        "{}: the forearm continued {beyond:.2} of its length beyond `{}`",
+                        JOINT_NAMES[hand_end],
+                        rig.name(h)
+                    ));
+                    rig.continued(h, beyond)
+                });
+                self.set(hand_end, end);
+            }
+            Wrist::ForearmEnd => {
+                let elbow = limb.elbow;
+                let end_site = rig.skeleton.end_sites()[elbow].expect("a forearm End Site");
+                self.set(hand, SourcePoint::EndSite(rig.name(elbow)));
+                self.virtual_points.push(format!(
+                    "{}: the End Site of `{}` (the rig has no hand); {}: {beyond:.2} of the \
+                     forearm beyond it",
+                    JOINT_NAMES[hand],
+                    rig.name(elbow),
+                    JOINT_NAMES[hand_end],
+                ));
+                self.set(
+                    hand_end,
+                    SourcePoint::Virtual {
+                        joint: rig.name(elbow),
+                        offset: (end_site * (1.0 + beyond)).into(),
+                    },
+                );
+            }
+        }
+    }
+
+    /// For `canonical`, the joint `pick` chose between `start` and `end`, else a virtual
+    /// point halfway from `start` to `end`.
+    fn between_or_halfway(
+        &mut self,
+        canonical: usize,
+        start: usize,
+        end: usize,
+        pick: Option<usize>,
+    ) {
+        let rig = self.rig;
+        let point = match pick {
+            Some(j) => self.joint(j),
+            None => {
+                self.virtual_points.push(format!(
+                    "{}: halfway from `{}` to `{}` (no joint between)",
+                    JOINT_NAMES[canonical],
+                    rig.name(start),
+                    rig.name(end)
+                ));
+                SourcePoint::Virtual {
+                    joint: rig.name(start),
+                    offset: (rig.skeleton.offsets()[end] * 0.5).into(),
+                }
+            }
+        };
+        self.set(canonical, point);
+    }
+
+    /// Hips and Spine1 above the thighs and arms, Spine between them, Head and Neck above.
+    fn torso(&mut self, ups: [Option<usize>; 2], shoulders: [Option<usize>; 2]) {
+        let rig = self.rig;
+        let hips = match ups {
+            [Some(l), Some(r)] => rig.common_ancestor(l, r),
+            _ => None,
+        };
+        let chest = match shoulders {
+            [Some(l), Some(r)] => rig.common_ancestor(l, r),
+            _ => None,
+        };
+        let (Some(hips), Some(chest)) = (hips, chest) else {
+            self.problems
+                .push("no common hips above both thighs, or no chest above both arms".to_string());
+            return;
+        };
+        self.set(joint::HIPS, self.joint(hips));
+        self.set(joint::SPINE1, self.joint(chest));
         let spine_path = rig.between(hips, chest);
-        let spine = match reading {
+        let spine = match self.reading {
             Reading::Names => spine_path
                 .iter()
                 .copied()
@@ -579,49 +669,13 @@ fn draft_from_limbs(rig: &Rig<'_>, limbs: Limbs, reading: Reading) -> MapDraft {
                 .or_else(|| spine_path.first().copied()),
             Reading::Structure => rig.at_proportion(&spine_path, chest, reference_spine_share()),
         };
-        points[joint::SPINE] = vec![match spine {
-            Some(j) => SourcePoint::Joint(rig.name(j)),
-            // No joint between: a virtual point halfway up to the chest.
-            None => {
-                virtual_points.push(format!(
-                    "Spine: halfway from `{}` to `{}` (no joint between)",
-                    rig.name(hips),
-                    rig.name(chest)
-                ));
-                SourcePoint::Virtual {
-                    joint: rig.name(hips),
-                    offset: (skeleton.offsets()[chest] * 0.5).into(),
-                }
-            }
-        }];
-        let above_chest = |j: usize| {
-            skeleton.ancestors(j).skip(1).any(|a| a == chest)
-                && side(&skeleton.names()[j]).is_none()
-        };
-        let upper_arms: Vec<usize> = arms.iter().flatten().copied().collect();
-        // On an arm's path: above an upper arm (a clavicle) or in the arm (an unsided finger).
-        let on_an_arm = |j: usize| {
-            upper_arms.iter().any(|&a| {
-                skeleton.ancestors(a).any(|x| x == j) || skeleton.ancestors(j).any(|x| x == a)
-            })
-        };
-        let head = match reading {
-            Reading::Names => (chest + 1..skeleton.len())
-                .find(|&j| rig.normalized[j].contains("head") && above_chest(j))
-                // Not named (a metarig's `spine.006`): the deepest unsided joint above the
-                // chest, off the arms' paths: the end of the neck and head chain.
-                .or_else(|| {
-                    (chest + 1..skeleton.len())
-                        .filter(|&j| above_chest(j) && !on_an_arm(j) && rig.has_length(j))
-                        .max_by_key(|&j| (skeleton.ancestors(j).count(), std::cmp::Reverse(j)))
-                }),
-            Reading::Structure => structure::head(skeleton, chest, &upper_arms),
-        };
-        match head {
+        self.between_or_halfway(joint::SPINE, hips, chest, spine);
+        let upper_arms: Vec<usize> = shoulders.iter().flatten().copied().collect();
+        match self.head(chest, &upper_arms) {
             Some(head) => {
-                points[joint::HEAD] = vec![SourcePoint::Joint(rig.name(head))];
+                self.set(joint::HEAD, self.joint(head));
                 let neck_path = rig.between(chest, head);
-                let neck = match reading {
+                let neck = match self.reading {
                     Reading::Names => neck_path
                         .iter()
                         .rev()
@@ -632,85 +686,80 @@ fn draft_from_limbs(rig: &Rig<'_>, limbs: Limbs, reading: Reading) -> MapDraft {
                         rig.at_proportion(&neck_path, head, reference_neck_share())
                     }
                 };
-                points[joint::NECK] = vec![match neck {
-                    Some(n) => SourcePoint::Joint(rig.name(n)),
-                    // The head sits on the chest: a virtual neck halfway up to it.
-                    None => {
-                        virtual_points.push(format!(
-                            "Neck: halfway from `{}` to `{}` (no joint between)",
-                            rig.name(chest),
-                            rig.name(head)
-                        ));
-                        SourcePoint::Virtual {
-                            joint: rig.name(chest),
-                            offset: (skeleton.offsets()[head] * 0.5).into(),
-                        }
+                self.between_or_halfway(joint::NECK, chest, head, neck);
+            }
+            None => self
+                .problems
+                .push(format!("no head below `{}`", rig.name(chest))),
+        }
+    }
+
+    fn head(&self, chest: usize, upper_arms: &[usize]) -> Option<usize> {
+        let (rig, skeleton) = (self.rig, self.rig.skeleton);
+        if self.reading == Reading::Structure {
+            return structure::head(skeleton, chest, upper_arms);
+        }
+        let above_chest = |j: usize| {
+            skeleton.ancestors(j).skip(1).any(|a| a == chest)
+                && side(&skeleton.names()[j]).is_none()
+        };
+        // On an arm's path: above an upper arm (a clavicle) or in the arm (an unsided finger).
+        let on_an_arm = |j: usize| {
+            upper_arms.iter().any(|&a| {
+                skeleton.ancestors(a).any(|x| x == j) || skeleton.ancestors(j).any(|x| x == a)
+            })
+        };
+        (chest + 1..skeleton.len())
+            .find(|&j| rig.normalized[j].contains("head") && above_chest(j))
+            // Not named (a metarig's `spine.006`): the deepest unsided joint above the chest,
+            // off the arms' paths: the end of the neck and head chain.
+            .or_else(|| {
+                (chest + 1..skeleton.len())
+                    .filter(|&j| above_chest(j) && !on_an_arm(j) && rig.has_length(j))
+                    .max_by_key(|&j| (skeleton.ancestors(j).count(), std::cmp::Reverse(j)))
+            })
+    }
+
+    /// No toe (an ankle that ends the leg): a point ahead of the ankle, level with it, at the
+    /// reference's foot-to-shin proportion, as the canonical T-pose has it. Ahead is the rest
+    /// pose's left (thigh to thigh) crossed with its up (ankle to knee). With no way ahead (a
+    /// rig with no width: refused later as no body), the shin continued.
+    fn virtual_toes(&mut self, legs: &[Option<Leg>; 2], toeless: [Option<usize>; 2]) {
+        let (rig, skeleton) = (self.rig, self.rig.skeleton);
+        let rest = skeleton.rest_positions();
+        let ahead = match legs {
+            [Some(left), Some(right)] => {
+                let up: Vector3<f64> = [left, right]
+                    .iter()
+                    .map(|l| rest[l.knee] - rest[l.ankle])
+                    .sum();
+                Some((rest[left.hip] - rest[right.hip]).cross(&up))
+                    .filter(|a| a.norm() > 1e-9)
+                    .map(|a| a.normalize())
+            }
+            _ => None,
+        };
+        for (s, ankle) in toeless.iter().enumerate() {
+            let Some(f) = *ankle else { continue };
+            let toe = joint::LEGS[s][3];
+            let point = match ahead {
+                Some(ahead) => {
+                    let shin = skeleton.offsets()[f].norm();
+                    self.virtual_points.push(format!(
+                        "{}: ahead of `{}` by {:.2} of its shin (the rig has no toe)",
+                        JOINT_NAMES[toe],
+                        rig.name(f),
+                        reference_foot_over_shin()
+                    ));
+                    SourcePoint::Virtual {
+                        joint: rig.name(f),
+                        offset: (ahead * shin * reference_foot_over_shin()).into(),
                     }
-                }];
-            }
-            None => problems.push(format!("no head below `{}`", rig.name(chest))),
+                }
+                None => rig.continued(f, 0.3),
+            };
+            self.set(toe, point);
         }
-    } else {
-        problems.push("no common hips above both thighs, or no chest above both arms".to_string());
-    }
-    let rest = skeleton.rest_positions();
-    // No toe (an ankle that ends the leg): a point ahead of the ankle, level with it, at the
-    // reference's foot-to-shin proportion, as the canonical T-pose has it. Ahead is the
-    // rest pose's left (thigh to thigh) crossed with its up (ankle to knee).
-    if let [Some((left_hip, _, _)), Some((right_hip, _, _))] = legs {
-        let up: nalgebra::Vector3<f64> = legs
-            .iter()
-            .flatten()
-            .map(|&(_, k, f)| rest[k] - rest[f])
-            .sum();
-        let ahead = (rest[left_hip] - rest[right_hip]).cross(&up);
-        if ahead.norm() > 1e-9 {
-            let ahead = ahead.normalize();
-            for (s, foot) in toeless.iter().enumerate() {
-                let Some(f) = *foot else { continue };
-                let toe = joint::LEGS[s][3];
-                let shin = skeleton.offsets()[f].norm();
-                points[toe] = vec![SourcePoint::Virtual {
-                    joint: rig.name(f),
-                    offset: (ahead * shin * reference_foot_over_shin()).into(),
-                }];
-                virtual_points.push(format!(
-                    "{}: ahead of `{}` by {:.2} of its shin (the rig has no toe)",
-                    JOINT_NAMES[toe],
-                    rig.name(f),
-                    reference_foot_over_shin()
-                ));
-            }
-        }
-    }
-    // No way ahead (a rig with no width: refused later as no body): the shin continued.
-    for (s, foot) in toeless.iter().enumerate() {
-        let toe = joint::LEGS[s][3];
-        if let Some(f) = *foot {
-            if points[toe].is_empty() {
-                points[toe] = vec![rig.continued(f, 0.3)];
-            }
-        }
-    }
-    // The unit from the leg, as `estimate_unit` finds it; virtual points were measured in
-    // the file's units and maps hold them in centimetres.
-    let unit =
-        legs.iter().flatten().next().map(|&(h, k, f)| {
-            nearest_unit((rest[k] - rest[h]).norm() + (rest[f] - rest[k]).norm())
-        });
-    if let Some(unit) = unit {
-        for point in points.iter_mut().flatten() {
-            if let SourcePoint::Virtual { offset, .. } = point {
-                *offset = offset.map(|v| v * unit);
-            }
-        }
-    }
-    MapDraft {
-        points,
-        unit,
-        problems,
-        virtual_points,
-        by_structure: reading == Reading::Structure,
     }
 }
 
