@@ -261,6 +261,141 @@ fn pytorch_trains_our_network_into_our_checkpoints() {
     let state = &checkpoint.training.as_ref().unwrap().1;
     assert_eq!((state.epoch, state.global_step), (1, 4));
 
+    // The learning-rate schedule and denoising, set by the same flags: the same state in
+    // both checkpoints; with the schedule alone, the same steps.
+    let state_of = |p: &str| Checkpoint::load(Path::new(p)).unwrap().training.unwrap().1;
+    let flags = ["--lr", "1e-3", "--lr-end", "1e-5", "--max-windows", "16"];
+    let (ours_cosine, theirs_cosine) = (
+        path("ours-cosine.safetensors"),
+        path("torch-cosine.safetensors"),
+    );
+    cli_ok(
+        &[
+            &[
+                "train",
+                &dataset,
+                "--out",
+                &ours_cosine,
+                "--resume",
+                &init,
+                "--epochs",
+                "1",
+                "--force",
+            ][..],
+            &flags,
+        ]
+        .concat(),
+    );
+    train_in_torch(
+        &[],
+        &theirs_cosine,
+        &[&one_epoch[..], &flags[2..], &["--adam", "single"]].concat(),
+    );
+    assert_eq!(
+        state_of(&ours_cosine).schedule,
+        state_of(&theirs_cosine).schedule
+    );
+    assert!(state_of(&ours_cosine).schedule.is_some());
+    let cosine_apart = apart(&theirs_cosine, &ours_cosine);
+    assert!(
+        cosine_apart < 1e-4,
+        "with the schedule, PyTorch's weights are {cosine_apart} from ours"
+    );
+    let denoise = ["--noise-cm", "1", "--hold", "0.1"];
+    let (ours_noisy, theirs_noisy) = (
+        path("ours-noisy.safetensors"),
+        path("torch-noisy.safetensors"),
+    );
+    cli_ok(
+        &[
+            &[
+                "train",
+                &dataset,
+                "--out",
+                &ours_noisy,
+                "--resume",
+                &init,
+                "--epochs",
+                "1",
+                "--force",
+            ][..],
+            &flags,
+            &denoise,
+        ]
+        .concat(),
+    );
+    train_in_torch(
+        &[],
+        &theirs_noisy,
+        &[&one_epoch[..], &flags[2..], &denoise].concat(),
+    );
+    let (a, b) = (state_of(&ours_noisy), state_of(&theirs_noisy));
+    assert!(a.corruption.is_some());
+    assert_eq!((a.corruption, a.schedule), (b.corruption, b.schedule));
+    // Each goes on from the other's denoising checkpoint.
+    cli_ok(&[
+        "train",
+        &dataset,
+        "--out",
+        &path("on-theirs.safetensors"),
+        "--resume",
+        &theirs_noisy,
+        "--epochs",
+        "2",
+        "--max-windows",
+        "16",
+        "--noise-cm",
+        "1",
+        "--hold",
+        "0.1",
+        "--force",
+    ]);
+    train_in_torch(
+        &[],
+        &path("on-ours.safetensors"),
+        &[
+            "--resume",
+            &ours_noisy,
+            "--epochs",
+            "2",
+            "--max-windows",
+            "16",
+            "--noise-cm",
+            "1",
+            "--hold",
+            "0.1",
+        ],
+    );
+    // PyTorch's corruption has the distribution of ours (nn/src/train.rs tests it there):
+    // noise of variance deviation^2 / 3 (a share uniform in 0 to 1), frames held at the rate
+    // asked, in runs; the same draws for the same (seed, step) whatever the processes.
+    let check = python(&[
+        "-c",
+        &format!(
+            "import sys; sys.path.insert(0, {:?}); import torch, mocap_torch as m\n\
+             x = torch.zeros(3000, 240, 3)\n\
+             y = m.corrupt(x, {{'noise': [1.0, 2.0, 0.0], 'hold': 0.0}}, 0, 5)\n\
+             v = y.pow(2).mean(dim=(0, 1))\n\
+             f = torch.arange(240.0)[None, :, None].expand(3000, 240, 1).contiguous()\n\
+             h = m.corrupt(f, {{'noise': [0.0], 'hold': 0.25}}, 0, 5)\n\
+             rate = (h[:, 1:] == h[:, :-1]).float().mean()\n\
+             a = m.corrupt(x[:8], {{'noise': [1.0, 1.0, 1.0], 'hold': 0.3}}, 3, 9)\n\
+             b = [m.corrupt(x[r:8:2], {{'noise': [1.0, 1.0, 1.0], 'hold': 0.3}}, 3, 9, r, 2) for r in (0, 1)]\n\
+             same = bool(torch.equal(a[0::2], b[0]) and torch.equal(a[1::2], b[1]))\n\
+             again = bool(torch.equal(a, m.corrupt(x[:8], {{'noise': [1.0, 1.0, 1.0], 'hold': 0.3}}, 3, 9)))\n\
+             other = not torch.equal(a, m.corrupt(x[:8], {{'noise': [1.0, 1.0, 1.0], 'hold': 0.3}}, 3, 10))\n\
+             print(float(v[0]), float(v[1]), float(v[2]), float(rate), same, again, other)",
+            tool("").display().to_string()
+        ),
+    ]);
+    let fields: Vec<&str> = check.split_whitespace().collect();
+    let number = |i: usize| fields[i].parse::<f64>().unwrap();
+    assert!((number(0) - 1.0 / 3.0).abs() < 0.01, "{check}");
+    assert!((number(1) - 4.0 / 3.0).abs() < 0.04, "{check}");
+    assert!(number(2) == 0.0, "{check}");
+    assert!((number(3) - 0.25).abs() < 0.01, "{check}");
+    assert_eq!(&fields[4..], ["True", "True", "True"], "{check}");
+
     // Its network computes in our forward pass what onnxruntime computes from the ONNX export.
     let model = checkpoint.model;
     let mut rng = Rng::new(5);

@@ -114,6 +114,62 @@ class Rng:
             items[i], items[j] = items[j], items[i]
 
 
+def cosine_rate(schedule, step):
+    """The learning rate of step `step` (from 0) under `mocap train --lr-end`'s schedule
+    (`CosineSchedule::rate`): half a cosine from `start` down to `end` at the last step."""
+    last = max(schedule["steps"] - 1, 1)
+    progress = min(step / last, 1.0)
+    return schedule["end"] + (schedule["start"] - schedule["end"]) * 0.5 * (1.0 + math.cos(math.pi * progress))
+
+
+def input_noise(x_std, cm):
+    """Per channel of X (standardized), the noise that Gaussian noise of RMS length `cm` on each
+    joint position gives, as `mocap train --noise-cm` computes it (`input_noise` in
+    cli/src/train.rs): none on the reference point, the difference of two positions on the root
+    velocities, the turn of a line 20 cm long on the yaw velocity."""
+    channels = len(x_std)
+    cm = cm / math.sqrt(3.0)
+    noise = []
+    for c in range(channels):
+        if c < 3:
+            value = 0.0
+        elif c + 3 == channels or c + 2 == channels:
+            value = cm * math.sqrt(2.0)
+        elif c + 1 == channels:
+            value = cm * math.sqrt(2.0) / 10.0
+        else:
+            value = cm
+        noise.append(float(np.float32(value / float(x_std[c]))))
+    return noise
+
+
+def corrupt(x, corruption, seed, step, rank=0, world=1):
+    """`mocap train`'s denoising corruption of a batch `x (windows, frames, channels)` for step
+    `step`: with chance `hold` a frame repeats the one before (after that one's own repeat, so
+    runs of frames hold), then Gaussian noise of each channel's deviation times the window's
+    share (uniform in 0 to 1). The same distribution as mocap-nn's `Corruption::apply`, drawn
+    from torch's generator seeded by (seed, step) rather than from its stream: a run resumed
+    in the other trainer goes on with other draws. Under DistributedDataParallel `x` is process
+    `rank`'s share of the batch (its windows `rank::world`): the draws are the whole batch's,
+    whatever the processes."""
+    if corruption is None:
+        return x
+    generator = torch.Generator(device="cpu")
+    generator.manual_seed(((seed * 0x9E3779B97F4A7C15) ^ (step * 0xD1B54A32D192ED03)) & (MASK >> 1))
+    mine, frames, channels = x.shape
+    windows = mine * world
+    share = torch.rand(windows, generator=generator)[rank::world]
+    held = (torch.rand(windows, frames, generator=generator) < corruption["hold"])[rank::world]
+    held[:, 0] = False
+    frame = torch.arange(frames).expand(mine, frames)
+    source = torch.cummax(torch.where(held, torch.zeros_like(frame), frame), dim=1).values
+    noise = torch.randn(windows, frames, channels, generator=generator)[rank::world]
+    deviation = torch.tensor(corruption["noise"], dtype=torch.float32)
+    source = source.to(x.device)
+    x = torch.gather(x, 1, source[:, :, None].expand(mine, frames, channels))
+    return x + (share[:, None, None] * deviation[None, None, :] * noise).to(x.device, x.dtype)
+
+
 def epoch_order(seed, epoch, windows):
     """The order of windows in an epoch, as `Trainer::epoch_order` draws it."""
     order = list(range(windows))

@@ -8,8 +8,11 @@ the same checkpoint format, which `mocap retarget --model` and `mocap eval --mod
 
 Options as `mocap train`'s: --epochs, --batch (the global batch: each of N processes takes
 1/N of it, and DistributedDataParallel averages their gradients, so the step is the one a
-single process would take), --lr, --seed, --widths, --kernel, --max-windows, --resume (a
-checkpoint of either trainer: weights, Adam's moments, the position in the epoch).
+single process would take), --lr, --lr-end, --noise-cm, --hold, --seed, --widths, --kernel,
+--max-windows, --resume (a checkpoint of either trainer: weights, Adam's moments, the position
+in the epoch, the schedule). Denoising draws the same corruption in distribution as `mocap
+train`, from torch's generator: a denoising run resumed in the other trainer goes on with
+other draws.
 --adam fused (default; PyTorch's fastest) or single (the single-tensor path, whose arithmetic
 mocap-nn follows step for step). --steps N stops after N steps (a test); --log FILE writes each
 step's losses as JSON lines.
@@ -19,8 +22,8 @@ import argparse, gc, json, os, sys, time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import torch
 import torch.distributed as dist
-from mocap_torch import (Datasets, Retargeter, epoch_order, load_checkpoint, loss_counts, save_checkpoint,
-                         training_loss)
+from mocap_torch import (Datasets, Retargeter, corrupt, cosine_rate, epoch_order, input_noise, load_checkpoint,
+                         loss_counts, save_checkpoint, training_loss)
 
 
 def main():
@@ -30,6 +33,9 @@ def main():
     p.add_argument("--epochs", type=int, default=10)
     p.add_argument("--batch", type=int, default=32)
     p.add_argument("--lr", type=float, default=1e-4)
+    p.add_argument("--lr-end", type=float, help="half a cosine from --lr down to this by the last epoch")
+    p.add_argument("--noise-cm", type=float, default=0.0, help="denoising: inputs corrupted by noise up to this RMS")
+    p.add_argument("--hold", type=float, default=0.0, help="denoising: the chance a frame repeats the one before")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--widths", default="64,128,256")
     p.add_argument("--kernel", type=int, default=7)
@@ -63,19 +69,21 @@ def main():
     moments = None
     if a.resume:
         model, meta, moments = load_checkpoint(a.resume, device)
-        if "stats" in meta and json.loads(meta["stats"]) != json.loads(data.stats_json()):
+        if "stats" in meta and not same_stats(json.loads(meta["stats"]), json.loads(data.stats_json())):
             sys.exit(f"{a.resume} was trained on other data (its feature statistics differ)")
         if "training" in meta:
             state = json.loads(meta["training"])
-            for key, what in (("corruption", "denoising (--noise-cm, --hold)"), ("schedule", "--lr-end")):
-                if state.get(key) is not None:
-                    sys.exit(f"{a.resume} was trained with {what}, which train_torch.py does not do yet: "
-                             "go on with `mocap train --resume`")
     else:
         torch.manual_seed(a.seed)
         widths = tuple(int(w) for w in a.widths.split(","))
         model = Retargeter(data.frames, data.channels, 5, widths, a.kernel).to(device)
     weights = state["loss_weights"]
+    # As `mocap train`: this run's flags set the denoising and the schedule (over its
+    # epochs), resumed or not.
+    state["corruption"] = ({"noise": input_noise(data.stats["x_std"], a.noise_cm), "hold": a.hold}
+                           if a.noise_cm > 0 or a.hold > 0 else None)
+    state["schedule"] = ({"start": a.lr, "end": a.lr_end, "steps": a.epochs * -(-len(data.training) // a.batch)}
+                         if a.lr_end is not None else None)
     fused = a.adam == "fused"
     optimizer = torch.optim.Adam(model.parameters(), lr=a.lr, betas=(0.9, 0.999), eps=1e-8,
                                  fused=fused, foreach=False if not fused else None)
@@ -105,6 +113,10 @@ def main():
             share = indices[rank::world] if world > 1 else indices
             rows = [data.training[i] for i in share]
             x, y, z = (t.to(device, non_blocking=True) for t in data.batch(rows))
+            x = corrupt(x, state.get("corruption"), state["seed"], state["global_step"], rank, world)
+            if state.get("schedule") is not None:
+                for group in optimizer.param_groups:
+                    group["lr"] = cosine_rate(state["schedule"], state["global_step"])
             # The whole batch's denominators, times the processes DDP averages over: the
             # shares' gradients then add up to the whole batch's.
             n_mse, n_smooth = loss_counts(data.real_frames([data.training[i] for i in indices]), data.channels)
@@ -150,6 +162,14 @@ def main():
         del trained
         gc.collect()
         dist.destroy_process_group()
+
+
+def same_stats(a, b):
+    """Whether two checkpoints' feature statistics are the same float32 values (mocap-nn writes
+    each in its shortest float32 form, this script as the float64 of the float32)."""
+    import numpy as np
+    return a.keys() == b.keys() and all(
+        np.array_equal(np.asarray(a[k], dtype=np.float32), np.asarray(b[k], dtype=np.float32)) for k in a)
 
 
 @torch.no_grad()
