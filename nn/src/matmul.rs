@@ -2,10 +2,11 @@
 //! its longer side, and each block is one single-threaded matrixmultiply product.
 //!
 //! Why not matrixmultiply's own `threading`: it packs the left operand on one thread, and
-//! the dense layer's left operand is its 236 MB weight. Measured on this 2-core machine, the
-//! dense forward at batch 32 took 45 ms through matrixmultiply's threads and 38 ms as two
-//! row halves on rayon, each packing its own half (`nn/examples` probe, session 8). A GEMV
-//! for one or two rows (the kinematic optimizer's batch of 1) skips packing altogether.
+//! the dense layer's left operand is its 236 MB weight. Measured on the project's 2-core
+//! machine (session 8), the dense forward at batch 32 took 44-45 ms through matrixmultiply's
+//! threads and 34-38 ms as two row halves on rayon, each packing its own half. Dot products
+//! along the weight's rows, for one or two rows of input (the kinematic optimizer's batch of
+//! 1), skip packing altogether: 16-17 ms against 31-34 ms at batch 1.
 
 use ndarray::linalg::general_mat_mul;
 use ndarray::{Array2, ArrayView2, ArrayViewMut2, Axis};
