@@ -14,12 +14,17 @@ use ndarray::{Array2, Array3, ArrayView2, ArrayView3};
 /// The column matrix `(batch * frames, in * kernel)` of `x (batch, frames, in)`, one window
 /// per rayon task.
 pub(crate) fn im2col<T: Scalar>(x: ArrayView3<'_, T>, kernel: usize) -> Array2<T> {
+    im2col_taps(x, -((kernel / 2) as isize), kernel)
+}
+
+/// The column matrix whose row `t` holds, channel by channel, frames `t + first ..
+/// t + first + taps` of its window (zeros past either end).
+pub(crate) fn im2col_taps<T: Scalar>(x: ArrayView3<'_, T>, first: isize, taps: usize) -> Array2<T> {
     use rayon::prelude::*;
     let (batch, frames, channels) = x.dim();
-    let pad = kernel / 2;
     let x = x.as_standard_layout();
     let source = x.as_slice().expect("standard layout");
-    let width = channels * kernel;
+    let width = channels * taps;
     // Zeros where a tap falls past either end of the window.
     let mut columns = vec![T::zero(); batch * frames * width];
     columns
@@ -27,17 +32,30 @@ pub(crate) fn im2col<T: Scalar>(x: ArrayView3<'_, T>, kernel: usize) -> Array2<T
         .zip(source.par_chunks(frames * channels))
         .for_each(|(rows, window)| {
             for (t, row) in rows.chunks_exact_mut(width).enumerate() {
-                // Tap j reads frame t + j - pad, where that is inside the window; its values
-                // go to every kernel-th place of the row, channel c's at c * kernel + j.
-                for j in pad.saturating_sub(t)..kernel.min(frames + pad - t) {
-                    let frame = &window[(t + j - pad) * channels..][..channels];
-                    for (taps, &value) in row.chunks_exact_mut(kernel).zip(frame) {
-                        taps[j] = value;
+                // Tap j reads frame t + first + j, where that is inside the window; its values
+                // go to every taps-th place of the row, channel c's at c * taps + j.
+                for (j, s) in tap_frames(t, first, taps, frames) {
+                    let frame = &window[s * channels..][..channels];
+                    for (row_taps, &value) in row.chunks_exact_mut(taps).zip(frame) {
+                        row_taps[j] = value;
                     }
                 }
             }
         });
     Array2::from_shape_vec((batch * frames, width), columns).expect("sizes")
+}
+
+/// The taps `j` of output row `t` whose frame `t + first + j` lies in `0..frames`, with it.
+fn tap_frames(
+    t: usize,
+    first: isize,
+    taps: usize,
+    frames: usize,
+) -> impl Iterator<Item = (usize, usize)> {
+    (0..taps).filter_map(move |j| {
+        let s = t as isize + first + j as isize;
+        (0..frames as isize).contains(&s).then_some((j, s as usize))
+    })
 }
 
 /// Adds the column gradient back onto the input frames it was copied from, one window per
@@ -49,10 +67,21 @@ pub(crate) fn col2im<T: Scalar>(
     frames: usize,
     channels: usize,
 ) -> Array3<T> {
-    use rayon::prelude::*;
     let kernel = columns.ncols() / channels;
-    let pad = kernel / 2;
-    let width = channels * kernel;
+    col2im_taps(columns, batch, frames, channels, -((kernel / 2) as isize))
+}
+
+/// [`col2im`] of a column matrix made by [`im2col_taps`] with `first`.
+pub(crate) fn col2im_taps<T: Scalar>(
+    columns: ArrayView2<'_, T>,
+    batch: usize,
+    frames: usize,
+    channels: usize,
+    first: isize,
+) -> Array3<T> {
+    use rayon::prelude::*;
+    let taps = columns.ncols() / channels;
+    let width = channels * taps;
     let columns = columns.as_standard_layout();
     let source = columns.as_slice().expect("standard layout");
     let mut gradient = vec![T::zero(); batch * frames * channels];
@@ -61,15 +90,75 @@ pub(crate) fn col2im<T: Scalar>(
         .zip(source.par_chunks(frames * width))
         .for_each(|(window, rows)| {
             for (t, row) in rows.chunks_exact(width).enumerate() {
-                for j in pad.saturating_sub(t)..kernel.min(frames + pad - t) {
-                    let frame = &mut window[(t + j - pad) * channels..][..channels];
-                    for (value, taps) in frame.iter_mut().zip(row.chunks_exact(kernel)) {
-                        *value += taps[j];
+                for (j, s) in tap_frames(t, first, taps, frames) {
+                    let frame = &mut window[s * channels..][..channels];
+                    for (value, row_taps) in frame.iter_mut().zip(row.chunks_exact(taps)) {
+                        *value += row_taps[j];
                     }
                 }
             }
         });
     Array3::from_shape_vec((batch, frames, channels), gradient).expect("sizes")
+}
+
+/// A convolution of kernel `k` over `x` upsampled by 2 (each frame twice) is, on `x` itself,
+/// one product with this weight: output frame `2t + r` reads upsampled frames
+/// `2t + r + j - k/2`, which are frames `t + (r + j - k/2) div 2` of `x`, so its taps fold
+/// onto the offsets [`upsampled_first`] `..` that plus [`upsampled_taps`] (5 for k = 7),
+/// summed where two land on one frame. Rows `r * out + o`; columns as [`im2col_taps`]'s.
+pub(crate) fn upsampled_weight<T: Scalar>(w: ArrayView3<'_, T>) -> Array2<T> {
+    let (out, channels, kernel) = w.dim();
+    let (first, taps) = (upsampled_first(kernel), upsampled_taps(kernel));
+    let mut folded = Array2::<T>::zeros((2 * out, channels * taps));
+    for r in 0..2 {
+        for j in 0..kernel {
+            let tap = upsampled_offset(r, j, kernel) - first;
+            for o in 0..out {
+                for c in 0..channels {
+                    folded[(r * out + o, c * taps + tap as usize)] += w[(o, c, j)];
+                }
+            }
+        }
+    }
+    folded
+}
+
+/// The gradient of `w` from that of its [`upsampled_weight`] (each tap gets the sum of where
+/// it went).
+pub(crate) fn upsampled_weight_gradient<T: Scalar>(
+    folded: ArrayView2<'_, T>,
+    out: usize,
+    channels: usize,
+    kernel: usize,
+) -> Array3<T> {
+    let (first, taps) = (upsampled_first(kernel), upsampled_taps(kernel));
+    let mut w = Array3::<T>::zeros((out, channels, kernel));
+    for r in 0..2 {
+        for j in 0..kernel {
+            let tap = (upsampled_offset(r, j, kernel) - first) as usize;
+            for o in 0..out {
+                for c in 0..channels {
+                    w[(o, c, j)] += folded[(r * out + o, c * taps + tap)];
+                }
+            }
+        }
+    }
+    w
+}
+
+/// The frame of `x` (relative to `t`) that tap `j` of output frame `2t + r` reads.
+fn upsampled_offset(r: usize, j: usize, kernel: usize) -> isize {
+    (r as isize + j as isize - (kernel / 2) as isize).div_euclid(2)
+}
+
+/// The first offset any tap reads (-2 for k = 7).
+pub(crate) fn upsampled_first(kernel: usize) -> isize {
+    upsampled_offset(0, 0, kernel)
+}
+
+/// The offsets the taps read, from [`upsampled_first`] (5 for k = 7).
+pub(crate) fn upsampled_taps(kernel: usize) -> usize {
+    (upsampled_offset(1, kernel - 1, kernel) - upsampled_first(kernel) + 1) as usize
 }
 
 /// PyTorch's weight `(out, in, k)` as the `(out, in * k)` matrix it is in memory.

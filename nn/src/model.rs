@@ -326,16 +326,18 @@ impl<T: Scalar> Model<T> {
     }
 
     /// The decoder: a latent code `(batch, latent_frames, widths[2])` -> `(batch, frames, channels)`.
+    /// Table 1's layers are convolution, ReLU and upsampling, three times, then a last
+    /// convolution; each upsampling and the convolution after it run as one op
+    /// ([`Tape::upsample2_conv1d`]), which does 5/7 of the work.
     pub fn decode(&self, tape: &mut Tape<'_, T>, vars: &ModelVars, latent: Var) -> Var {
-        let mut h = latent;
-        for layer in 4..7 {
-            let (w, b) = vars.layer(layer);
-            h = tape.conv1d(h, w, b);
+        let (w, b) = vars.layer(4);
+        let mut h = tape.conv1d(latent, w, b);
+        for layer in 5..8 {
             h = tape.relu(h);
-            h = tape.upsample2(h);
+            let (w, b) = vars.layer(layer);
+            h = tape.upsample2_conv1d(h, w, b);
         }
-        let (w, b) = vars.layer(7);
-        tape.conv1d(h, w, b)
+        h
     }
 
     /// The whole network: (latent code, output).

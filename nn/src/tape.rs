@@ -57,6 +57,15 @@ enum Op<T> {
         b: Var,
         columns: Array2<T>,
     },
+    /// `conv1d(upsample2(x))` as one product on `x`: `columns` its im2col over the folded
+    /// taps, `folded` the weight folded onto them (`conv::upsampled_weight`).
+    Upsample2Conv1d {
+        x: Var,
+        w: Var,
+        b: Var,
+        columns: Array2<T>,
+        folded: Array2<T>,
+    },
     /// For each output value, whether the second of its two inputs was the larger.
     MaxPool2 {
         x: Var,
@@ -290,6 +299,74 @@ impl<'p, T: Scalar> Tape<'p, T> {
             .expect("rows are batch x frames")
             .into_dyn();
         self.derived(value, Op::Conv1d { x, w, b, columns }, &[x, w, b])
+    }
+
+    /// `conv1d(upsample2(x), w, b)`, the decoder's upsampling and the convolution after it,
+    /// without the upsampled copy: `x (batch, frames, in)` -> `(batch, 2 frames, out)`.
+    /// Output frames `2t` and `2t + 1` read the same input frames in pairs, so their kernel's
+    /// taps fold onto fewer (5 of 7): one product of 5/7 of the multiply-adds, on an im2col
+    /// matrix of 5/14 of the size. The same function; the folded taps' sums round apart.
+    pub fn upsample2_conv1d(&mut self, x: Var, w: Var, b: Var) -> Var {
+        let xv = self
+            .v(x)
+            .view()
+            .into_dimensionality::<Ix3>()
+            .expect("upsample2_conv1d: x is 3-d");
+        let wv = self
+            .v(w)
+            .view()
+            .into_dimensionality::<Ix3>()
+            .expect("upsample2_conv1d: w is 3-d");
+        let bv = self
+            .v(b)
+            .view()
+            .into_dimensionality::<ndarray::Ix1>()
+            .expect("upsample2_conv1d: b is a vector");
+        let (out, in_channels, kernel) = wv.dim();
+        assert_eq!(
+            xv.dim().2,
+            in_channels,
+            "upsample2_conv1d: input channels differ from the weight's"
+        );
+        assert_eq!(
+            kernel % 2,
+            1,
+            "upsample2_conv1d: same padding needs an odd kernel"
+        );
+        assert_eq!(
+            bv.len(),
+            out,
+            "upsample2_conv1d: bias length differs from outputs"
+        );
+        let (batch, frames, _) = xv.dim();
+        let folded = conv::upsampled_weight(wv);
+        let columns = conv::im2col_taps(
+            xv,
+            conv::upsampled_first(kernel),
+            conv::upsampled_taps(kernel),
+        );
+        // Row (b, t): output frames 2t and 2t + 1 side by side, which is (b, 2t + r) in memory.
+        let mut value = matmul::product(columns.view(), folded.t());
+        for mut row in value.rows_mut() {
+            for (v, &bias) in row.iter_mut().zip(bv.iter().chain(bv.iter())) {
+                *v += bias;
+            }
+        }
+        let value = value
+            .into_shape_with_order((batch, 2 * frames, out))
+            .expect("rows are batch x frames")
+            .into_dyn();
+        self.derived(
+            value,
+            Op::Upsample2Conv1d {
+                x,
+                w,
+                b,
+                columns,
+                folded,
+            },
+            &[x, w, b],
+        )
     }
 
     /// Max-pooling over time by 2: `(batch, frames, c)` -> `(batch, frames / 2, c)`.
@@ -654,6 +731,61 @@ impl<'p, T: Scalar> Tape<'p, T> {
                     give(
                         x,
                         conv::col2im(column_grad.view(), batch, frames, in_channels).into_dyn(),
+                    );
+                }
+            }
+            Op::Upsample2Conv1d {
+                x,
+                w,
+                b,
+                ref columns,
+                ref folded,
+            } => {
+                let (batch, frames2, out) = grad
+                    .view()
+                    .into_dimensionality::<Ix3>()
+                    .expect("output is 3-d")
+                    .dim();
+                let frames = frames2 / 2;
+                let (_, in_channels, kernel) = self
+                    .v(w)
+                    .view()
+                    .into_dimensionality::<Ix3>()
+                    .expect("3-d")
+                    .dim();
+                // Row (b, t): the gradients of output frames 2t and 2t + 1.
+                let g = grad
+                    .into_shape_with_order((batch * frames, 2 * out))
+                    .expect("standard layout");
+                if self.wants(w) {
+                    let folded_grad = matmul::product(g.t(), columns.view());
+                    let weight_grad = conv::upsampled_weight_gradient(
+                        folded_grad.view(),
+                        out,
+                        in_channels,
+                        kernel,
+                    );
+                    give(w, weight_grad.into_dyn());
+                }
+                if self.wants(b) {
+                    let by_frame = g
+                        .view()
+                        .into_shape_with_order((batch * frames2, out))
+                        .expect("standard layout");
+                    give(b, by_frame.sum_axis(Axis(0)).into_dyn());
+                }
+                if self.wants(x) {
+                    let column_grad = matmul::product(g.view(), folded.view());
+                    give(
+                        x,
+                        conv::col2im_taps(
+                            column_grad.view(),
+                            batch,
+                            frames,
+                            in_channels,
+                            conv::upsampled_first(kernel),
+                        )
+                        .into_dyn(),
                     );
                 }
             }

@@ -106,6 +106,16 @@ fn every_op_matches_central_differences() {
             ],
             |tape, v| tape.conv1d(v[0], v[1], v[2]),
         );
+        check(
+            "upsample2_conv1d",
+            seed,
+            vec![
+                x3.clone(),
+                random(&mut rng, &[o, c, kernel]),
+                random(&mut rng, &[o]),
+            ],
+            |tape, v| tape.upsample2_conv1d(v[0], v[1], v[2]),
+        );
         check("max_pool2", seed, vec![x3.clone()], |tape, v| {
             tape.max_pool2(v[0])
         });
@@ -220,6 +230,59 @@ fn every_layer_matches_central_differences() {
                 tape.upsample2(h)
             },
         );
+    }
+}
+
+/// The decoder's fused op is the convolution of the upsampled input, value and gradients, for
+/// every odd kernel and for clips as short as one frame (where taps fall past both ends).
+#[test]
+fn upsample2_conv1d_is_the_convolution_of_the_upsampled_input() {
+    for seed in 0..12u64 {
+        let mut rng = Rng::new(100 + seed);
+        let (b, t, c, o) = (
+            1 + rng.below(3),
+            1 + rng.below(9),
+            1 + rng.below(4),
+            1 + rng.below(5),
+        );
+        let kernel = [1, 3, 5, 7, 9][rng.below(5)];
+        let x = random(&mut rng, &[b, t, c]);
+        let w = random(&mut rng, &[o, c, kernel]);
+        let bias = random(&mut rng, &[o]);
+        let seed_grad = random(&mut rng, &[b, 2 * t, o]);
+        let run = |fused: bool| {
+            let mut tape = Tape::<f64>::new();
+            let (xv, wv, bv) = (
+                tape.input(x.clone(), true),
+                tape.input(w.clone(), true),
+                tape.input(bias.clone(), true),
+            );
+            let y = if fused {
+                tape.upsample2_conv1d(xv, wv, bv)
+            } else {
+                let up = tape.upsample2(xv);
+                tape.conv1d(up, wv, bv)
+            };
+            let value = tape.value(y).to_owned();
+            let grads = tape.backward_with(y, seed_grad.clone());
+            let grad = |v| grads.get(v).unwrap().clone();
+            (value, grad(xv), grad(wv), grad(bv))
+        };
+        let (fused, plain) = (run(true), run(false));
+        for (name, a, b) in [
+            ("value", &fused.0, &plain.0),
+            ("x gradient", &fused.1, &plain.1),
+            ("w gradient", &fused.2, &plain.2),
+            ("b gradient", &fused.3, &plain.3),
+        ] {
+            assert_eq!(a.shape(), b.shape(), "{name}");
+            for (p, q) in a.iter().zip(b) {
+                assert!(
+                    (p - q).abs() < 1e-12 * (1.0 + q.abs()),
+                    "seed {seed}, kernel {kernel}, {t} frames: {name} {p} against {q}"
+                );
+            }
+        }
     }
 }
 
