@@ -159,18 +159,21 @@ fn prepare_train_retarget_and_eval_with_a_small_network() {
     );
 
     // Resuming runs the epochs still missing and appends to the curve.
-    cli_ok(&[
-        "train",
-        &path("dataset"),
-        "--out",
-        &path("model.safetensors"),
-        "--resume",
-        &path("model.safetensors"),
-        "--epochs",
-        "6",
-        "--lr",
-        "1e-3",
-    ]);
+    let resume_to = |epochs: &str| {
+        cli_ok(&[
+            "train",
+            &path("dataset"),
+            "--out",
+            &path("model.safetensors"),
+            "--resume",
+            &path("model.safetensors"),
+            "--epochs",
+            epochs,
+            "--lr",
+            "1e-3",
+        ])
+    };
+    resume_to("6");
     let csv = std::fs::read_to_string(dir.join("model.safetensors.loss.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 6, "{csv}");
     // A curve written before the validation groups had columns gets them, empty, on resume.
@@ -179,18 +182,7 @@ fn prepare_train_retarget_and_eval_with_a_small_network() {
         .map(|l| l.split(',').take(9).collect::<Vec<_>>().join(",") + "\n")
         .collect();
     std::fs::write(dir.join("model.safetensors.loss.csv"), &old_columns).unwrap();
-    cli_ok(&[
-        "train",
-        &path("dataset"),
-        "--out",
-        &path("model.safetensors"),
-        "--resume",
-        &path("model.safetensors"),
-        "--epochs",
-        "7",
-        "--lr",
-        "1e-3",
-    ]);
+    resume_to("7");
     let csv = std::fs::read_to_string(dir.join("model.safetensors.loss.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 7, "{csv}");
     assert!(csv.starts_with(&csv_header()), "{csv}");

@@ -269,23 +269,14 @@ fn pytorch_trains_our_network_into_our_checkpoints() {
         path("ours-cosine.safetensors"),
         path("torch-cosine.safetensors"),
     );
-    cli_ok(
-        &[
-            &[
-                "train",
-                &dataset,
-                "--out",
-                &ours_cosine,
-                "--resume",
-                &init,
-                "--epochs",
-                "1",
-                "--force",
-            ][..],
-            &flags,
-        ]
-        .concat(),
-    );
+    // One epoch of `mocap train` from the initial weights into `out`, with `extra`.
+    let train_ours = |out: &str, extra: &[&str]| {
+        let start = [
+            "train", &dataset, "--out", out, "--resume", &init, "--epochs", "1",
+        ];
+        cli_ok(&[&start[..], &["--force"], extra].concat())
+    };
+    train_ours(&ours_cosine, &flags);
     train_in_torch(
         &[],
         &theirs_cosine,
@@ -306,24 +297,7 @@ fn pytorch_trains_our_network_into_our_checkpoints() {
         path("ours-noisy.safetensors"),
         path("torch-noisy.safetensors"),
     );
-    cli_ok(
-        &[
-            &[
-                "train",
-                &dataset,
-                "--out",
-                &ours_noisy,
-                "--resume",
-                &init,
-                "--epochs",
-                "1",
-                "--force",
-            ][..],
-            &flags,
-            &denoise,
-        ]
-        .concat(),
-    );
+    train_ours(&ours_noisy, &[&flags[..], &denoise].concat());
     train_in_torch(
         &[],
         &theirs_noisy,
@@ -333,38 +307,29 @@ fn pytorch_trains_our_network_into_our_checkpoints() {
     assert!(a.corruption.is_some());
     assert_eq!((a.corruption, a.schedule), (b.corruption, b.schedule));
     // Each goes on from the other's denoising checkpoint.
-    cli_ok(&[
-        "train",
-        &dataset,
-        "--out",
-        &path("on-theirs.safetensors"),
-        "--resume",
-        &theirs_noisy,
-        "--epochs",
-        "2",
-        "--max-windows",
-        "16",
-        "--noise-cm",
-        "1",
-        "--hold",
-        "0.1",
-        "--force",
-    ]);
+    let two_epochs = ["--epochs", "2", "--max-windows", "16"];
+    let on_theirs = path("on-theirs.safetensors");
+    cli_ok(
+        &[
+            &[
+                "train",
+                &dataset,
+                "--out",
+                &on_theirs,
+                "--resume",
+                &theirs_noisy,
+                "--force",
+            ][..],
+            &two_epochs,
+            &denoise,
+        ]
+        .concat(),
+    );
+    let on_ours = path("on-ours.safetensors");
     train_in_torch(
         &[],
-        &path("on-ours.safetensors"),
-        &[
-            "--resume",
-            &ours_noisy,
-            "--epochs",
-            "2",
-            "--max-windows",
-            "16",
-            "--noise-cm",
-            "1",
-            "--hold",
-            "0.1",
-        ],
+        &on_ours,
+        &[&["--resume", &ours_noisy][..], &two_epochs, &denoise].concat(),
     );
     // PyTorch's corruption has the distribution of ours (nn/src/train.rs tests it there):
     // noise of variance deviation^2 / 3 (a share uniform in 0 to 1), frames held at the rate

@@ -518,6 +518,32 @@ const VOCABULARIES: [(&str, Names, Option<Role>); 12] = [
     ("metarig without hands", metarig_no_hands, Some(SpineA)),
 ];
 
+/// The clip read with the guessed map: the unit a rig written `scale` file units per cm has,
+/// and every canonical joint within 0.5 cm of `want`.
+fn assert_guessed_where_the_rig_has(
+    what: &str,
+    bvh: &Bvh,
+    scale: f64,
+    want: &[Vector3<f64>; JOINT_COUNT],
+) {
+    let clip = MappedClip::new(bvh, None).unwrap_or_else(|e| panic!("{what}: {e}"));
+    assert!(
+        (clip.unit * scale - 1.0).abs() < 1e-9,
+        "{what}: unit {}",
+        clip.unit
+    );
+    let found = clip.resolved.motion_positions(&clip.motion)[0];
+    for j in 0..JOINT_COUNT {
+        let off = (found[j] - want[j]).norm();
+        assert!(
+            off < 0.5,
+            "{what}: {} is {off:.2} cm from the rig's (map: {})",
+            JOINT_NAMES[j],
+            clip.map.to_toml()
+        );
+    }
+}
+
 #[test]
 fn every_vocabulary_maps_by_guess_onto_the_joints_it_has() {
     for (vocabulary, names, spine) in VOCABULARIES {
@@ -525,23 +551,7 @@ fn every_vocabulary_maps_by_guess_onto_the_joints_it_has() {
             let what = format!("{vocabulary} (order {seed}, {scale} units per cm)");
             let (text, world) = write_rig(names, scale, seed);
             let bvh = Bvh::parse(&text).unwrap_or_else(|e| panic!("{what}: {e}\n{text}"));
-            let clip = MappedClip::new(&bvh, None).unwrap_or_else(|e| panic!("{what}: {e}"));
-            assert!(
-                (clip.unit * scale - 1.0).abs() < 1e-9,
-                "{what}: unit {}",
-                clip.unit
-            );
-            let found = clip.resolved.motion_positions(&clip.motion)[0];
-            let want = expected(names, spine, &world);
-            for j in 0..JOINT_COUNT {
-                let off = (found[j] - want[j]).norm();
-                assert!(
-                    off < 0.5,
-                    "{what}: {} is {off:.2} cm from the rig's (map: {})",
-                    JOINT_NAMES[j],
-                    clip.map.to_toml()
-                );
-            }
+            assert_guessed_where_the_rig_has(&what, &bvh, scale, &expected(names, spine, &world));
         }
     }
 }
@@ -585,23 +595,7 @@ fn every_vocabulary_maps_by_structure_with_its_names_taken_away() {
             let skeleton = mocap_skeleton::Skeleton::from_bvh(&bvh, 1.0).unwrap();
             let draft = mocap_skeleton::JointMap::draft(&skeleton, None);
             assert!(draft.by_structure, "{what}: {:?}", draft.problems);
-            let clip = MappedClip::new(&bvh, None).unwrap_or_else(|e| panic!("{what}: {e}"));
-            assert!(
-                (clip.unit * scale - 1.0).abs() < 1e-9,
-                "{what}: unit {}",
-                clip.unit
-            );
-            let found = clip.resolved.motion_positions(&clip.motion)[0];
-            let want = expected(names, spine, &world);
-            for j in 0..JOINT_COUNT {
-                let off = (found[j] - want[j]).norm();
-                assert!(
-                    off < 0.5,
-                    "{what}: {} is {off:.2} cm from the rig's (map: {})",
-                    JOINT_NAMES[j],
-                    clip.map.to_toml()
-                );
-            }
+            assert_guessed_where_the_rig_has(&what, &bvh, scale, &expected(names, spine, &world));
         }
         // Read by names, the draft says so.
         let (text, _) = write_rig(names, 1.0, 0);
