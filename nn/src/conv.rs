@@ -108,19 +108,32 @@ pub(crate) fn col2im_taps<T: Scalar>(
 /// summed where two land on one frame. Rows `r * out + o`; columns as [`im2col_taps`]'s.
 pub(crate) fn upsampled_weight<T: Scalar>(w: ArrayView3<'_, T>) -> Array2<T> {
     let (out, channels, kernel) = w.dim();
-    let (first, taps) = (upsampled_first(kernel), upsampled_taps(kernel));
-    let mut folded = Array2::<T>::zeros((2 * out, channels * taps));
-    for r in 0..2 {
-        for j in 0..kernel {
-            let tap = upsampled_offset(r, j, kernel) - first;
-            for o in 0..out {
-                for c in 0..channels {
-                    folded[(r * out + o, c * taps + tap as usize)] += w[(o, c, j)];
-                }
+    let taps = upsampled_taps(kernel);
+    let w = w.as_standard_layout();
+    let source = w.as_slice().expect("standard layout");
+    let mut folded = vec![T::zero(); 2 * out * channels * taps];
+    // Row r * out + o of the folded weight, channel c's taps, from w[o, c, ..].
+    for (row, folded_row) in folded.chunks_exact_mut(channels * taps).enumerate() {
+        let (r, o) = (row / out, row % out);
+        let landing = folded_taps(r, kernel);
+        for (folded_taps, kernel_taps) in folded_row
+            .chunks_exact_mut(taps)
+            .zip(source[o * channels * kernel..][..channels * kernel].chunks_exact(kernel))
+        {
+            for (&tap, &value) in landing.iter().zip(kernel_taps) {
+                folded_taps[tap] += value;
             }
         }
     }
-    folded
+    Array2::from_shape_vec((2 * out, channels * taps), folded).expect("sizes")
+}
+
+/// Where each kernel tap of output parity `r` lands among the folded taps.
+fn folded_taps(r: usize, kernel: usize) -> Vec<usize> {
+    let first = upsampled_first(kernel);
+    (0..kernel)
+        .map(|j| (upsampled_offset(r, j, kernel) - first) as usize)
+        .collect()
 }
 
 /// The gradient of `w` from that of its [`upsampled_weight`] (each tap gets the sum of where
@@ -131,19 +144,25 @@ pub(crate) fn upsampled_weight_gradient<T: Scalar>(
     channels: usize,
     kernel: usize,
 ) -> Array3<T> {
-    let (first, taps) = (upsampled_first(kernel), upsampled_taps(kernel));
-    let mut w = Array3::<T>::zeros((out, channels, kernel));
+    let taps = upsampled_taps(kernel);
+    let folded = folded.as_standard_layout();
+    let source = folded.as_slice().expect("standard layout");
+    let mut w = vec![T::zero(); out * channels * kernel];
     for r in 0..2 {
-        for j in 0..kernel {
-            let tap = (upsampled_offset(r, j, kernel) - first) as usize;
-            for o in 0..out {
-                for c in 0..channels {
-                    w[(o, c, j)] += folded[(r * out + o, c * taps + tap)];
+        let landing = folded_taps(r, kernel);
+        for (o, w_row) in w.chunks_exact_mut(channels * kernel).enumerate() {
+            let folded_row = &source[(r * out + o) * channels * taps..][..channels * taps];
+            for (kernel_taps, folded_taps) in w_row
+                .chunks_exact_mut(kernel)
+                .zip(folded_row.chunks_exact(taps))
+            {
+                for (value, &tap) in kernel_taps.iter_mut().zip(&landing) {
+                    *value += folded_taps[tap];
                 }
             }
         }
     }
-    w
+    Array3::from_shape_vec((out, channels, kernel), w).expect("sizes")
 }
 
 /// The frame of `x` (relative to `t`) that tap `j` of output frame `2t + r` reads.
