@@ -112,16 +112,16 @@ pub(crate) fn upsampled_weight<T: Scalar>(w: ArrayView3<'_, T>) -> Array2<T> {
     let w = w.as_standard_layout();
     let source = w.as_slice().expect("standard layout");
     let mut folded = vec![T::zero(); 2 * out * channels * taps];
+    let landings = [folded_taps(0, kernel), folded_taps(1, kernel)];
     // Row r * out + o of the folded weight, channel c's taps, from w[o, c, ..].
     for (row, folded_row) in folded.chunks_exact_mut(channels * taps).enumerate() {
         let (r, o) = (row / out, row % out);
-        let landing = folded_taps(r, kernel);
-        for (folded_taps, kernel_taps) in folded_row
+        for (out_taps, kernel_taps) in folded_row
             .chunks_exact_mut(taps)
             .zip(source[o * channels * kernel..][..channels * kernel].chunks_exact(kernel))
         {
-            for (&tap, &value) in landing.iter().zip(kernel_taps) {
-                folded_taps[tap] += value;
+            for (&tap, &value) in landings[r].iter().zip(kernel_taps) {
+                out_taps[tap] += value;
             }
         }
     }
@@ -152,12 +152,12 @@ pub(crate) fn upsampled_weight_gradient<T: Scalar>(
         let landing = folded_taps(r, kernel);
         for (o, w_row) in w.chunks_exact_mut(channels * kernel).enumerate() {
             let folded_row = &source[(r * out + o) * channels * taps..][..channels * taps];
-            for (kernel_taps, folded_taps) in w_row
+            for (kernel_taps, in_taps) in w_row
                 .chunks_exact_mut(kernel)
                 .zip(folded_row.chunks_exact(taps))
             {
                 for (value, &tap) in kernel_taps.iter_mut().zip(&landing) {
-                    *value += folded_taps[tap];
+                    *value += in_taps[tap];
                 }
             }
         }

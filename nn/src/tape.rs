@@ -7,11 +7,14 @@
 
 use crate::scalar::Scalar;
 use crate::{conv, matmul};
+use ndarray::{
+    Array2, ArrayD, ArrayView1, ArrayView2, ArrayView3, ArrayViewD, Axis, CowArray, Ix2, Ix3,
+    IxDyn, Slice,
+};
 
 /// Up to this many rows, a dense layer's forward product is dot products along the weight's
 /// rows (one pass over it) instead of a packed product: batch 1, the latent optimizer's.
 const GEMV_ROWS: usize = 2;
-use ndarray::{Array2, ArrayD, ArrayView2, ArrayViewD, Axis, CowArray, Ix2, Ix3, IxDyn, Slice};
 
 /// Every other frame from `first` (0 or 1) on. (`slice_axis` rather than `s!`, whose
 /// expansion allows unsafe code, which the workspace forbids.)
@@ -261,39 +264,11 @@ impl<'p, T: Scalar> Tape<'p, T> {
     /// 1-d convolution over time, same padding, stride 1: `x (batch, frames, in)`,
     /// `w (out, in, kernel)` (PyTorch's layout; kernel odd), `b (out)` -> `(batch, frames, out)`.
     pub fn conv1d(&mut self, x: Var, w: Var, b: Var) -> Var {
-        let xv = self
-            .v(x)
-            .view()
-            .into_dimensionality::<Ix3>()
-            .expect("conv1d: x is 3-d");
-        let wv = self
-            .v(w)
-            .view()
-            .into_dimensionality::<Ix3>()
-            .expect("conv1d: w is 3-d");
-        let bv = self.v(b);
-        assert_eq!(
-            xv.dim().2,
-            wv.dim().1,
-            "conv1d: input channels differ from the weight's"
-        );
-        assert_eq!(
-            wv.dim().2 % 2,
-            1,
-            "conv1d: same padding needs an odd kernel"
-        );
-        assert_eq!(
-            bv.shape(),
-            [wv.dim().0],
-            "conv1d: bias length differs from outputs"
-        );
+        let (xv, wv, bv) = self.convolution_operands("conv1d", x, w, b);
         let columns = conv::im2col(xv, wv.dim().2);
         let (batch, frames, _) = xv.dim();
         let mut out = matmul::product(columns.view(), conv::weight_rows(wv).t());
-        out += &bv
-            .view()
-            .into_dimensionality::<ndarray::Ix1>()
-            .expect("vector");
+        out += &bv;
         let value = out
             .into_shape_with_order((batch, frames, wv.dim().0))
             .expect("rows are batch x frames")
@@ -307,37 +282,8 @@ impl<'p, T: Scalar> Tape<'p, T> {
     /// taps fold onto fewer (5 of 7): one product of 5/7 of the multiply-adds, on an im2col
     /// matrix of 5/14 of the size. The same function; the folded taps' sums round apart.
     pub fn upsample2_conv1d(&mut self, x: Var, w: Var, b: Var) -> Var {
-        let xv = self
-            .v(x)
-            .view()
-            .into_dimensionality::<Ix3>()
-            .expect("upsample2_conv1d: x is 3-d");
-        let wv = self
-            .v(w)
-            .view()
-            .into_dimensionality::<Ix3>()
-            .expect("upsample2_conv1d: w is 3-d");
-        let bv = self
-            .v(b)
-            .view()
-            .into_dimensionality::<ndarray::Ix1>()
-            .expect("upsample2_conv1d: b is a vector");
-        let (out, in_channels, kernel) = wv.dim();
-        assert_eq!(
-            xv.dim().2,
-            in_channels,
-            "upsample2_conv1d: input channels differ from the weight's"
-        );
-        assert_eq!(
-            kernel % 2,
-            1,
-            "upsample2_conv1d: same padding needs an odd kernel"
-        );
-        assert_eq!(
-            bv.len(),
-            out,
-            "upsample2_conv1d: bias length differs from outputs"
-        );
+        let (xv, wv, bv) = self.convolution_operands("upsample2_conv1d", x, w, b);
+        let (out, _, kernel) = wv.dim();
         let (batch, frames, _) = xv.dim();
         let folded = conv::upsampled_weight(wv);
         let columns = conv::im2col_taps(
@@ -346,16 +292,11 @@ impl<'p, T: Scalar> Tape<'p, T> {
             conv::upsampled_taps(kernel),
         );
         // Row (b, t): output frames 2t and 2t + 1 side by side, which is (b, 2t + r) in memory.
-        let mut value = matmul::product(columns.view(), folded.t());
-        for mut row in value.rows_mut() {
-            for (v, &bias) in row.iter_mut().zip(bv.iter().chain(bv.iter())) {
-                *v += bias;
-            }
-        }
-        let value = value
+        let mut value = matmul::product(columns.view(), folded.t())
             .into_shape_with_order((batch, 2 * frames, out))
-            .expect("rows are batch x frames")
-            .into_dyn();
+            .expect("rows are batch x frames");
+        value += &bv;
+        let value = value.into_dyn();
         self.derived(
             value,
             Op::Upsample2Conv1d {
@@ -367,6 +308,44 @@ impl<'p, T: Scalar> Tape<'p, T> {
             },
             &[x, w, b],
         )
+    }
+
+    /// A convolution's input `(batch, frames, in)`, weight `(out, in, kernel)` and bias
+    /// `(out)`, checked to fit one another (`op` names the op in the message).
+    fn convolution_operands(
+        &self,
+        op: &str,
+        x: Var,
+        w: Var,
+        b: Var,
+    ) -> (ArrayView3<'_, T>, ArrayView3<'_, T>, ArrayView1<'_, T>) {
+        let xv = self
+            .v(x)
+            .view()
+            .into_dimensionality::<Ix3>()
+            .unwrap_or_else(|_| panic!("{op}: x is 3-d"));
+        let wv = self
+            .v(w)
+            .view()
+            .into_dimensionality::<Ix3>()
+            .unwrap_or_else(|_| panic!("{op}: w is 3-d"));
+        let bv = self
+            .v(b)
+            .view()
+            .into_dimensionality::<ndarray::Ix1>()
+            .unwrap_or_else(|_| panic!("{op}: b is a vector"));
+        assert_eq!(
+            xv.dim().2,
+            wv.dim().1,
+            "{op}: input channels differ from the weight's"
+        );
+        assert_eq!(wv.dim().2 % 2, 1, "{op}: same padding needs an odd kernel");
+        assert_eq!(
+            bv.len(),
+            wv.dim().0,
+            "{op}: bias length differs from outputs"
+        );
+        (xv, wv, bv)
     }
 
     /// Max-pooling over time by 2: `(batch, frames, c)` -> `(batch, frames / 2, c)`.
