@@ -178,6 +178,13 @@ pub(crate) struct Split<'a> {
     pub(crate) other: StreamedRows<'a>,
 }
 
+impl Split<'_> {
+    /// Validation windows, both groups.
+    pub(crate) fn validation_len(&self) -> usize {
+        self.held_out.len() + self.other.len()
+    }
+}
+
 /// See [`Split`].
 pub(crate) fn split<'a>(
     datasets: &'a [Dataset],
@@ -237,16 +244,11 @@ fn validate(
         evaluate(model, rows, batch_size, weights).map(Some)
     };
     let (held_out, other) = (group(&split.held_out)?, group(&split.other)?);
-    let mut pooled = Losses::default();
-    let windows = (split.held_out.len() + split.other.len()).max(1) as f64;
-    for (losses, rows) in [(held_out, &split.held_out), (other, &split.other)] {
-        if let Some(l) = losses {
-            let share = rows.len() as f64 / windows;
-            pooled.total += share * l.total;
-            pooled.reconstruction += share * l.reconstruction;
-            pooled.smoothness += share * l.smoothness;
-        }
-    }
+    let pooled = Losses::weighted_mean(
+        [(held_out, &split.held_out), (other, &split.other)]
+            .into_iter()
+            .filter_map(|(losses, rows)| Some((losses?, rows.len()))),
+    );
     Ok(ValidationLosses {
         pooled,
         held_out,
@@ -441,7 +443,7 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
          of the actions trained on), batch {}, learning rate {}, from epoch {}",
         trainer.model.params.count(),
         training.len(),
-        split.held_out.len() + split.other.len(),
+        split.validation_len(),
         split.held_out.len(),
         split.other.len(),
         trainer.state.batch_size,
@@ -531,7 +533,7 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         "epochs": trainer.state.epoch,
         "steps": trainer.state.global_step,
         "training_windows": training.len(),
-        "validation_windows": split.held_out.len() + split.other.len(),
+        "validation_windows": split.validation_len(),
         "training_loss": last.0,
         "validation_loss": last.1.pooled,
         "validation_held_out": {

@@ -237,6 +237,19 @@ pub struct Losses {
     pub smoothness: f64,
 }
 
+impl Losses {
+    /// The mean of several means, each weighted by its count of windows (pooling the
+    /// validation groups of an epoch, as one pass over them all would average them).
+    pub fn weighted_mean(parts: impl IntoIterator<Item = (Losses, usize)>) -> Losses {
+        let (mut sum, mut count) = (Losses::default(), 0);
+        for (losses, windows) in parts {
+            add_weighted(&mut sum, &losses, windows);
+            count += windows;
+        }
+        mean(sum, count)
+    }
+}
+
 /// Reported after every step.
 #[derive(Debug, Clone, Copy)]
 pub struct StepReport {
