@@ -26,15 +26,16 @@ impl MappedClip {
         let file_skeleton = Skeleton::from_bvh(bvh, 1.0)?;
         let map = match map {
             Some(map) => map,
-            None => {
-                // The first frame tells left from right where names and rest pose cannot.
-                let first = match bvh.frame_count() {
-                    0 => None,
-                    _ => Some(Motion::from_bvh(bvh, 1.0)?.pose(0)),
-                };
-                let pose = first.as_ref().map(|(p, r)| (p.as_slice(), r.as_slice()));
-                JointMap::guess_in_pose(&file_skeleton, pose)?
-            }
+            None => match JointMap::guess(&file_skeleton) {
+                Ok(map) => map,
+                // The first frame tells left from right where names and rest pose cannot; it
+                // costs the motion read a second time, so only a rig that needs it pays.
+                Err(_) if bvh.frame_count() > 0 => {
+                    let (positions, rotations) = Motion::from_bvh(bvh, 1.0)?.pose(0);
+                    JointMap::guess_in_pose(&file_skeleton, Some((&positions, &rotations)))?
+                }
+                Err(error) => return Err(error),
+            },
         };
         let unit = map.unit_for(&file_skeleton);
         let motion = Motion::from_bvh(bvh, unit)?;
