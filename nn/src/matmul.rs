@@ -22,7 +22,7 @@ pub(crate) fn product_into<T: Scalar>(
     a: ArrayView2<'_, T>,
     b: ArrayView2<'_, T>,
     beta: T,
-    c: ArrayViewMut2<'_, T>,
+    mut c: ArrayViewMut2<'_, T>,
 ) {
     assert_eq!(a.ncols(), b.nrows(), "product: inner sizes differ");
     assert_eq!(
@@ -31,12 +31,51 @@ pub(crate) fn product_into<T: Scalar>(
         "product: the output's shape differs"
     );
     // OpenBLAS runs its own threads: one call, not one per rayon thread.
-    let parts = if cfg!(feature = "openblas") {
-        1
+    if cfg!(feature = "openblas") {
+        general_mat_mul(alpha, &a, &b, beta, &mut c);
+    } else if a.ncols() < SHALLOW && c.ncols() > WIDE {
+        row_blocks(alpha, a, b, beta, c);
     } else {
-        rayon::current_num_threads()
-    };
-    split(parts, alpha, a, b, beta, c);
+        split(rayon::current_num_threads(), alpha, a, b, beta, c);
+    }
+}
+
+/// matrixmultiply's depth and column blocks for `f32` (`S_KC`, `S_NC`).
+const SHALLOW: usize = 256;
+const WIDE: usize = 1024;
+/// Output rows per product when the output is wide and the inner size shallow.
+const ROW_BLOCK: usize = 32;
+
+/// A shallow product with a wide output (the dense layer's weight gradient: inner size the
+/// batch, 32; output 7,680 x 7,685) as products of `ROW_BLOCK` output rows, spread over
+/// rayon's threads. matrixmultiply walks the whole output once per column block: on half of
+/// that output, each pass wrote 1,024 columns of 3,840 rows, each row on its own pages, with
+/// little arithmetic between the writes (most likely waiting on address translation; this
+/// VM exposes no TLB counters to check). Blocks of 32 rows write 983 kB of neighbouring
+/// memory, at the cost of packing the right operand once per block. Measured on the project's
+/// machine (session 9, a probe outside the repository and the `train_step` bench): the weight
+/// gradient at batch 32 from 57-85 ms to 28-30 ms (a `memset` of the same 236 MB: 16 ms); a
+/// training step from 300-312 to 245-255 ms.
+fn row_blocks<T: Scalar>(
+    alpha: T,
+    a: ArrayView2<'_, T>,
+    b: ArrayView2<'_, T>,
+    beta: T,
+    c: ArrayViewMut2<'_, T>,
+) {
+    let m = c.nrows();
+    if m <= ROW_BLOCK {
+        let mut c = c;
+        general_mat_mul(alpha, &a, &b, beta, &mut c);
+        return;
+    }
+    let cut = (m / ROW_BLOCK).div_ceil(2) * ROW_BLOCK;
+    let (a_top, a_bottom) = a.split_at(Axis(0), cut);
+    let (c_top, c_bottom) = c.split_at(Axis(0), cut);
+    rayon::join(
+        || row_blocks(alpha, a_top, b, beta, c_top),
+        || row_blocks(alpha, a_bottom, b, beta, c_bottom),
+    );
 }
 
 fn split<T: Scalar>(
@@ -145,8 +184,17 @@ mod tests {
 
     #[test]
     fn split_products_equal_one_product() {
-        // Tall, wide and square outputs, large enough to be split, and a transposed operand.
-        for (m, k, n) in [(300, 40, 30), (30, 40, 300), (90, 70, 80), (1, 500, 700)] {
+        // Tall, wide and square outputs, large enough to be split, and a transposed operand;
+        // then shallow products with wide outputs, cut into row blocks (rows not a multiple of
+        // the block, and fewer than one block).
+        for (m, k, n) in [
+            (300, 40, 30),
+            (30, 40, 300),
+            (90, 70, 80),
+            (1, 500, 700),
+            (100, 7, 1100),
+            (20, 32, 1500),
+        ] {
             let (a, b) = (matrix(m, k, 1), matrix(k, n, 2));
             let want = a.dot(&b);
             let got = product(a.view(), b.view());
