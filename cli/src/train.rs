@@ -65,6 +65,11 @@ pub(crate) struct TrainArgs {
     /// Use at most this many training windows (a quick run); all by default.
     #[arg(long)]
     max_windows: Option<usize>,
+    /// Leave out every window whose clip's path contains this text, from training and from
+    /// validation (repeatable): to train on some of a prepared set's actions, as a study of
+    /// what more actions buy, without preparing it again.
+    #[arg(long, value_name = "TEXT")]
+    leave_out: Vec<String>,
     /// The loss curve as CSV; by default next to the checkpoint (`<out>.loss.csv`).
     #[arg(long, value_name = "CSV")]
     loss_csv: Option<PathBuf>,
@@ -169,7 +174,8 @@ pub(crate) fn open_datasets(folders: &[PathBuf]) -> anyhow::Result<Vec<Dataset>>
 }
 
 /// The rows of `datasets`, standardized by `stats` as they are read: training (at most
-/// `limit`), and validation in its two groups (each at most a ninth of `limit`).
+/// `limit`), and validation in its two groups (each at most a ninth of `limit`), less the rows
+/// of clips whose path contains one of `leave_out`.
 pub(crate) struct Split<'a> {
     pub(crate) training: StreamedRows<'a>,
     /// Clips of whole actions never trained on (`prepare --hold-out`).
@@ -190,14 +196,32 @@ pub(crate) fn split<'a>(
     datasets: &'a [Dataset],
     stats: &FeatureStats,
     limit: Option<usize>,
+    leave_out: &[String],
 ) -> Split<'a> {
+    // Per dataset, whether each of its clips is left out.
+    let left_out: Vec<Vec<bool>> = datasets
+        .iter()
+        .map(|data| {
+            data.clip_names
+                .iter()
+                .map(|clip| leave_out.iter().any(|text| clip.contains(text.as_str())))
+                .collect()
+        })
+        .collect();
     let rows = |keep: &dyn Fn(&Dataset, usize) -> bool, limit: Option<usize>| {
         let rows: Vec<(u32, u32)> = datasets
             .iter()
             .enumerate()
             .flat_map(|(d, data)| {
+                let left_out = &left_out[d];
                 (0..data.rows)
-                    .filter(move |&r| keep(data, r))
+                    .filter(move |&r| {
+                        let gone = data
+                            .row_clip
+                            .get(r)
+                            .is_some_and(|&clip| left_out[clip as usize]);
+                        !gone && keep(data, r)
+                    })
                     .map(move |r| (d as u32, r as u32))
             })
             .take(limit.unwrap_or(usize::MAX))
@@ -220,6 +244,34 @@ pub(crate) fn split<'a>(
             validation_limit,
         ),
     }
+}
+
+/// Every `--leave-out` text must name some clip: a mistyped action would otherwise train on
+/// everything and say nothing.
+fn check_leave_out(datasets: &[Dataset], leave_out: &[String]) -> anyhow::Result<()> {
+    if leave_out.is_empty() {
+        return Ok(());
+    }
+    if let Some(data) = datasets
+        .iter()
+        .find(|d| d.clip_names.is_empty() || d.clip_names.iter().any(String::is_empty))
+    {
+        bail!(
+            "{}: its manifest does not name each row's clip (prepared before `windows` held \
+             them), so --leave-out cannot tell its rows apart",
+            data.folder.display()
+        );
+    }
+    for text in leave_out {
+        let named = datasets
+            .iter()
+            .flat_map(|d| &d.clip_names)
+            .any(|clip| clip.contains(text.as_str()));
+        if !named {
+            bail!("--leave-out {text:?}: no clip of the datasets has it in its path");
+        }
+    }
+    Ok(())
 }
 
 /// The validation losses of one epoch: of each group (`None` for an empty one), and of both
@@ -416,7 +468,8 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
             )
         }
     };
-    let split = split(&datasets, &stats, args.max_windows);
+    check_leave_out(&datasets, &args.leave_out)?;
+    let split = split(&datasets, &stats, args.max_windows, &args.leave_out);
     let training = &split.training;
     if training.len() == 0 {
         bail!("{named}: no training windows");
@@ -533,6 +586,7 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         "epochs": trainer.state.epoch,
         "steps": trainer.state.global_step,
         "training_windows": training.len(),
+        "left_out": args.leave_out,
         "validation_windows": split.validation_len(),
         "training_loss": last.0,
         "validation_loss": last.1.pooled,

@@ -108,6 +108,61 @@ fn train_reports_validation_on_held_out_actions_apart() {
         (pooled - weighted).abs() <= 1e-5 * weighted.abs().max(1.0),
         "pooled {pooled} against {weighted} ({csv})"
     );
+
+    // --leave-out takes two clips out of training and validation alike; the held-out action
+    // stays. A text no clip has is refused.
+    let left = |w: &serde_json::Value| {
+        let clip = w["clip"].as_str().unwrap();
+        clip.contains("HAPPY") || clip.contains("SNEAKY")
+    };
+    let training_left = count(&|w| w["split"] == "training" && !left(w));
+    let other_left = count(&|w| w["split"] == "validation" && w["held_out"] == false && !left(w));
+    assert!(
+        training_left < count(&|w| w["split"] == "training"),
+        "{manifest}"
+    );
+    let train_leaving = |texts: &[&str]| {
+        let mut args = vec![
+            "train".to_string(),
+            path("dataset"),
+            "--out".into(),
+            path("left.safetensors"),
+            "--widths".into(),
+            "4,4,4".into(),
+            "--epochs".into(),
+            "1".into(),
+            "--force".into(),
+            "--json".into(),
+        ];
+        for text in texts {
+            args.extend(["--leave-out".to_string(), text.to_string()]);
+        }
+        std::process::Command::new(env!("CARGO_BIN_EXE_mocap"))
+            .args(&args)
+            .output()
+            .unwrap()
+    };
+    let out = train_leaving(&["HAPPY", "SNEAKY"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["training_windows"], training_left, "{report}");
+    assert_eq!(
+        report["validation_other"]["windows"], other_left,
+        "{report}"
+    );
+    assert_eq!(
+        report["validation_held_out"]["windows"], held_out,
+        "{report}"
+    );
+    assert_eq!(report["left_out"], serde_json::json!(["HAPPY", "SNEAKY"]));
+    let out = train_leaving(&["HAPPY", "NO-SUCH-ACTION"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(stderr.contains("\"NO-SUCH-ACTION\": no clip"), "{stderr}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

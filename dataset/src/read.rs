@@ -31,6 +31,11 @@ pub struct Dataset {
     /// never trained on), rather than by the random split; all false for datasets prepared
     /// before this was recorded.
     pub held_out: Vec<bool>,
+    /// The clips the rows were cut from (the manifest's `windows[].clip`, a mirrored copy
+    /// ending `#mirror`), each named once; empty for a manifest without the list.
+    pub clip_names: Vec<String>,
+    /// Per row, its clip in `clip_names` (empty with it).
+    pub row_clip: Vec<u32>,
     /// Per row, its window of X (the source is the same for every body).
     pub x_index: Vec<u32>,
     /// Per row, the frames of real motion at the window's start (the rest repeat the last
@@ -52,8 +57,8 @@ pub struct Dataset {
     f: NpyRows,
 }
 
-/// What the reader takes from `manifest.json`: of the per-row `windows` list, only whether each
-/// row was held out.
+/// What the reader takes from `manifest.json`: of the per-row `windows` list, each row's clip
+/// and whether it was held out.
 #[derive(Deserialize)]
 struct ManifestHead {
     format: String,
@@ -66,7 +71,25 @@ struct ManifestHead {
 #[derive(Deserialize)]
 struct WindowHead {
     #[serde(default)]
+    clip: String,
+    #[serde(default)]
     held_out: bool,
+}
+
+/// Each row's clip as an index into the clips named once.
+fn clip_per_row(windows: &[WindowHead]) -> (Vec<String>, Vec<u32>) {
+    let mut names: Vec<String> = Vec::new();
+    let mut index: std::collections::HashMap<&str, u32> = std::collections::HashMap::new();
+    let rows = windows
+        .iter()
+        .map(|w| {
+            *index.entry(w.clip.as_str()).or_insert_with(|| {
+                names.push(w.clip.clone());
+                (names.len() - 1) as u32
+            })
+        })
+        .collect();
+    (names, rows)
 }
 
 fn bad(path: &Path, what: String) -> DatasetError {
@@ -101,6 +124,12 @@ fn u32_le(b: &[u8]) -> u32 {
 }
 
 impl Dataset {
+    /// The clip row `row` was cut from; `None` for a manifest without the per-row list.
+    pub fn clip(&self, row: usize) -> Option<&str> {
+        let index = *self.row_clip.get(row)?;
+        Some(&self.clip_names[index as usize])
+    }
+
     /// Opens a dataset folder: reads its manifest, statistics, ratios, split and index, and
     /// checks that the shapes of every file agree.
     pub fn open(folder: &Path) -> Result<Dataset, DatasetError> {
@@ -213,6 +242,7 @@ impl Dataset {
                 ));
             }
         };
+        let (clip_names, row_clip) = clip_per_row(&head.windows);
         Ok(Dataset {
             folder: folder.to_path_buf(),
             rows,
@@ -221,6 +251,8 @@ impl Dataset {
             z: whole(&folder.join("Z.npy"), Dtype::F32, &[rows, 5], f32_le)?,
             validation: whole(&folder.join("split.npy"), Dtype::U8, &[rows], |b| b[0] == 1)?,
             held_out,
+            clip_names,
+            row_clip,
             x_index,
             real_frames,
             x_mean: stats("X_mean.npy")?,
