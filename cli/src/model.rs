@@ -195,14 +195,6 @@ fn with_path_of(frames: &[FeatureFrame], path: &[FeatureFrame]) -> Vec<FeatureFr
         .collect()
 }
 
-/// The weight of the hips among the joints the target body is fitted to, where they are on
-/// the baseline's path (`--root baseline`): with the other joints at 1, the fit moved the
-/// root by the bones' differences from the network's answer. On two Bandai validation walks
-/// (session 9, arms 0.8 / legs 1.3), weight 1 left a trajectory error of 0.041-0.048 cm a
-/// frame, 10 left 0.009-0.011, 100 leaves 0.001, with the distance to the baseline the same
-/// (5.84-5.97 cm) and the jerk 3-4% higher.
-const HIPS_ON_PATH_WEIGHT: f64 = 100.0;
-
 /// The low-pass (Hz at 60 fps) of the source whose feet the network's path holds in contact
 /// (not in the paper, which takes the source's as they are). On 30 Bandai validation clips
 /// with 1 cm of jitter it took the output's skating from 22.3 to 4.1 cm/s (the baseline on
@@ -275,11 +267,12 @@ pub(crate) fn retarget_with_model(
         place(&result.optimized, start)
     };
     let first_positions = place(&result.first, start);
-    let mut weights = [1.0; JOINT_COUNT];
-    if optimizer.root == RootPath::Baseline {
-        weights[mocap_skeleton::joint::HIPS] = HIPS_ON_PATH_WEIGHT;
-    }
-    let (mut motion, fit) = fit_body(body, &optimized_positions, &weights, fitting_ik());
+    let (mut motion, fit) = fit_body(
+        body,
+        &optimized_positions,
+        &[1.0; JOINT_COUNT],
+        fitting_ik(),
+    );
     if !optimizer.no_plant_feet {
         motion = plant_feet(body.clone(), ratios, motion, &contacts, leg_ik()).motion;
     }
