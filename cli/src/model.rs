@@ -164,17 +164,9 @@ pub(crate) struct ModelRetarget {
     pub(crate) fit: Vec<IkReport>,
 }
 
-/// `frames` on the root's path of `path` (frame by frame; frames past its end keep their
-/// own): the velocity and turning of its reference point, and where its hips stand off that
-/// point across the floor (x and z), the whole pose moved with them. The pose of one motion on
-/// the path of another, the hips included: the reference point is the hips smoothed, so the
-/// hips' sway about it is part of the path.
+/// `frames` with the root's velocity and turning of `path` (frame by frame; frames past its
+/// end keep their own): the pose of one motion on the path of another.
 fn with_path_of(frames: &[FeatureFrame], path: &[FeatureFrame]) -> Vec<FeatureFrame> {
-    // The hips (joint 0) are the features' point 1.
-    let (hips_x, hips_z) = (
-        3 + 3 * mocap_skeleton::joint::HIPS,
-        5 + 3 * mocap_skeleton::joint::HIPS,
-    );
     frames
         .iter()
         .enumerate()
@@ -183,11 +175,6 @@ fn with_path_of(frames: &[FeatureFrame], path: &[FeatureFrame]) -> Vec<FeatureFr
             if let Some(p) = path.get(t) {
                 for k in [VELOCITY_X, VELOCITY_Z, YAW_VELOCITY] {
                     out[k] = p[k];
-                }
-                let (dx, dz) = (p[hips_x] - frame[hips_x], p[hips_z] - frame[hips_z]);
-                for j in 0..JOINT_COUNT {
-                    out[3 + 3 * j] += dx;
-                    out[5 + 3 * j] += dz;
                 }
             }
             out
@@ -309,47 +296,5 @@ mod tests {
             .flat_map(|(a, b)| a.iter().zip(b).map(|(p, q)| (p - q).norm()))
             .fold(0.0, f64::max);
         assert!(worst < 1e-6, "placed {worst} cm away");
-    }
-
-    #[test]
-    fn a_pose_on_another_path_keeps_its_shape_and_takes_the_path_hips() {
-        // Two walks: one straight with its hips swaying across, one along a curve with another
-        // sway. The first's pose on the second's path must put the hips where the second has
-        // them (x and z, every frame) and keep every joint's distance from the hips.
-        let pose = Body::reference().tpose();
-        let walk = |curve: f64, sway: f64, phase: f64| -> Vec<Positions> {
-            (0..150)
-                .map(|t| {
-                    let a = 0.01 * t as f64;
-                    let turn = Rotation3::from_axis_angle(&Vector3::y_axis(), curve * a);
-                    let at = Vector3::new(60.0 * (curve * a).sin(), 0.0, 80.0 * a);
-                    let side = Vector3::new(sway * (0.3 * t as f64 + phase).sin(), 0.0, 0.0);
-                    let mut frame = pose.map(|p| turn * p + at);
-                    frame[mocap_skeleton::joint::HIPS] += turn * side;
-                    frame
-                })
-                .collect()
-        };
-        let (shape, path) = (walk(0.0, 3.0, 0.0), walk(1.5, 5.0, 1.0));
-        let moved = place(&with_path_of(&features(&shape), &features(&path)), &path);
-        let hips = mocap_skeleton::joint::HIPS;
-        for (t, frame) in moved.iter().enumerate() {
-            let d = frame[hips] - path[t][hips];
-            assert!(
-                d.x.hypot(d.z) < 1e-6,
-                "frame {t}: hips {} cm off the path's",
-                d.norm()
-            );
-            for j in 0..JOINT_COUNT {
-                let (was, now) = (
-                    (shape[t][j] - shape[t][hips]).norm(),
-                    (frame[j] - frame[hips]).norm(),
-                );
-                assert!(
-                    (was - now).abs() < 1e-6,
-                    "frame {t}, joint {j}: {was} against {now}"
-                );
-            }
-        }
     }
 }
