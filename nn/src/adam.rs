@@ -3,8 +3,7 @@
 
 use crate::model::Parameters;
 use crate::scalar::Scalar;
-use crate::tape::Factors;
-use ndarray::{ArrayD, ArrayViewMut2};
+use ndarray::ArrayD;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -69,133 +68,53 @@ impl<T: Scalar> Adam<T> {
 
     /// One update of every tensor by its gradient (same order as `params`).
     pub fn update(&mut self, params: &mut Parameters<T>, grads: &[ArrayD<T>]) {
-        self.update_each(params, grads.iter().map(GradientRef::Values).collect());
-    }
-
-    /// [`Adam::update`] with some gradients left as a dense layer's [`Factors`]: each block of
-    /// [`FACTORED_ROWS`] rows is multiplied out into a buffer that stays in cache and applied
-    /// from there, so the whole gradient is never written to memory nor read back (measured
-    /// in ARCHITECTURE.md).
-    pub fn update_gradients(&mut self, params: &mut Parameters<T>, grads: &[Gradient<T>]) {
-        let grads = grads
-            .iter()
-            .map(|g| match g {
-                Gradient::Values(values) => GradientRef::Values(values),
-                Gradient::Factors(factors) => GradientRef::Factors(factors),
-            })
-            .collect();
-        self.update_each(params, grads);
-    }
-
-    fn update_each(&mut self, params: &mut Parameters<T>, grads: Vec<GradientRef<'_, T>>) {
         assert_eq!(
             grads.len(),
             params.tensors().len(),
             "one gradient per tensor"
         );
         self.step += 1;
-        let step = StepConstants::new(&self.config, self.step);
+        let c = self.config;
+        let t = self.step as i32;
+        let step_size = T::from_f64(c.learning_rate / (1.0 - c.beta1.powi(t)));
+        let correction2_root = T::from_f64((1.0 - c.beta2.powi(t)).sqrt());
+        let (beta1, beta2) = (T::from_f64(c.beta1), T::from_f64(c.beta2));
+        let (one_minus_beta1, one_minus_beta2) = (T::one() - beta1, T::one() - beta2);
+        let epsilon = T::from_f64(c.epsilon);
         for (((p, g), m), v) in params
             .tensors_mut()
             .iter_mut()
-            .zip(&grads)
+            .zip(grads)
             .zip(&mut self.exp_avg)
             .zip(&mut self.exp_avg_sq)
         {
-            let p = p.as_slice_mut().expect("parameters are standard layout");
-            let m = m.as_slice_mut().expect("standard layout");
-            let v = v.as_slice_mut().expect("standard layout");
-            match g {
-                GradientRef::Values(g) => {
-                    assert_eq!(p.len(), g.len(), "gradient shape differs from its tensor");
-                    let g = g.as_standard_layout();
-                    let g = g.as_slice().expect("standard layout");
-                    p.par_chunks_mut(CHUNK)
-                        .zip(g.par_chunks(CHUNK))
-                        .zip(m.par_chunks_mut(CHUNK))
-                        .zip(v.par_chunks_mut(CHUNK))
-                        .for_each(|(((p, g), m), v)| step.apply(p, g, m, v));
-                }
-                GradientRef::Factors(factors) => {
-                    let (rows, width) = factors.dim();
-                    assert_eq!(
-                        p.len(),
-                        rows * width,
-                        "gradient shape differs from its tensor"
-                    );
-                    let block = FACTORED_ROWS * width;
-                    p.par_chunks_mut(block)
-                        .zip(m.par_chunks_mut(block))
-                        .zip(v.par_chunks_mut(block))
-                        .enumerate()
-                        .for_each_init(
-                            || vec![T::zero(); block],
-                            |buffer, (i, ((p, m), v))| {
-                                let g = &mut buffer[..p.len()];
-                                let view = ArrayViewMut2::from_shape((p.len() / width, width), g)
-                                    .expect("a block of whole rows");
-                                factors.rows_into(i * FACTORED_ROWS, view);
-                                step.apply(p, g, m, v);
-                            },
-                        );
-                }
-            }
-        }
-    }
-}
-
-/// A tensor's gradient for [`Adam::update_gradients`].
-#[derive(Debug, Clone)]
-pub enum Gradient<T> {
-    /// The gradient itself, shaped as its tensor.
-    Values(ArrayD<T>),
-    /// A dense weight's gradient as its two factors (`Tape::backward_factoring_dense`).
-    Factors(Factors<T>),
-}
-
-enum GradientRef<'a, T> {
-    Values(&'a ArrayD<T>),
-    Factors(&'a Factors<T>),
-}
-
-/// Rows of a factored gradient formed at a time: 32 x 7,685 values of the paper's dense layer
-/// are 983 kB, in the 2 MB L2 cache of the project's machine, and 32 is the row block of the
-/// shallow products ([`crate::matmul`]).
-const FACTORED_ROWS: usize = 32;
-
-/// One step's constants, as PyTorch's single-tensor Adam computes them.
-#[derive(Clone, Copy)]
-struct StepConstants<T> {
-    step_size: T,
-    correction2_root: T,
-    beta2: T,
-    one_minus_beta1: T,
-    one_minus_beta2: T,
-    epsilon: T,
-}
-
-impl<T: Scalar> StepConstants<T> {
-    fn new(c: &AdamConfig, step: u64) -> StepConstants<T> {
-        let t = step as i32;
-        let (beta1, beta2) = (T::from_f64(c.beta1), T::from_f64(c.beta2));
-        StepConstants {
-            step_size: T::from_f64(c.learning_rate / (1.0 - c.beta1.powi(t))),
-            correction2_root: T::from_f64((1.0 - c.beta2.powi(t)).sqrt()),
-            beta2,
-            one_minus_beta1: T::one() - beta1,
-            one_minus_beta2: T::one() - beta2,
-            epsilon: T::from_f64(c.epsilon),
-        }
-    }
-
-    fn apply(&self, p: &mut [T], g: &[T], m: &mut [T], v: &mut [T]) {
-        let s = self;
-        for i in 0..p.len() {
-            // m.lerp_(g, 1 - beta1); v.mul_(beta2).addcmul_(g, g, 1 - beta2)
-            m[i] = m[i] + s.one_minus_beta1 * (g[i] - m[i]);
-            v[i] = v[i] * s.beta2 + s.one_minus_beta2 * g[i] * g[i];
-            let denominator = v[i].sqrt() / s.correction2_root + s.epsilon;
-            p[i] -= s.step_size * (m[i] / denominator);
+            assert_eq!(
+                p.shape(),
+                g.shape(),
+                "gradient shape differs from its tensor"
+            );
+            let g = g.as_standard_layout();
+            let slices = (
+                p.as_slice_mut().expect("parameters are standard layout"),
+                g.as_slice().expect("standard layout"),
+                m.as_slice_mut().expect("standard layout"),
+                v.as_slice_mut().expect("standard layout"),
+            );
+            slices
+                .0
+                .par_chunks_mut(CHUNK)
+                .zip(slices.1.par_chunks(CHUNK))
+                .zip(slices.2.par_chunks_mut(CHUNK))
+                .zip(slices.3.par_chunks_mut(CHUNK))
+                .for_each(|(((p, g), m), v)| {
+                    for i in 0..p.len() {
+                        // m.lerp_(g, 1 - beta1); v.mul_(beta2).addcmul_(g, g, 1 - beta2)
+                        m[i] = m[i] + one_minus_beta1 * (g[i] - m[i]);
+                        v[i] = v[i] * beta2 + one_minus_beta2 * g[i] * g[i];
+                        let denominator = v[i].sqrt() / correction2_root + epsilon;
+                        p[i] -= step_size * (m[i] / denominator);
+                    }
+                });
         }
     }
 }
@@ -256,69 +175,5 @@ mod tests {
             let expected = if i % 2 == 0 { -1e-4 } else { 1e-4 };
             assert!((p - expected).abs() < 1e-9, "value {i}: {p}");
         }
-    }
-
-    #[test]
-    fn a_factored_gradient_updates_as_the_gradient_multiplied_out() {
-        // A dense weight of 70 rows (two whole blocks and a part) from a tape's backward pass:
-        // Adam on its factors must equal Adam on the gradient, step after step.
-        use crate::Tape;
-        let mut rng = crate::Rng::new(7);
-        let mut random =
-            |shape: &[usize]| ArrayD::from_shape_simple_fn(IxDyn(shape), || rng.normal());
-        let (w0, b0, x) = (random(&[70, 37]), random(&[70]), random(&[3, 37]));
-        let names = vec!["w".to_string(), "b".to_string()];
-        let mut plain = Parameters::new(names.clone(), vec![w0.clone(), b0.clone()]);
-        let mut fused = Parameters::new(names, vec![w0, b0]);
-        let config = AdamConfig {
-            learning_rate: 0.01,
-            ..AdamConfig::default()
-        };
-        let (mut adam_plain, mut adam_fused) =
-            (Adam::new(&plain, config), Adam::new(&fused, config));
-        let pass = |params: &Parameters<f64>, factored: bool| {
-            let mut tape = Tape::new();
-            let w = tape.param(&params.tensors()[0]);
-            let b = tape.param(&params.tensors()[1]);
-            let xv = tape.input(x.clone(), false);
-            let y = tape.linear(xv, w, b);
-            let y = tape.elu(y);
-            let loss = tape.mean(y);
-            let mut grads = if factored {
-                tape.backward_factoring_dense(loss)
-            } else {
-                tape.backward(loss)
-            };
-            let weight = match grads.take_factors(w) {
-                Some(factors) => Gradient::Factors(factors),
-                None => Gradient::Values(grads.take(w).unwrap()),
-            };
-            vec![weight, Gradient::Values(grads.take(b).unwrap())]
-        };
-        let values = |grads: Vec<Gradient<f64>>| -> Vec<ArrayD<f64>> {
-            grads
-                .into_iter()
-                .map(|g| match g {
-                    Gradient::Values(values) => values,
-                    Gradient::Factors(_) => panic!("backward left a gradient factored"),
-                })
-                .collect()
-        };
-        for _ in 0..3 {
-            let grads = values(pass(&plain, false));
-            adam_plain.update(&mut plain, &grads);
-            let grads = pass(&fused, true);
-            assert!(
-                matches!(grads[0], Gradient::Factors(_)),
-                "the dense weight left factored"
-            );
-            adam_fused.update_gradients(&mut fused, &grads);
-        }
-        for (a, b) in plain.tensors().iter().zip(fused.tensors()) {
-            for (p, q) in a.iter().zip(b) {
-                assert!((p - q).abs() < 1e-12, "{p} against {q}");
-            }
-        }
-        assert_eq!(adam_plain.exp_avg_sq, adam_fused.exp_avg_sq);
     }
 }

@@ -54,7 +54,7 @@ mod scalar;
 mod tape;
 mod train;
 
-pub use adam::{Adam, AdamConfig, Gradient};
+pub use adam::{Adam, AdamConfig};
 pub use checkpoint::{Checkpoint, FeatureStats};
 pub use model::{
     Layer, LayerKind, LossWeights, Model, ModelConfig, ModelVars, Parameters, training_loss,
@@ -62,7 +62,7 @@ pub use model::{
 };
 pub use rng::Rng;
 pub use scalar::Scalar;
-pub use tape::{Factors, Gradients, Tape, Var};
+pub use tape::{Gradients, Tape, Var};
 pub use train::{
     Batch, Corruption, CosineSchedule, Losses, StepReport, Trainer, TrainingState, WindowSource,
     Windows, evaluate,

@@ -8,8 +8,8 @@
 use crate::scalar::Scalar;
 use crate::{conv, matmul};
 use ndarray::{
-    Array2, ArrayD, ArrayView1, ArrayView2, ArrayView3, ArrayViewD, ArrayViewMut2, Axis, CowArray,
-    Ix2, Ix3, IxDyn, Slice,
+    Array2, ArrayD, ArrayView1, ArrayView2, ArrayView3, ArrayViewD, Axis, CowArray, Ix2, Ix3,
+    IxDyn, Slice,
 };
 
 /// Up to this many rows, a dense layer's forward product is dot products along the weight's
@@ -116,11 +116,22 @@ pub struct Tape<'p, T: Scalar> {
 #[derive(Debug, Clone)]
 pub struct Gradients<T> {
     grads: Vec<Option<ArrayD<T>>>,
-    /// Dense weights' gradients left as their factors ([`Tape::backward_factoring_dense`]).
-    factored: Vec<(Var, Factors<T>)>,
 }
 
 impl<T: Scalar> Gradients<T> {
+    /// No gradients; a pool for [`Tape::backward_reusing`].
+    pub fn empty() -> Gradients<T> {
+        Gradients { grads: Vec::new() }
+    }
+
+    /// Puts a gradient (or a spare buffer) at `var`.
+    pub fn put(&mut self, var: Var, gradient: ArrayD<T>) {
+        if self.grads.len() <= var.0 {
+            self.grads.resize_with(var.0 + 1, || None);
+        }
+        self.grads[var.0] = Some(gradient);
+    }
+
     /// The gradient of `var`, if the output depended on it and it asked for one.
     pub fn get(&self, var: Var) -> Option<&ArrayD<T>> {
         self.grads.get(var.0).and_then(Option::as_ref)
@@ -129,47 +140,6 @@ impl<T: Scalar> Gradients<T> {
     /// Takes the gradient of `var` out.
     pub fn take(&mut self, var: Var) -> Option<ArrayD<T>> {
         self.grads.get_mut(var.0).and_then(Option::take)
-    }
-
-    /// Takes out the factors of `var`'s gradient, where the pass left them unmultiplied.
-    pub fn take_factors(&mut self, var: Var) -> Option<Factors<T>> {
-        let at = self.factored.iter().position(|(v, _)| *v == var)?;
-        Some(self.factored.swap_remove(at).1)
-    }
-}
-
-/// A dense layer's weight gradient `gᵀ · x` as its two factors: the gradient at the layer's
-/// output `g (batch, out)` and its input `x (batch, in)`. The product is `(out, in)`, the
-/// weight's shape (236 MB for the paper's network), from an inner size of only the batch; an
-/// optimizer that forms it a block of rows at a time, and applies each block while it is in
-/// cache, never writes it to memory nor reads it back ([`crate::Adam::update_gradients`]).
-#[derive(Debug, Clone)]
-pub struct Factors<T> {
-    /// The gradient at the layer's output, `(batch, out)`.
-    pub output_gradient: Array2<T>,
-    /// The layer's input, `(batch, in)`.
-    pub input: Array2<T>,
-}
-
-impl<T: Scalar> Factors<T> {
-    /// The gradient's shape, `(out, in)`.
-    pub fn dim(&self) -> (usize, usize) {
-        (self.output_gradient.ncols(), self.input.ncols())
-    }
-
-    /// Rows `first..first + out.nrows()` of the gradient, written into `out`.
-    pub fn rows_into(&self, first: usize, out: ArrayViewMut2<'_, T>) {
-        let rows = self
-            .output_gradient
-            .slice_axis(Axis(1), Slice::from(first..first + out.nrows()));
-        matmul::product_into(T::one(), rows.t(), self.input.view(), T::zero(), out);
-    }
-
-    /// The whole gradient, row-major.
-    pub fn product(&self) -> Array2<T> {
-        let mut out = Array2::zeros(self.dim());
-        self.rows_into(0, out.view_mut());
-        out
     }
 }
 
@@ -561,36 +531,37 @@ impl<'p, T: Scalar> Tape<'p, T> {
 
     /// The gradient of the scalar `output` with respect to every value that needs one.
     pub fn backward(&self, output: Var) -> Gradients<T> {
-        self.reverse(output, self.scalar_seed(output), false)
+        self.backward_reusing(output, Gradients::empty())
     }
 
-    /// [`Tape::backward`], with each dense layer's weight gradient left as its [`Factors`]
-    /// ([`Gradients::take_factors`]) instead of multiplied out: what training hands to Adam,
-    /// which forms it a block at a time. The paper's dense gradient is 236 MB; written out, a
-    /// fresh one every step was 57,000 pages to fault in, and even into a reused buffer the
-    /// product waited on memory (session 9: ARCHITECTURE.md).
-    pub fn backward_factoring_dense(&self, output: Var) -> Gradients<T> {
-        self.reverse(output, self.scalar_seed(output), true)
+    /// [`Tape::backward`] writing the dense layers' weight gradients into the buffers of
+    /// `spare` (the gradients of an earlier pass over the same graph, as [`Gradients::put`]
+    /// left them). The paper's dense gradient is 236 MB: a fresh one every step is 57,000
+    /// pages to fault in (perf showed a quarter of a step spent in the kernel on page faults
+    /// and TLB shootdowns; the step's time with reuse was within the benchmark's noise).
+    pub fn backward_reusing(&self, output: Var, spare: Gradients<T>) -> Gradients<T> {
+        assert_eq!(self.v(output).len(), 1, "backward: the output is a scalar");
+        let seed = ArrayD::from_elem(self.v(output).raw_dim(), T::one());
+        self.reverse(output, seed, spare.grads)
     }
 
     /// The vector-Jacobian product: the gradient of `sum(seed * output)`.
     pub fn backward_with(&self, output: Var, seed: ArrayD<T>) -> Gradients<T> {
-        self.reverse(output, seed, false)
+        self.reverse(output, seed, Vec::new())
     }
 
-    fn scalar_seed(&self, output: Var) -> ArrayD<T> {
-        assert_eq!(self.v(output).len(), 1, "backward: the output is a scalar");
-        ArrayD::from_elem(self.v(output).raw_dim(), T::one())
-    }
-
-    fn reverse(&self, output: Var, seed: ArrayD<T>, factor_dense: bool) -> Gradients<T> {
+    fn reverse(
+        &self,
+        output: Var,
+        seed: ArrayD<T>,
+        mut spare: Vec<Option<ArrayD<T>>>,
+    ) -> Gradients<T> {
         assert_eq!(
             seed.shape(),
             self.v(output).shape(),
             "backward: seed shape differs"
         );
         let mut grads: Vec<Option<ArrayD<T>>> = (0..self.nodes.len()).map(|_| None).collect();
-        let mut factored = Vec::new();
         grads[output.0] = Some(seed);
         for index in (0..=output.0).rev() {
             let node = &self.nodes[index];
@@ -605,17 +576,9 @@ impl<'p, T: Scalar> Tape<'p, T> {
                 grads[index] = Some(grad);
                 continue;
             }
-            let factored = factor_dense.then_some(&mut factored);
-            self.propagate(&node.op, &node.value, grad, &mut grads, factored);
+            self.propagate(&node.op, &node.value, grad, &mut grads, &mut spare);
         }
-        // Factors hold one use's gradient: a weight used twice would lose the other's.
-        for (k, (var, _)) in factored.iter().enumerate() {
-            assert!(
-                grads[var.0].is_none() && factored[..k].iter().all(|(v, _)| v != var),
-                "backward_factoring_dense: a dense layer's weight is used more than once"
-            );
-        }
-        Gradients { grads, factored }
+        Gradients { grads }
     }
 
     fn wants(&self, var: Var) -> bool {
@@ -628,7 +591,7 @@ impl<'p, T: Scalar> Tape<'p, T> {
         value: &CowArray<'p, T, IxDyn>,
         grad: ArrayD<T>,
         grads: &mut [Option<ArrayD<T>>],
-        factored: Option<&mut Vec<(Var, Factors<T>)>>,
+        spare: &mut [Option<ArrayD<T>>],
     ) {
         let mut give = |var: Var, g: ArrayD<T>| {
             if !self.wants(var) {
@@ -678,19 +641,19 @@ impl<'p, T: Scalar> Tape<'p, T> {
                     give(x, gx.into_dyn());
                 }
                 if self.wants(w) {
-                    let factors = Factors {
-                        output_gradient: g.clone(),
-                        input: self.matrix(x).to_owned(),
-                    };
-                    match factored {
-                        Some(list) => {
-                            list.push((w, factors));
-                        }
-                        // Written straight into row-major order: `dot` would return this
-                        // 59 M-value matrix column-major, and reordering it costs more than
-                        // the product.
-                        None => give(w, factors.product().into_dyn()),
-                    }
+                    // Written straight into row-major order: `dot` would return this
+                    // 59 M-value matrix column-major, and reordering it costs more than the product.
+                    let xv = self.matrix(x);
+                    let shape = (g.ncols(), xv.ncols());
+                    let mut gw = spare
+                        .get_mut(w.0)
+                        .and_then(Option::take)
+                        .and_then(|a| a.into_dimensionality::<Ix2>().ok())
+                        .filter(|a| a.dim() == shape && a.is_standard_layout())
+                        .unwrap_or_else(|| Array2::<T>::zeros(shape));
+                    // beta = 0: the product overwrites whatever the buffer held.
+                    matmul::product_into(T::one(), g.t(), xv, T::zero(), gw.view_mut());
+                    give(w, gw.into_dyn());
                 }
                 if self.wants(b) {
                     give(b, g.sum_axis(Axis(0)).into_dyn());

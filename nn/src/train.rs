@@ -1,9 +1,9 @@
 //! Training: shuffled mini-batches, the paper's loss, Adam; evaluation without gradients.
 
-use crate::adam::{Adam, AdamConfig, Gradient};
+use crate::adam::{Adam, AdamConfig};
 use crate::model::{LossWeights, Model, ModelVars, training_loss_over_frames};
 use crate::rng::Rng;
-use crate::tape::{Tape, Var};
+use crate::tape::{Gradients, Tape, Var};
 use ndarray::{ArrayD, ArrayView2, ArrayView3, Axis};
 use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
@@ -272,6 +272,8 @@ pub struct Trainer {
     pub adam: Adam<f32>,
     /// Epoch, batch and step counts, seed.
     pub state: TrainingState,
+    /// The last step's gradient buffers, reused by the next (see [`Tape::backward_reusing`]).
+    spare: Option<Gradients<f32>>,
 }
 
 impl Trainer {
@@ -298,12 +300,18 @@ impl Trainer {
                 corruption: None,
                 schedule: None,
             },
+            spare: None,
         }
     }
 
     /// A run continuing from saved parts (a checkpoint).
     pub fn resume(model: Model<f32>, adam: Adam<f32>, state: TrainingState) -> Trainer {
-        Trainer { model, adam, state }
+        Trainer {
+            model,
+            adam,
+            state,
+            spare: None,
+        }
     }
 
     /// One Adam step on one batch of whole windows; returns the batch's loss before the step.
@@ -328,7 +336,8 @@ impl Trainer {
         if let Some(schedule) = &self.state.schedule {
             self.adam.config.learning_rate = schedule.rate(self.state.global_step);
         }
-        let (losses, grads) = {
+        let spare = self.spare.take().unwrap_or_else(Gradients::empty);
+        let (losses, grads, vars) = {
             let mut tape = Tape::new();
             let vars = self.model.record(&mut tape, true);
             let (total, losses) = batch_loss(
@@ -338,23 +347,25 @@ impl Trainer {
                 batch,
                 self.state.loss_weights,
             );
-            let mut gradients = tape.backward_factoring_dense(total);
-            let grads: Vec<Gradient<f32>> = vars
+            let mut gradients = tape.backward_reusing(total, spare);
+            let grads: Vec<ArrayD<f32>> = vars
                 .params
                 .iter()
                 .zip(self.model.params.tensors())
-                .map(|(&v, t)| match gradients.take_factors(v) {
-                    Some(factors) => Gradient::Factors(factors),
-                    None => Gradient::Values(
-                        gradients
-                            .take(v)
-                            .unwrap_or_else(|| ArrayD::zeros(t.raw_dim())),
-                    ),
+                .map(|(&v, t)| {
+                    gradients
+                        .take(v)
+                        .unwrap_or_else(|| ArrayD::zeros(t.raw_dim()))
                 })
                 .collect();
-            (losses, grads)
+            (losses, grads, vars.params)
         };
-        self.adam.update_gradients(&mut self.model.params, &grads);
+        self.adam.update(&mut self.model.params, &grads);
+        let mut spare = Gradients::empty();
+        for (var, grad) in vars.into_iter().zip(grads) {
+            spare.put(var, grad);
+        }
+        self.spare = Some(spare);
         self.state.global_step += 1;
         losses
     }
