@@ -311,7 +311,8 @@ impl<T: Scalar> Model<T> {
         let mut h = x;
         for layer in 0..3 {
             let (w, b) = vars.layer(layer);
-            h = tape.conv1d_relu(h, w, b);
+            h = tape.conv1d(h, w, b);
+            h = tape.relu(h);
             h = tape.max_pool2(h);
         }
         let batch = tape.value(x).shape()[0];
@@ -327,19 +328,14 @@ impl<T: Scalar> Model<T> {
     /// The decoder: a latent code `(batch, latent_frames, widths[2])` -> `(batch, frames, channels)`.
     /// Table 1's layers are convolution, ReLU and upsampling, three times, then a last
     /// convolution; each upsampling and the convolution after it run as one op
-    /// ([`Tape::upsample2_conv1d`]), which does 5/7 of the work, and each ReLU runs in the
-    /// pass that adds the bias before it ([`Tape::conv1d_relu`]).
+    /// ([`Tape::upsample2_conv1d`]), which does 5/7 of the work.
     pub fn decode(&self, tape: &mut Tape<'_, T>, vars: &ModelVars, latent: Var) -> Var {
         let (w, b) = vars.layer(4);
-        let mut h = tape.conv1d_relu(latent, w, b);
+        let mut h = tape.conv1d(latent, w, b);
         for layer in 5..8 {
+            h = tape.relu(h);
             let (w, b) = vars.layer(layer);
-            // The last layer is linear; the others' ReLU runs in their bias's pass.
-            h = if layer == 7 {
-                tape.upsample2_conv1d(h, w, b)
-            } else {
-                tape.upsample2_conv1d_relu(h, w, b)
-            };
+            h = tape.upsample2_conv1d(h, w, b);
         }
         h
     }

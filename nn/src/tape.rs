@@ -53,14 +53,12 @@ enum Op<T> {
         b: Var,
     },
     AddBias(Var, Var),
-    /// Same padding, stride 1; `columns` is the im2col matrix kept for the weight gradient;
-    /// `relu`: a ReLU applied in the same pass.
+    /// Same padding, stride 1; `columns` is the im2col matrix kept for the weight gradient.
     Conv1d {
         x: Var,
         w: Var,
         b: Var,
         columns: Array2<T>,
-        relu: bool,
     },
     /// `conv1d(upsample2(x))` as one product on `x`: `columns` its im2col over the folded
     /// taps, `folded` the weight folded onto them (`conv::upsampled_weight`).
@@ -70,7 +68,6 @@ enum Op<T> {
         b: Var,
         columns: Array2<T>,
         folded: Array2<T>,
-        relu: bool,
     },
     /// For each output value, whether the second of its two inputs was the larger.
     MaxPool2 {
@@ -267,33 +264,16 @@ impl<'p, T: Scalar> Tape<'p, T> {
     /// 1-d convolution over time, same padding, stride 1: `x (batch, frames, in)`,
     /// `w (out, in, kernel)` (PyTorch's layout; kernel odd), `b (out)` -> `(batch, frames, out)`.
     pub fn conv1d(&mut self, x: Var, w: Var, b: Var) -> Var {
-        self.convolution(x, w, b, false)
-    }
-
-    /// `relu(conv1d(x, w, b))`, the ReLU applied in the bias's pass: no second pass over the
-    /// output nor a copy of it, forward or backward.
-    pub fn conv1d_relu(&mut self, x: Var, w: Var, b: Var) -> Var {
-        self.convolution(x, w, b, true)
-    }
-
-    fn convolution(&mut self, x: Var, w: Var, b: Var, relu: bool) -> Var {
         let (xv, wv, bv) = self.convolution_operands("conv1d", x, w, b);
         let columns = conv::im2col(xv, wv.dim().2);
         let (batch, frames, _) = xv.dim();
         let mut out = matmul::product(columns.view(), conv::weight_rows(wv).t());
-        add_bias_then(&mut out, bv, relu);
+        out += &bv;
         let value = out
             .into_shape_with_order((batch, frames, wv.dim().0))
             .expect("rows are batch x frames")
             .into_dyn();
-        let op = Op::Conv1d {
-            x,
-            w,
-            b,
-            columns,
-            relu,
-        };
-        self.derived(value, op, &[x, w, b])
+        self.derived(value, Op::Conv1d { x, w, b, columns }, &[x, w, b])
     }
 
     /// `conv1d(upsample2(x), w, b)`, the decoder's upsampling and the convolution after it,
@@ -302,15 +282,6 @@ impl<'p, T: Scalar> Tape<'p, T> {
     /// taps fold onto fewer (5 of 7): one product of 5/7 of the multiply-adds, on an im2col
     /// matrix of 5/14 of the size. The same function; the folded taps' sums round apart.
     pub fn upsample2_conv1d(&mut self, x: Var, w: Var, b: Var) -> Var {
-        self.upsampled_convolution(x, w, b, false)
-    }
-
-    /// `relu(upsample2_conv1d(x, w, b))`, the ReLU applied in the bias's pass.
-    pub fn upsample2_conv1d_relu(&mut self, x: Var, w: Var, b: Var) -> Var {
-        self.upsampled_convolution(x, w, b, true)
-    }
-
-    fn upsampled_convolution(&mut self, x: Var, w: Var, b: Var, relu: bool) -> Var {
         let (xv, wv, bv) = self.convolution_operands("upsample2_conv1d", x, w, b);
         let (out, _, kernel) = wv.dim();
         let (batch, frames, _) = xv.dim();
@@ -322,13 +293,10 @@ impl<'p, T: Scalar> Tape<'p, T> {
         );
         // Row (b, t): output frames 2t and 2t + 1 side by side, which is (b, 2t + r) in memory.
         let mut value = matmul::product(columns.view(), folded.t())
-            .into_shape_with_order((batch * 2 * frames, out))
-            .expect("rows are batch x frames");
-        add_bias_then(&mut value, bv, relu);
-        let value = value
             .into_shape_with_order((batch, 2 * frames, out))
-            .expect("rows are batch x frames")
-            .into_dyn();
+            .expect("rows are batch x frames");
+        value += &bv;
+        let value = value.into_dyn();
         self.derived(
             value,
             Op::Upsample2Conv1d {
@@ -337,7 +305,6 @@ impl<'p, T: Scalar> Tape<'p, T> {
                 b,
                 columns,
                 folded,
-                relu,
             },
             &[x, w, b],
         )
@@ -709,13 +676,7 @@ impl<'p, T: Scalar> Tape<'p, T> {
                 w,
                 b,
                 ref columns,
-                relu,
             } => {
-                let grad = if relu {
-                    relu_gradient(grad, value)
-                } else {
-                    grad
-                };
                 let (batch, frames, out_channels) = grad
                     .view()
                     .into_dimensionality::<Ix3>()
@@ -758,13 +719,7 @@ impl<'p, T: Scalar> Tape<'p, T> {
                 b,
                 ref columns,
                 ref folded,
-                relu,
             } => {
-                let grad = if relu {
-                    relu_gradient(grad, value)
-                } else {
-                    grad
-                };
                 let (batch, frames2, out) = grad
                     .view()
                     .into_dimensionality::<Ix3>()
@@ -828,7 +783,15 @@ impl<'p, T: Scalar> Tape<'p, T> {
                     &g.slice_axis(Axis(1), alternate(0)) + &g.slice_axis(Axis(1), alternate(1));
                 give(x, gx.into_dyn());
             }
-            Op::Relu(x) => give(x, relu_gradient(grad, value)),
+            Op::Relu(x) => {
+                let mut g = grad;
+                ndarray::Zip::from(&mut g).and(value).for_each(|g, &y| {
+                    if y <= T::zero() {
+                        *g = T::zero();
+                    }
+                });
+                give(x, g);
+            }
             Op::Elu(x) => {
                 let mut g = grad;
                 // Below zero, d/dx (exp(x) - 1) = exp(x) = y + 1.
@@ -918,24 +881,4 @@ impl<'p, T: Scalar> Tape<'p, T> {
             }
         }
     }
-}
-
-/// `out += bias` along its rows, then ReLU if asked, in one pass.
-fn add_bias_then<T: Scalar>(out: &mut Array2<T>, bias: ArrayView1<'_, T>, relu: bool) {
-    for mut row in out.rows_mut() {
-        ndarray::Zip::from(&mut row).and(&bias).for_each(|v, &b| {
-            let sum = *v + b;
-            *v = if relu { sum.max(T::zero()) } else { sum };
-        });
-    }
-}
-
-/// The gradient through a ReLU whose output is `value`: zero where the output is.
-fn relu_gradient<T: Scalar>(mut grad: ArrayD<T>, value: &CowArray<'_, T, IxDyn>) -> ArrayD<T> {
-    ndarray::Zip::from(&mut grad).and(value).for_each(|g, &y| {
-        if y <= T::zero() {
-            *g = T::zero();
-        }
-    });
-    grad
 }

@@ -116,26 +116,6 @@ fn every_op_matches_central_differences() {
             ],
             |tape, v| tape.upsample2_conv1d(v[0], v[1], v[2]),
         );
-        check(
-            "conv1d_relu",
-            seed,
-            vec![
-                x3.clone(),
-                random(&mut rng, &[o, c, kernel]),
-                random(&mut rng, &[o]),
-            ],
-            |tape, v| tape.conv1d_relu(v[0], v[1], v[2]),
-        );
-        check(
-            "upsample2_conv1d_relu",
-            seed,
-            vec![
-                x3.clone(),
-                random(&mut rng, &[o, c, kernel]),
-                random(&mut rng, &[o]),
-            ],
-            |tape, v| tape.upsample2_conv1d_relu(v[0], v[1], v[2]),
-        );
         check("max_pool2", seed, vec![x3.clone()], |tape, v| {
             tape.max_pool2(v[0])
         });
@@ -427,74 +407,6 @@ fn the_loss_over_real_frames_ignores_the_frames_after() {
         ];
         for (p, m) in plain.into_iter().zip(masked) {
             assert_eq!(tape.value(p), tape.value(m));
-        }
-    }
-}
-
-/// The convolutions with their ReLU in the bias's pass are the ReLU of the convolutions,
-/// value and gradients, to the bit (the same sums; the ReLU applied to the same values).
-#[test]
-fn convolutions_with_their_relu_fused_equal_the_relu_after_them() {
-    for seed in 0..12u64 {
-        let mut rng = Rng::new(200 + seed);
-        let (b, t, c, o) = (
-            1 + rng.below(3),
-            1 + rng.below(9),
-            1 + rng.below(4),
-            1 + rng.below(5),
-        );
-        let kernel = [1, 3, 5, 7][rng.below(4)];
-        let x = random(&mut rng, &[b, t, c]);
-        let w = random(&mut rng, &[o, c, kernel]);
-        let bias = random(&mut rng, &[o]);
-        for upsampled in [false, true] {
-            let frames = if upsampled { 2 * t } else { t };
-            let seed_grad = random(&mut rng, &[b, frames, o]);
-            let run = |fused: bool| {
-                let mut tape = Tape::<f64>::new();
-                let (xv, wv, bv) = (
-                    tape.input(x.clone(), true),
-                    tape.input(w.clone(), true),
-                    tape.input(bias.clone(), true),
-                );
-                let y = match (upsampled, fused) {
-                    (false, true) => tape.conv1d_relu(xv, wv, bv),
-                    (true, true) => tape.upsample2_conv1d_relu(xv, wv, bv),
-                    (false, false) => {
-                        let h = tape.conv1d(xv, wv, bv);
-                        tape.relu(h)
-                    }
-                    (true, false) => {
-                        let h = tape.upsample2_conv1d(xv, wv, bv);
-                        tape.relu(h)
-                    }
-                };
-                let value = tape.value(y).to_owned();
-                let grads = tape.backward_with(y, seed_grad.clone());
-                let grad = |v| grads.get(v).unwrap().clone();
-                (value, grad(xv), grad(wv), grad(bv))
-            };
-            let (fused, apart) = (run(true), run(false));
-            assert!(
-                fused.0.iter().any(|&v| v == 0.0),
-                "seed {seed}: no value was cut"
-            );
-            assert_eq!(
-                fused.0, apart.0,
-                "seed {seed}, upsampled {upsampled}: values"
-            );
-            assert_eq!(
-                fused.1, apart.1,
-                "seed {seed}, upsampled {upsampled}: input gradient"
-            );
-            assert_eq!(
-                fused.2, apart.2,
-                "seed {seed}, upsampled {upsampled}: weight gradient"
-            );
-            assert_eq!(
-                fused.3, apart.3,
-                "seed {seed}, upsampled {upsampled}: bias gradient"
-            );
         }
     }
 }
