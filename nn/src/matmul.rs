@@ -1,5 +1,7 @@
 //! Matrix products over rayon's threads: the output is cut into one block per thread, along
-//! its longer side, and each block is one single-threaded matrixmultiply product.
+//! its longer side, and each block is one single-threaded matrixmultiply product. A shallow
+//! product with a wide output (the dense layer's weight gradient) is cut into blocks of 32
+//! rows instead ([`row_blocks`]).
 //!
 //! Why not matrixmultiply's own `threading`: it packs the left operand on one thread, and
 //! the dense layer's left operand is its 236 MB weight. Measured on the project's 2-core
