@@ -230,6 +230,38 @@ fn pytorch_trains_our_network_into_our_checkpoints() {
     );
     assert!(fused_apart < 1e-4, "fused Adam is {fused_apart} from ours");
 
+    // --leave-out in both trainers leaves the same rows: the walk's out, the first 16 of the
+    // kick's in. The same steps, and not the steps on the walk.
+    let (ours_left, theirs_left) = (
+        path("ours-left.safetensors"),
+        path("torch-left.safetensors"),
+    );
+    let left_epoch = [&one_epoch[..], &["--leave-out", "1-walk"]].concat();
+    cli_ok(
+        &[
+            &[
+                "train", &dataset, "--out", &ours_left, "--lr", "1e-3", "--force",
+            ],
+            &left_epoch[..],
+        ]
+        .concat(),
+    );
+    train_in_torch(
+        &[],
+        &theirs_left,
+        &[&left_epoch[..], &["--adam", "single"]].concat(),
+    );
+    let left = apart(&theirs_left, &ours_left);
+    assert!(
+        left < 1e-4,
+        "with --leave-out, PyTorch's weights are {left} from ours"
+    );
+    let walk_left_out = apart(&ours_left, &ours);
+    assert!(
+        walk_left_out > 1e-3,
+        "with the walk left out, the weights are only {walk_left_out} from those trained on it"
+    );
+
     // PyTorch's checkpoint is ours: retarget and eval load it, and resume goes on from it.
     let clip = data.join("fixtures/cmu21_walk.bvh");
     let out = path("walk.bvh");

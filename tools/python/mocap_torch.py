@@ -194,11 +194,13 @@ def _moments_stats(moments):
 class Datasets:
     """Dataset folders written by `mocap prepare`, read as `mocap train` reads them: memory-
     mapped, X through its index (format 2; format 1 has one X row per row), the training and
-    validation rows of every folder in order, statistics pooled from the exact sums."""
+    validation rows of every folder in order (less those of clips whose path has a text of
+    `leave_out`), statistics pooled from the exact sums."""
 
-    def __init__(self, folders, max_windows=None):
+    def __init__(self, folders, max_windows=None, leave_out=()):
         self.folders = folders
         self.parts = []
+        named = set()
         for folder in folders:
             load = lambda name: np.load(os.path.join(folder, name), mmap_mode="r")
             with open(os.path.join(folder, "manifest.json")) as f:
@@ -209,9 +211,24 @@ class Datasets:
             real = (np.asarray(load("real_frames.npy")) if os.path.exists(os.path.join(folder, "real_frames.npy"))
                     else np.full(Y.shape[0], Y.shape[1], dtype=np.uint32))
             split = np.asarray(load("split.npy"))
+            # `--leave-out`: rows of clips whose path has one of the texts are in no split.
+            kept = np.ones(Y.shape[0], dtype=bool)
+            if leave_out:
+                clips = [w.get("clip", "") for w in manifest.get("windows", [])]
+                if len(clips) != Y.shape[0] or "" in clips:
+                    raise SystemExit(f"{folder}: its manifest does not name each row's clip, so --leave-out "
+                                     "cannot tell its rows apart")
+                for text in leave_out:
+                    hit = np.array([text in c for c in clips])
+                    if hit.any():
+                        named.add(text)
+                    kept &= ~hit
             stats = {n: np.asarray(load(f"{n}.npy")) for n in ["X_mean", "X_std", "Y_mean", "Y_std"]}
             self.parts.append({"X": X, "Y": Y, "Z": Z, "index": index, "real": real, "split": split, "stats": stats,
-                               "moments": manifest.get("training_moments")})
+                               "moments": manifest.get("training_moments"), "kept": kept})
+        for text in leave_out:
+            if text not in named:
+                raise SystemExit(f"--leave-out {json.dumps(text)}: no clip of the datasets has it in its path")
         if len(self.parts) == 1:
             s = self.parts[0]["stats"]
             self.stats = {"x_mean": s["X_mean"], "x_std": s["X_std"], "y_mean": s["Y_mean"], "y_std": s["Y_std"]}
@@ -225,7 +242,7 @@ class Datasets:
                 pooled[f"{key}_mean"], pooled[f"{key}_std"] = _moments_stats(total)
             self.stats = pooled
         rows = lambda validation: [(d, r) for d, p in enumerate(self.parts)
-                                   for r in np.flatnonzero(p["split"] == (1 if validation else 0))]
+                                   for r in np.flatnonzero((p["split"] == (1 if validation else 0)) & p["kept"])]
         self.training = rows(False)[: max_windows]
         self.validation = rows(True)[: (None if max_windows is None else -(-max_windows // 9))]
         first = self.parts[0]["Y"]

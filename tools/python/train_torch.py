@@ -9,8 +9,8 @@ the same checkpoint format, which `mocap retarget --model` and `mocap eval --mod
 Options as `mocap train`'s: --epochs, --batch (the global batch: each of N processes takes
 1/N of it, and DistributedDataParallel averages their gradients, so the step is the one a
 single process would take), --lr, --lr-end, --noise-cm, --hold, --seed, --widths, --kernel,
---max-windows, --resume (a checkpoint of either trainer: weights, Adam's moments, the position
-in the epoch, the schedule). Denoising draws the same corruption in distribution as `mocap
+--max-windows, --leave-out, --resume (a checkpoint of either trainer: weights, Adam's
+moments, the position in the epoch, the schedule). Denoising draws the same corruption in distribution as `mocap
 train`, from torch's generator: a denoising run resumed in the other trainer goes on with
 other draws.
 --adam fused (default; PyTorch's fastest) or single (the single-tensor path, whose arithmetic
@@ -40,6 +40,8 @@ def main():
     p.add_argument("--widths", default="64,128,256")
     p.add_argument("--kernel", type=int, default=7)
     p.add_argument("--max-windows", type=int)
+    p.add_argument("--leave-out", action="append", default=[], metavar="TEXT",
+                   help="leave out the windows of every clip whose path contains TEXT (repeatable)")
     p.add_argument("--resume")
     p.add_argument("--device", default="cpu")
     p.add_argument("--threads", type=int)
@@ -62,7 +64,7 @@ def main():
         if a.batch % world:
             sys.exit(f"--batch {a.batch} does not split over {world} processes")
 
-    data = Datasets(a.datasets, a.max_windows)
+    data = Datasets(a.datasets, a.max_windows, a.leave_out)
     adam_config = {"learning_rate": a.lr, "beta1": 0.9, "beta2": 0.999, "epsilon": 1e-8}
     state = {"seed": a.seed, "epoch": 0, "batch_in_epoch": 0, "global_step": 0, "batch_size": a.batch,
              "loss_weights": {"reconstruction": 1.0, "smoothness": 0.2}}
