@@ -117,12 +117,14 @@ fn pytorch_trains_our_network_into_our_checkpoints() {
     let train_torch = tool("train_torch.py").display().to_string();
     // train_torch.py on the dataset into `out` (after `launcher`: torchrun's, or none), with
     // the step settings `mocap train` is given below, and `extra`.
-    let train_in_torch = |launcher: &[&str], out: &str, extra: &[&str]| {
+    // Returns its report, the last line of its output.
+    let train_in_torch = |launcher: &[&str], out: &str, extra: &[&str]| -> serde_json::Value {
         let mut args = launcher.to_vec();
         args.extend([train_torch.as_str(), dataset.as_str(), "--out", out]);
         args.extend(["--batch", "4", "--lr", "1e-3", "--threads", "1"]);
         args.extend_from_slice(extra);
-        python(&args);
+        let stdout = python(&args);
+        serde_json::from_str(stdout.lines().last().unwrap_or_default()).unwrap()
     };
     // The initial weights, from PyTorch, for both trainers.
     let init = path("init.safetensors");
@@ -157,7 +159,7 @@ fn pytorch_trains_our_network_into_our_checkpoints() {
         ]))
         .unwrap();
         let log = path("torch-steps.jsonl");
-        train_in_torch(
+        let their_report = train_in_torch(
             &[],
             &theirs,
             &[
@@ -202,6 +204,34 @@ fn pytorch_trains_our_network_into_our_checkpoints() {
         // A wrong step (Adam's bias correction, epsilon, the loss's weights) is lr over the
         // weights' scale apart: 1e-2.
         assert!(weights < 1e-4, "PyTorch's weights are {weights} from ours");
+        // Validation in the same two groups (here the swim, held out, and no other), on the
+        // same windows, to the same loss.
+        for group in ["validation_held_out", "validation_other"] {
+            assert_eq!(
+                their_report[group]["windows"], report[group]["windows"],
+                "{group}: {their_report} against {report}"
+            );
+        }
+        assert!(
+            report["validation_held_out"]["windows"].as_u64().unwrap() > 0,
+            "{report}"
+        );
+        assert!(
+            their_report["validation_other"]["loss"].is_null(),
+            "{their_report}"
+        );
+        let (theirs_held, ours_held) = (
+            their_report["validation_held_out"]["loss"]
+                .as_f64()
+                .unwrap(),
+            report["validation_held_out"]["loss"]["total"]
+                .as_f64()
+                .unwrap(),
+        );
+        assert!(
+            (theirs_held - ours_held).abs() < 1e-4 * ours_held,
+            "validation of the held-out swim: PyTorch {theirs_held}, ours {ours_held}"
+        );
     }
 
     // Two processes (DistributedDataParallel over gloo), each half of every batch: the same

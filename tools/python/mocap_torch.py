@@ -211,10 +211,14 @@ class Datasets:
             real = (np.asarray(load("real_frames.npy")) if os.path.exists(os.path.join(folder, "real_frames.npy"))
                     else np.full(Y.shape[0], Y.shape[1], dtype=np.uint32))
             split = np.asarray(load("split.npy"))
+            windows = manifest.get("windows", [])
+            # Rows `prepare --hold-out` sent to validation (whole actions), as `mocap train` reads them.
+            held = (np.array([bool(w.get("held_out", False)) for w in windows]) if len(windows) == Y.shape[0]
+                    else np.zeros(Y.shape[0], dtype=bool))
             # `--leave-out`: rows of clips whose path has one of the texts are in no split.
             kept = np.ones(Y.shape[0], dtype=bool)
             if leave_out:
-                clips = [w.get("clip", "") for w in manifest.get("windows", [])]
+                clips = [w.get("clip", "") for w in windows]
                 if len(clips) != Y.shape[0] or "" in clips:
                     raise SystemExit(f"{folder}: its manifest does not name each row's clip, so --leave-out "
                                      "cannot tell its rows apart")
@@ -225,7 +229,7 @@ class Datasets:
                     kept &= ~hit
             stats = {n: np.asarray(load(f"{n}.npy")) for n in ["X_mean", "X_std", "Y_mean", "Y_std"]}
             self.parts.append({"X": X, "Y": Y, "Z": Z, "index": index, "real": real, "split": split, "stats": stats,
-                               "moments": manifest.get("training_moments"), "kept": kept})
+                               "moments": manifest.get("training_moments"), "kept": kept, "held": held})
         for text in leave_out:
             if text not in named:
                 raise SystemExit(f"--leave-out {json.dumps(text)}: no clip of the datasets has it in its path")
@@ -241,10 +245,14 @@ class Datasets:
                          "squares": [sum(int(m["squares"][k]) for m in moments) for k in range(len(moments[0]["sum"]))]}
                 pooled[f"{key}_mean"], pooled[f"{key}_std"] = _moments_stats(total)
             self.stats = pooled
-        rows = lambda validation: [(d, r) for d, p in enumerate(self.parts)
-                                   for r in np.flatnonzero((p["split"] == (1 if validation else 0)) & p["kept"])]
-        self.training = rows(False)[: max_windows]
-        self.validation = rows(True)[: (None if max_windows is None else -(-max_windows // 9))]
+        rows = lambda mask: [(d, r) for d, p in enumerate(self.parts) for r in np.flatnonzero(mask(p) & p["kept"])]
+        self.training = rows(lambda p: p["split"] == 0)[: max_windows]
+        # Validation in `mocap train`'s two groups, each at most a ninth of --max-windows: the
+        # actions held out whole, and the validation clips of the actions trained on.
+        limit = None if max_windows is None else -(-max_windows // 9)
+        self.held_out = rows(lambda p: (p["split"] == 1) & p["held"])[:limit]
+        self.other = rows(lambda p: (p["split"] == 1) & ~p["held"])[:limit]
+        self.validation = self.held_out + self.other
         first = self.parts[0]["Y"]
         self.frames, self.channels = first.shape[1], first.shape[2]
 

@@ -99,10 +99,12 @@ def main():
     log = open(a.log, "w") if a.log and rank == 0 else None
     if rank == 0:
         print(f"training {sum(t.numel() for t in model.parameters())} parameters on {len(data.training)} windows "
-              f"({len(data.validation)} for validation), batch {a.batch}, {world} process(es) on {device.type}, "
+              f"({len(data.validation)} for validation: {len(data.held_out)} of actions held out, "
+              f"{len(data.other)} of the actions trained on), batch {a.batch}, {world} process(es) on {device.type}, "
               f"Adam {a.adam}", file=sys.stderr)
     steps = 0
     start = time.time()
+    validation = None  # of the last epoch run here
     while state["epoch"] < a.epochs:
         order = epoch_order(state["seed"], state["epoch"], len(data.training))
         batches = [order[i:i + a.batch] for i in range(0, len(order), a.batch)]
@@ -149,13 +151,21 @@ def main():
         validation = evaluate(model, data, a.batch, weights, device)
         if rank == 0:
             save_checkpoint(a.out, model, data.stats_json(), (optimizer, adam_config), state)
+            groups = ", ".join(f"{name} {loss:.5f}" for name, loss in (("actions held out", validation["held_out"]),
+                               ("actions trained on", validation["other"])) if loss is not None)
             print(f"epoch {state['epoch']}: training loss {sums[0] / max(windows, 1):.5f}, validation loss "
-                  f"{validation:.5f}, {windows / (time.time() - epoch_start):.0f} windows/s; saved {a.out}",
-                  file=sys.stderr)
+                  f"{validation['pooled']:.5f}{f' ({groups})' if groups else ''}, "
+                  f"{windows / (time.time() - epoch_start):.0f} windows/s; saved {a.out}", file=sys.stderr)
     if rank == 0:
         save_checkpoint(a.out, model, data.stats_json(), (optimizer, adam_config), state)
-        print(json.dumps({"checkpoint": a.out, "steps": state["global_step"], "epochs": state["epoch"],
-                          "seconds": time.time() - start, "device": str(device), "processes": world}))
+        report = {"checkpoint": a.out, "steps": state["global_step"], "epochs": state["epoch"],
+                  "seconds": time.time() - start, "device": str(device), "processes": world,
+                  "training_windows": len(data.training), "left_out": a.leave_out}
+        if validation is not None:
+            report["validation_loss"] = validation["pooled"]
+            report["validation_held_out"] = {"windows": len(data.held_out), "loss": validation["held_out"]}
+            report["validation_other"] = {"windows": len(data.other), "loss": validation["other"]}
+        print(json.dumps(report))
     if world > 1:
         # Every rank leaves together, and DDP's reducer (which holds the process group and
         # gloo's worker threads) is freed before the group is destroyed: left to interpreter
@@ -176,17 +186,21 @@ def same_stats(a, b):
 
 @torch.no_grad()
 def evaluate(model, data, batch, weights, device):
-    """The mean loss over the validation windows (forward passes only), as `mocap train`."""
-    if not data.validation:
-        return 0.0
-    total = 0.0
-    for i in range(0, len(data.validation), batch):
-        rows = data.validation[i:i + batch]
-        x, y, z = (t.to(device) for t in data.batch(rows))
-        loss, _, _ = training_loss(model(x, z), y, weights["reconstruction"], weights["smoothness"],
-                                   data.real_frames(rows))
-        total += loss.item() * len(rows)
-    return total / len(data.validation)
+    """The mean loss over the validation windows (forward passes only), as `mocap train`: of
+    each group (None for an empty one), and of both together."""
+    def mean(group):
+        total = 0.0
+        for i in range(0, len(group), batch):
+            rows = group[i:i + batch]
+            x, y, z = (t.to(device) for t in data.batch(rows))
+            loss, _, _ = training_loss(model(x, z), y, weights["reconstruction"], weights["smoothness"],
+                                       data.real_frames(rows))
+            total += loss.item() * len(rows)
+        return total / len(group) if group else None
+    held_out, other = mean(data.held_out), mean(data.other)
+    pooled = sum(len(g) * l for g, l in ((data.held_out, held_out), (data.other, other)) if l is not None)
+    return {"pooled": pooled / len(data.validation) if data.validation else 0.0, "held_out": held_out,
+            "other": other}
 
 
 if __name__ == "__main__":
