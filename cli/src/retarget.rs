@@ -5,11 +5,14 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use mocap_dataset::{FootSummary, copy_onto, retarget_baseline_onto};
+use mocap_dataset::{
+    FootSummary, copy_onto, name_hash, retarget_baseline_onto, retarget_positions_onto,
+};
 use mocap_skeleton::{Body, BoneGroup, MappedClip, Ratios, body_positions};
 use serde_json::json;
 
 use crate::clip::{Clip, choose_map};
+use crate::eval::jittered;
 use crate::model::{NetworkArgs, retarget_with_model};
 use crate::onto::{OntoRig, RestPose, UpAxis};
 use crate::output::{print_result, write_output};
@@ -44,6 +47,14 @@ pub(crate) struct RetargetArgs {
     onto_up: UpAxis,
     #[command(flatten)]
     network: NetworkArgs,
+    /// Corrupt the source first: Gaussian noise of this RMS size (cm) on every joint
+    /// position at 60 fps, drawn as `eval --jitter` draws it (the same seed and path give the
+    /// same noise), to see what capture noise does to the baseline and to the network.
+    #[arg(long, value_name = "CM", default_value_t = 0.0)]
+    jitter: f64,
+    /// Seed of --jitter (each clip's noise also depends on its path).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
     /// Replace the output if it exists.
     #[arg(long)]
     force: bool,
@@ -124,6 +135,9 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
     if args.out.exists() && !args.force {
         bail!("{} exists; pass --force to replace it", args.out.display());
     }
+    if !(args.jitter >= 0.0 && args.jitter.is_finite()) {
+        bail!("--jitter must be a size in cm, 0 or more");
+    }
     choose_map(&args.map)?;
     let start = Instant::now();
     let rig = args
@@ -138,8 +152,18 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
     let ratios = body.ratios_to(&Body::reference());
     let trained = args.network.load()?;
     let clip = Clip::load(&args.clip, &args.map)?;
-    let baseline = retarget_baseline_onto(&clip.mapped.motion, &clip.mapped.map, &body)
-        .with_context(|| format!("retargeting {}", args.clip.display()))?;
+    let baseline = if args.jitter > 0.0 {
+        let path = args.clip.display().to_string();
+        let noisy = jittered(
+            &clip.mapped.positions_60fps(),
+            args.jitter,
+            args.seed ^ name_hash(&path),
+        );
+        retarget_positions_onto(&noisy, &body)
+    } else {
+        retarget_baseline_onto(&clip.mapped.motion, &clip.mapped.map, &body)
+    }
+    .with_context(|| format!("retargeting {}", args.clip.display()))?;
     let fps = clip.mapped.motion.fps();
     let (motion, positions, method, optimizer) = match &trained {
         None => (
@@ -186,6 +210,14 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
             (result.motion, result.positions, method, summary)
         }
     };
+    let method = if args.jitter > 0.0 {
+        format!(
+            "{method}, on the source jittered by {} cm RMS (seed {}; capture noise added)",
+            args.jitter, args.seed
+        )
+    } else {
+        method
+    };
     // The source's own rate and frame count.
     let frames = clip.mapped.motion.frame_count();
     let (bvh, written_points, fit) = match &rig {
@@ -216,6 +248,7 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
         "source": args.clip.display().to_string(),
         "out": args.out.display().to_string(),
         "method": method,
+        "jitter_cm": args.jitter,
         "map": clip.mapped.map.name,
         "ratios": BoneGroup::ALL.iter().map(|g| (g.name().to_string(), json!(ratios[*g as usize]))).collect::<serde_json::Map<_, _>>(),
         "frames": bvh.frame_count(),

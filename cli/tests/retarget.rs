@@ -161,3 +161,74 @@ fn a_body_must_be_given_once() {
     assert_eq!(bad.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("positive"));
 }
+
+/// `--jitter`: the same seed gives the same file, another seed another; the noise lands on
+/// the output at about its size, and every bone keeps the body's length.
+#[test]
+fn a_jittered_source_is_seeded_and_keeps_the_body() {
+    let Some(data) = mocap_data::mocap_data("a_jittered_source_is_seeded_and_keeps_the_body")
+    else {
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("mocap-cli-jitter-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let source = data.join("cmu21/content/walk.bvh");
+    let run = |name: &str, extra: &[&str]| -> (std::path::PathBuf, serde_json::Value) {
+        let out = dir.join(name);
+        let mut args = vec![
+            source.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--legs",
+            "1.3",
+            "--json",
+            "--force",
+        ];
+        args.extend_from_slice(extra);
+        let result = retarget(&args);
+        assert!(
+            result.status.success(),
+            "{extra:?}: {}",
+            String::from_utf8_lossy(&result.stderr)
+        );
+        (out, serde_json::from_slice(&result.stdout).unwrap())
+    };
+    let (clean, _) = run("clean.bvh", &[]);
+    let (a, report) = run("a.bvh", &["--jitter", "1", "--seed", "3"]);
+    let (again, _) = run("again.bvh", &["--jitter", "1", "--seed", "3"]);
+    let (other, _) = run("other.bvh", &["--jitter", "1", "--seed", "4"]);
+    assert_eq!(report["jitter_cm"], 1.0, "{report}");
+    let read = |path: &std::path::Path| std::fs::read_to_string(path).unwrap();
+    assert_eq!(read(&a), read(&again), "the same seed, the same noise");
+    assert_ne!(read(&a), read(&other), "another seed, other noise");
+    check_output(&source, &a, &[1.0, 1.0, 1.3, 1.3, 1.0]);
+    let positions = |path: &std::path::Path| {
+        let bvh = mocap_io::Bvh::read_file(path).unwrap();
+        mocap_skeleton::Motion::from_bvh(&bvh, 1.0)
+            .unwrap()
+            .world_positions()
+    };
+    let (noisy, quiet) = (positions(&a), positions(&clean));
+    assert_eq!(noisy.len(), quiet.len());
+    let (sum, count) = noisy
+        .iter()
+        .zip(&quiet)
+        .flat_map(|(f, g)| f.iter().zip(g).map(|(p, q)| (p - q).norm()))
+        .fold((0.0, 0usize), |(s, n), d| (s + d, n + 1));
+    let mean = sum / count as f64;
+    assert!(
+        (0.2..3.0).contains(&mean),
+        "1 cm of jitter moved the output's joints {mean} cm on average"
+    );
+    let refused = retarget(&[
+        source.to_str().unwrap(),
+        "--out",
+        dir.join("bad.bvh").to_str().unwrap(),
+        "--legs",
+        "1.3",
+        "--jitter=-1",
+    ]);
+    assert!(!refused.status.success());
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("--jitter must be"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
