@@ -1,5 +1,5 @@
-//! A small RGB raster for stick figures: lines, dots, digits. The contact sheet and the GIF
-//! renderer draw with it.
+//! A small RGB raster for stick figures: lines, dots, digits. The contact sheet, the GIF
+//! renderer and the speed traces draw with it.
 
 pub(crate) const LEFT: [u8; 3] = [40, 90, 200];
 pub(crate) const RIGHT: [u8; 3] = [200, 60, 50];
@@ -15,6 +15,20 @@ pub(crate) struct Canvas {
 }
 
 impl Canvas {
+    /// The picture as PNG bytes.
+    pub(crate) fn png(&self) -> anyhow::Result<Vec<u8>> {
+        use anyhow::Context;
+        let mut bytes = Vec::new();
+        {
+            let mut encoder = png::Encoder::new(&mut bytes, self.width as u32, self.height as u32);
+            encoder.set_color(png::ColorType::Rgb);
+            encoder.set_depth(png::BitDepth::Eight);
+            let mut writer = encoder.write_header().context("PNG header")?;
+            writer.write_image_data(&self.pixels).context("PNG data")?;
+        }
+        Ok(bytes)
+    }
+
     pub(crate) fn new(width: usize, height: usize) -> Canvas {
         Canvas {
             width,

@@ -25,7 +25,7 @@ use serde_json::json;
 use crate::eval::{METHODS, Stages, jittered, measure_stages, table};
 use crate::model::{OptimizerArgs, TrainedModel, retarget_with_model};
 use crate::output::{print_result, write_output};
-use crate::render::render_files;
+use crate::render::{Drawing, render_files};
 use crate::synthetic::synthetic_walk;
 use crate::train::{feature_stats, input_noise, model_config, open_datasets, split};
 
@@ -271,14 +271,13 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
 
     // 4. Pictures.
     let (gif, html) = (out.join("demo.gif"), out.join("demo.html"));
-    render_files(
-        &outputs,
-        &[gif.clone(), html.clone()],
-        "guess",
-        30,
-        args.seconds,
-        true,
-    )?;
+    let drawing = Drawing {
+        map: "guess",
+        fps: 30,
+        seconds: args.seconds,
+        trace: "RightHand",
+    };
+    render_files(&outputs, &[gif.clone(), html.clone()], &drawing, true)?;
     step(
         &format!(
             "rendered the walk and the three bodies: {} and {}",

@@ -18,6 +18,7 @@ mod render;
 mod retarget;
 mod sheet;
 mod synthetic;
+mod trace;
 mod train;
 
 use std::process::ExitCode;

@@ -23,10 +23,15 @@ pub(crate) struct RenderArgs {
     /// BVH clips to show side by side (the source first, then retargeted ones).
     #[arg(required = true)]
     clips: Vec<PathBuf>,
-    /// Output files: `.gif` (animated) and/or `.html` (a page that plays them: drag to orbit,
-    /// play/pause, frame slider, foot contacts); repeat for both.
+    /// Output files: `.gif` (animated), `.html` (a page that plays them: drag to orbit,
+    /// play/pause, frame slider, foot contacts) and/or `.png` (the speed of the `--trace`
+    /// joint over time, a panel per clip on one scale: capture noise shows as a shaking
+    /// line); repeat for several.
     #[arg(long, required = true)]
     out: Vec<PathBuf>,
+    /// The canonical joint whose speed a `.png` traces.
+    #[arg(long, default_value = "RightHand")]
+    trace: String,
     /// Joint map of the clips: a built-in name, a TOML file, or `guess` (per clip).
     #[arg(long, default_value = "guess")]
     map: String,
@@ -242,25 +247,46 @@ pub(crate) fn run(args: &RenderArgs) -> anyhow::Result<ExitCode> {
     let said = render_files(
         &args.clips,
         &args.out,
-        &args.map,
-        args.fps,
-        args.seconds,
+        &Drawing {
+            map: &args.map,
+            fps: args.fps,
+            seconds: args.seconds,
+            trace: &args.trace,
+        },
         args.force,
     )?;
     print_result(&said)?;
     Ok(ExitCode::SUCCESS)
 }
 
-/// Reads `clips` and writes each of `outs` (`.gif` or `.html`); returns what was written.
+/// How `render` reads and draws its clips.
+pub(crate) struct Drawing<'a> {
+    /// The clips' joint map.
+    pub(crate) map: &'a str,
+    /// Frames per second drawn.
+    pub(crate) fps: usize,
+    /// Seconds drawn at most.
+    pub(crate) seconds: f64,
+    /// The canonical joint a `.png` traces.
+    pub(crate) trace: &'a str,
+}
+
+/// Reads `clips` and writes each of `outs` (`.gif`, `.html` or `.png`); returns what was
+/// written.
 pub(crate) fn render_files(
     clips: &[PathBuf],
     outs: &[PathBuf],
-    map: &str,
-    fps: usize,
-    seconds: f64,
+    drawing: &Drawing<'_>,
     force: bool,
 ) -> anyhow::Result<String> {
+    let Drawing {
+        map,
+        fps,
+        seconds,
+        trace,
+    } = *drawing;
     choose_map(map)?;
+    let traced = crate::trace::joint_named(trace)?;
     for out in outs {
         match out
             .extension()
@@ -268,9 +294,9 @@ pub(crate) fn render_files(
             .map(str::to_ascii_lowercase)
             .as_deref()
         {
-            Some("gif" | "html" | "htm") => {}
+            Some("gif" | "html" | "htm" | "png") => {}
             _ => bail!(
-                "--out {}: the format comes from the extension, .gif or .html",
+                "--out {}: the format comes from the extension, .gif, .html or .png",
                 out.display()
             ),
         }
@@ -294,13 +320,17 @@ pub(crate) fn render_files(
         .collect();
     let mut written = Vec::new();
     for out in outs {
-        if out
+        let extension = out
             .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("gif"))
-        {
-            write_gif(out, &tracks, &frames, fps, force)?;
-        } else {
-            write_output(out, html_page(&tracks, &frames, fps).as_bytes(), force)?;
+            .map(|e| e.to_string_lossy().to_ascii_lowercase());
+        match extension.as_deref() {
+            Some("gif") => write_gif(out, &tracks, &frames, fps, force)?,
+            Some("png") => write_output(
+                out,
+                &crate::trace::trace_png(&tracks, traced, shown)?,
+                force,
+            )?,
+            _ => write_output(out, html_page(&tracks, &frames, fps).as_bytes(), force)?,
         }
         written.push(format!("{}", out.display()));
     }

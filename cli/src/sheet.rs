@@ -104,15 +104,5 @@ pub(crate) fn write_contact_sheet(
             draw_pose(&mut canvas, c, r, &poses[t], windows.contacts[start + t]);
         }
     }
-    let mut bytes = Vec::new();
-    {
-        let mut encoder = png::Encoder::new(&mut bytes, canvas.width as u32, canvas.height as u32);
-        encoder.set_color(png::ColorType::Rgb);
-        encoder.set_depth(png::BitDepth::Eight);
-        let mut writer = encoder.write_header().context("PNG header")?;
-        writer
-            .write_image_data(&canvas.pixels)
-            .context("PNG data")?;
-    }
-    write_output(path, &bytes, force).with_context(|| format!("contact sheet of {name}"))
+    write_output(path, &canvas.png()?, force).with_context(|| format!("contact sheet of {name}"))
 }
