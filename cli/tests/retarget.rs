@@ -4,6 +4,7 @@ mod common;
 #[path = "../../tests/src/mocap_data.rs"]
 mod mocap_data;
 
+use std::path::Path;
 use std::process::Command;
 
 use common::{FeetInFile, check_output, check_output_on};
@@ -15,6 +16,27 @@ fn retarget(args: &[&str]) -> std::process::Output {
         .args(args)
         .output()
         .unwrap()
+}
+
+/// `retarget source --out out --json --force` and `flags`: its report; fails the test if it
+/// fails.
+fn retarget_report(source: &Path, out: &Path, flags: &[&str]) -> serde_json::Value {
+    let mut args = vec![
+        source.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+        "--force",
+    ];
+    args.extend_from_slice(flags);
+    let result = retarget(&args);
+    assert!(
+        result.status.success(),
+        "{} {flags:?}: {}",
+        source.display(),
+        String::from_utf8_lossy(&result.stderr)
+    );
+    serde_json::from_slice(&result.stdout).unwrap()
 }
 
 #[test]
@@ -53,21 +75,7 @@ fn retargeted_clips_have_the_target_body_and_planted_feet() {
     for (clip, flags, ratios) in cases {
         let source = data.join(clip);
         let out = dir.join("out.bvh");
-        let mut args = vec![
-            source.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--json",
-            "--force",
-        ];
-        args.extend_from_slice(flags);
-        let result = retarget(&args);
-        assert!(
-            result.status.success(),
-            "{clip}: {}",
-            String::from_utf8_lossy(&result.stderr)
-        );
-        let report: serde_json::Value = serde_json::from_slice(&result.stdout).unwrap();
+        let report = retarget_report(&source, &out, flags);
         check_output(&source, &out, &ratios);
         // Feet measured in the file written, at the source's contacts (Holden's rule on the
         // source normalized to the reference body, 60 fps, as the command plants them), against
@@ -173,36 +181,21 @@ fn a_jittered_source_is_seeded_and_keeps_the_body() {
     let dir = std::env::temp_dir().join(format!("mocap-cli-jitter-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let source = data.join("cmu21/content/walk.bvh");
-    let run = |name: &str, extra: &[&str]| -> (std::path::PathBuf, serde_json::Value) {
+    let run = |name: &str, extra: &[&str]| {
         let out = dir.join(name);
-        let mut args = vec![
-            source.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--legs",
-            "1.3",
-            "--json",
-            "--force",
-        ];
-        args.extend_from_slice(extra);
-        let result = retarget(&args);
-        assert!(
-            result.status.success(),
-            "{extra:?}: {}",
-            String::from_utf8_lossy(&result.stderr)
-        );
-        (out, serde_json::from_slice(&result.stdout).unwrap())
+        let report = retarget_report(&source, &out, &[&["--legs", "1.3"], extra].concat());
+        (out, report)
     };
     let (clean, _) = run("clean.bvh", &[]);
     let (a, report) = run("a.bvh", &["--jitter", "1", "--seed", "3"]);
     let (again, _) = run("again.bvh", &["--jitter", "1", "--seed", "3"]);
     let (other, _) = run("other.bvh", &["--jitter", "1", "--seed", "4"]);
     assert_eq!(report["jitter_cm"], 1.0, "{report}");
-    let read = |path: &std::path::Path| std::fs::read_to_string(path).unwrap();
+    let read = |path: &Path| std::fs::read_to_string(path).unwrap();
     assert_eq!(read(&a), read(&again), "the same seed, the same noise");
     assert_ne!(read(&a), read(&other), "another seed, other noise");
     check_output(&source, &a, &[1.0, 1.0, 1.3, 1.3, 1.0]);
-    let positions = |path: &std::path::Path| {
+    let positions = |path: &Path| {
         let bvh = mocap_io::Bvh::read_file(path).unwrap();
         mocap_skeleton::Motion::from_bvh(&bvh, 1.0)
             .unwrap()
