@@ -57,7 +57,7 @@ const ROW_BLOCK: usize = 32;
 /// memory, at the cost of packing the right operand once per block. Measured on the project's
 /// machine (session 9, a probe outside the repository and the `train_step` bench): the weight
 /// gradient at batch 32 from 57-85 ms to 28-30 ms (a `memset` of the same 236 MB: 16 ms); a
-/// training step from 300-312 to 245-255 ms.
+/// training step from 281-310 to 233-249 ms over seven rounds (README).
 fn row_blocks<T: Scalar>(
     alpha: T,
     a: ArrayView2<'_, T>,
@@ -118,6 +118,30 @@ pub(crate) fn product<T: Scalar>(a: ArrayView2<'_, T>, b: ArrayView2<'_, T>) -> 
     let mut c = Array2::zeros((a.nrows(), b.ncols()));
     product_into(T::one(), a, b, T::zero(), c.view_mut());
     c
+}
+
+/// Up to this many rows of `x`, [`times_transposed`] with a row-major `w` is dot products
+/// along `w`'s rows (one pass over it) instead of a packed product: batch 1, the latent
+/// optimizer's.
+const GEMV_ROWS: usize = 2;
+
+/// `x · wᵀ` for a short `x` and a large `w` (a dense layer's forward pass, `w (out, in)`; its
+/// input gradient, `w` the weight transposed), row-major. Few rows against a row-major `w`:
+/// [`rows_times_transposed`]. Otherwise the product written as `(w · xᵀ)ᵀ` into a row-major
+/// result: the big matrix as the left operand is twice as fast at small batches.
+pub(crate) fn times_transposed<T: Scalar>(x: ArrayView2<'_, T>, w: ArrayView2<'_, T>) -> Array2<T> {
+    if x.nrows() <= GEMV_ROWS && w.is_standard_layout() {
+        return rows_times_transposed(x, w);
+    }
+    let mut out = Array2::zeros((x.nrows(), w.nrows()));
+    product_into(
+        T::one(),
+        w,
+        x.t(),
+        T::zero(),
+        out.view_mut().reversed_axes(),
+    );
+    out
 }
 
 /// `x · wᵀ` for a few rows of `x` (`w (out, in)` row-major, as a dense layer holds it): each
@@ -228,6 +252,27 @@ mod tests {
             assert_eq!(got.dim(), want.dim());
             for (g, v) in got.iter().zip(&want) {
                 assert!((g - v).abs() < 1e-12 * (1.0 + v.abs()), "{g} against {v}");
+            }
+        }
+    }
+
+    #[test]
+    fn times_transposed_is_the_product_by_either_path() {
+        // Few rows against a row-major w (dot products) or a transposed one (the product),
+        // and more rows (the product).
+        for (rows, width, outputs) in [(1, 37, 130), (2, 70, 65), (9, 40, 300)] {
+            let (x, w) = (matrix(rows, width, 6), matrix(outputs, width, 7));
+            let want = x.dot(&w.t());
+            let wt = w.t().as_standard_layout().into_owned();
+            for got in [
+                times_transposed(x.view(), w.view()),
+                times_transposed(x.view(), wt.t()),
+            ] {
+                assert!(got.is_standard_layout());
+                assert_eq!(got.dim(), want.dim());
+                for (g, v) in got.iter().zip(&want) {
+                    assert!((g - v).abs() < 1e-12 * (1.0 + v.abs()), "{g} against {v}");
+                }
             }
         }
     }

@@ -12,10 +12,6 @@ use ndarray::{
     IxDyn, Slice,
 };
 
-/// Up to this many rows, a dense layer's forward product is dot products along the weight's
-/// rows (one pass over it) instead of a packed product: batch 1, the latent optimizer's.
-const GEMV_ROWS: usize = 2;
-
 /// Every other frame from `first` (0 or 1) on. (`slice_axis` rather than `s!`, whose
 /// expansion allows unsafe code, which the workspace forbids.)
 fn alternate(first: usize) -> Slice {
@@ -226,21 +222,7 @@ impl<'p, T: Scalar> Tape<'p, T> {
             [wv.nrows()],
             "linear: bias length differs from outputs"
         );
-        let mut value = if xv.nrows() <= GEMV_ROWS {
-            matmul::rows_times_transposed(xv, wv)
-        } else {
-            // Written as (w · xᵀ)ᵀ into a row-major result: the big matrix as the left operand
-            // is twice as fast at small batches.
-            let mut value = Array2::zeros((xv.nrows(), wv.nrows()));
-            matmul::product_into(
-                T::one(),
-                wv,
-                xv.t(),
-                T::zero(),
-                value.view_mut().reversed_axes(),
-            );
-            value
-        };
+        let mut value = matmul::times_transposed(xv, wv);
         value += &bv
             .view()
             .into_dimensionality::<ndarray::Ix1>()
@@ -628,16 +610,8 @@ impl<'p, T: Scalar> Tape<'p, T> {
             Op::Linear { x, w, b } => {
                 let g = as_matrix(&grad);
                 if self.wants(x) {
-                    // (wᵀ · gᵀ)ᵀ, for the same reason as in the forward pass.
-                    let wv = self.matrix(w);
-                    let mut gx = Array2::zeros((g.nrows(), wv.ncols()));
-                    matmul::product_into(
-                        T::one(),
-                        wv.t(),
-                        g.t(),
-                        T::zero(),
-                        gx.view_mut().reversed_axes(),
-                    );
+                    // g · w = g · (wᵀ)ᵀ.
+                    let gx = matmul::times_transposed(g.view(), self.matrix(w).t());
                     give(x, gx.into_dyn());
                 }
                 if self.wants(w) {
