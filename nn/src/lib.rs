@@ -43,10 +43,6 @@ mod adam;
 mod checkpoint;
 mod conv;
 mod matmul;
-
-// Links the system's OpenBLAS, which ndarray's products call under `--features openblas`.
-#[cfg(feature = "openblas")]
-use blas_src as _;
 mod model;
 mod rng;
 pub mod safetensors;
