@@ -369,3 +369,80 @@ fn prepare_train_retarget_and_eval_with_a_small_network() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `train --mirror` takes every window twice, as it is and as its mirror image: twice the
+/// windows in each split, statistics of both (each channel's mean its twin's, signed, to the
+/// bit), and a checkpoint that resumes only with --mirror. A dataset that `prepare --mirror`
+/// mirrored already is refused.
+#[test]
+fn train_mirrors_the_windows_it_reads() {
+    let Some(data) = mocap_data::mocap_data("train_mirrors_the_windows_it_reads") else {
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("mocap-cli-mirror-{}", std::process::id()));
+    let path = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    let style = data.join("cmu21/style");
+    let clips: Vec<String> = ["HAPPY", "SNEAKY", "ZOMBIE"]
+        .iter()
+        .map(|c| style.join(format!("{c}.bvh")).to_str().unwrap().to_string())
+        .collect();
+    let prepare = |out: &str, extra: &[&str]| {
+        let mut args: Vec<&str> = vec!["prepare"];
+        args.extend(clips.iter().map(String::as_str));
+        args.extend(["--out", out, "--hold-out", "ZOMBIE", "--force"]);
+        args.extend_from_slice(extra);
+        cli_ok(&args);
+    };
+    let (plain, prepared_mirrored) = (path("plain"), path("mirrored"));
+    prepare(&plain, &[]);
+    prepare(&prepared_mirrored, &["--mirror"]);
+    let train = |dataset: &str, extra: &[&str]| {
+        let out = path("model.safetensors");
+        let mut args = vec![
+            "train", dataset, "--out", &out, "--widths", "4,4,4", "--json",
+        ];
+        args.extend_from_slice(extra);
+        std::process::Command::new(env!("CARGO_BIN_EXE_mocap"))
+            .args(&args)
+            .output()
+            .unwrap()
+    };
+    let report = |out: std::process::Output| -> serde_json::Value {
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{stderr}");
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let once = report(train(&plain, &["--epochs", "1", "--force"]));
+    let twice = report(train(&plain, &["--epochs", "1", "--mirror", "--force"]));
+    assert_eq!(twice["mirror"], true, "{twice}");
+    assert_eq!(once["mirror"], false, "{once}");
+    for key in ["training_windows", "validation_windows"] {
+        let (a, b) = (once[key].as_u64().unwrap(), twice[key].as_u64().unwrap());
+        assert!(a > 0 && b == 2 * a, "{key}: {a} plain, {b} mirrored");
+    }
+    // The statistics of a set and its mirror image are the mirror image's own.
+    let checkpoint = mocap_nn::Checkpoint::load(&dir.join("model.safetensors")).unwrap();
+    let stats = checkpoint.stats.unwrap();
+    let channels = mocap_skeleton::mirror_channels();
+    for (mean, deviation) in [(&stats.x_mean, &stats.x_std), (&stats.y_mean, &stats.y_std)] {
+        for (k, &(source, sign)) in channels.iter().enumerate() {
+            // To the bit: the sums behind them are integers, mirrored exactly.
+            let bits = |v: f32| v.to_bits();
+            assert_eq!(bits(mean[k]), bits(sign as f32 * mean[source]), "mean {k}");
+            assert_eq!(bits(deviation[k]), bits(deviation[source]), "deviation {k}");
+        }
+    }
+    let model = path("model.safetensors");
+    let out = train(&plain, &["--resume", &model, "--epochs", "2"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(stderr.contains("it was trained with --mirror"), "{stderr}");
+    let out = train(
+        &prepared_mirrored,
+        &["--epochs", "1", "--mirror", "--force"],
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(stderr.contains("was prepared with --mirror"), "{stderr}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

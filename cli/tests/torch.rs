@@ -292,6 +292,71 @@ fn pytorch_trains_our_network_into_our_checkpoints() {
         "with the walk left out, the weights are only {walk_left_out} from those trained on it"
     );
 
+    // --mirror in both trainers: every window and its mirror image, read as the rows are
+    // (PyTorch's mirror written apart, from SPEC.md's channels), the statistics of both from
+    // the exact sums: the same steps again. The initial checkpoint carries those statistics.
+    let init_mirror = path("init-mirror.safetensors");
+    train_in_torch(
+        &[],
+        &init_mirror,
+        &[
+            "--widths",
+            "8,8,8",
+            "--steps",
+            "0",
+            "--max-windows",
+            "16",
+            "--mirror",
+        ],
+    );
+    let mirror_epoch = [
+        "--resume",
+        &init_mirror,
+        "--epochs",
+        "1",
+        "--max-windows",
+        "16",
+        "--mirror",
+    ];
+    let (ours_mirror, theirs_mirror) = (
+        path("ours-mirror.safetensors"),
+        path("torch-mirror.safetensors"),
+    );
+    let report: serde_json::Value = serde_json::from_slice(&cli_ok(
+        &[
+            &[
+                "train",
+                &dataset,
+                "--out",
+                &ours_mirror,
+                "--lr",
+                "1e-3",
+                "--force",
+                "--json",
+            ],
+            &mirror_epoch[..],
+        ]
+        .concat(),
+    ))
+    .unwrap();
+    assert_eq!(report["training_windows"], 32, "{report}");
+    let theirs_report = train_in_torch(
+        &[],
+        &theirs_mirror,
+        &[&mirror_epoch[..], &["--adam", "single"]].concat(),
+    );
+    assert_eq!(theirs_report["training_windows"], 32, "{theirs_report}");
+    let mirrored = apart(&theirs_mirror, &ours_mirror);
+    assert!(
+        mirrored < 1e-4,
+        "with --mirror, PyTorch's weights are {mirrored} from ours"
+    );
+    let mirror_changed = apart(&ours_mirror, &ours);
+    assert!(
+        mirror_changed > 1e-3,
+        "with --mirror, the weights are only {mirror_changed} from those trained without"
+    );
+
     // PyTorch's checkpoint is ours: retarget and eval load it, and resume goes on from it.
     let clip = data.join("fixtures/cmu21_walk.bvh");
     let out = path("walk.bvh");
