@@ -426,9 +426,8 @@ fn train_mirrors_the_windows_it_reads() {
     let channels = mocap_skeleton::mirror_channels();
     for (mean, deviation) in [(&stats.x_mean, &stats.x_std), (&stats.y_mean, &stats.y_std)] {
         for (k, &(source, sign)) in channels.iter().enumerate() {
-            // To the bit: the sums behind them are integers, mirrored exactly (a zero mean
-            // may come out as -0 on one side: adding +0 makes both +0).
-            let bits = |v: f32| (v + 0.0).to_bits();
+            // To the bit: the sums behind them are integers, mirrored exactly.
+            let bits = |v: f32| v.to_bits();
             assert_eq!(bits(mean[k]), bits(sign as f32 * mean[source]), "mean {k}");
             assert_eq!(bits(deviation[k]), bits(deviation[source]), "deviation {k}");
         }
