@@ -72,9 +72,9 @@ fn train_small(
     out: &std::path::Path,
 ) -> anyhow::Result<TrainedModel> {
     let datasets = open_datasets(&[dataset.to_path_buf()])?;
-    let stats = feature_stats(&datasets, false)?;
+    let stats = feature_stats(&datasets)?;
     let config = model_config(&datasets[0], [16, 32, 64], 7);
-    let training = split(&datasets, &stats, None, &[], false).training;
+    let training = split(&datasets, &stats, None, &[]).training;
     let adam = AdamConfig {
         learning_rate: 1e-3,
         ..AdamConfig::default()

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use mocap_dataset::{Dataset, mirrored_statistics, pooled_statistics};
+use mocap_dataset::{Dataset, pooled_statistics};
 use mocap_nn::{
     AdamConfig, Batch, Checkpoint, Corruption, CosineSchedule, FeatureStats, LossWeights, Losses,
     Model, ModelConfig, Trainer, WindowSource, evaluate,
@@ -70,13 +70,6 @@ pub(crate) struct TrainArgs {
     /// what more actions buy, without preparing it again.
     #[arg(long, value_name = "TEXT")]
     leave_out: Vec<String>,
-    /// Mirror augmentation as the rows are read: every window is also taken as its mirror
-    /// image (left and right exchanged, in X, Y and the ratios), twice the windows, and the
-    /// statistics are those of both. The same motion as `prepare --mirror` on half the disk
-    /// and half the preparing (the mirror's Y is the original's mirrored, not the baseline
-    /// run again on the mirror image).
-    #[arg(long)]
-    mirror: bool,
     /// The loss curve as CSV; by default next to the checkpoint (`<out>.loss.csv`).
     #[arg(long, value_name = "CSV")]
     loss_csv: Option<PathBuf>,
@@ -94,23 +87,12 @@ pub(crate) struct StreamedRows<'a> {
     datasets: &'a [Dataset],
     /// (dataset, row) of each window of the split.
     rows: Vec<(u32, u32)>,
-    /// Whether each window's mirror image follows them all (`--mirror`): index `rows.len() +
-    /// i` is the mirror of index `i`.
-    mirror: bool,
     stats: FeatureStats,
-}
-
-impl StreamedRows<'_> {
-    /// The (dataset, row) that index `index` reads, and whether as its mirror image.
-    fn source(&self, index: usize) -> ((u32, u32), bool) {
-        let n = self.rows.len();
-        (self.rows[index % n], index >= n)
-    }
 }
 
 impl WindowSource for StreamedRows<'_> {
     fn len(&self) -> usize {
-        self.rows.len() * if self.mirror { 2 } else { 1 }
+        self.rows.len()
     }
 
     fn batch(&self, indices: &[usize]) -> std::io::Result<Batch> {
@@ -121,24 +103,6 @@ impl WindowSource for StreamedRows<'_> {
         let mut z = Array2::<f32>::zeros((indices.len(), 5));
         let mut real_frames = Vec::with_capacity(indices.len());
         let mut buffer = vec![0f32; frames * channels];
-        let mut mirrored = vec![0f32; frames * channels];
-        let mirror = mocap_skeleton::mirror_channels();
-        // The mirror image of a window's frames, channel by channel (exact: a permutation
-        // and signs).
-        let reflect = |values: &[f32], out: &mut [f32]| {
-            for (frame, out) in values
-                .chunks_exact(channels)
-                .zip(out.chunks_exact_mut(channels))
-            {
-                for (o, &(source, sign)) in out.iter_mut().zip(&mirror) {
-                    *o = if sign < 0.0 {
-                        -frame[source]
-                    } else {
-                        frame[source]
-                    };
-                }
-            }
-        };
         let io = |e: mocap_dataset::DatasetError| std::io::Error::other(e.to_string());
         let standardize = |out: &mut [f32], values: &[f32], mean: &[f32], std: &[f32]| {
             for (o, (v, (m, s))) in out.iter_mut().zip(
@@ -150,43 +114,25 @@ impl WindowSource for StreamedRows<'_> {
             }
         };
         for (i, &index) in indices.iter().enumerate() {
-            let ((d, row), is_mirror) = self.source(index);
+            let (d, row) = self.rows[index];
             let (data, row) = (&self.datasets[d as usize], row as usize);
-            let mut read = |values: &[f32], out: ndarray::ArrayViewMut2<'_, f32>, mean, std| {
-                let values = if is_mirror {
-                    reflect(values, &mut mirrored);
-                    &mirrored
-                } else {
-                    values
-                };
-                standardize(
-                    out.into_slice().expect("standard layout"),
-                    values,
-                    mean,
-                    std,
-                );
-            };
             data.read_x(row, &mut buffer).map_err(io)?;
-            read(
+            let out = x.index_axis_mut(ndarray::Axis(0), i);
+            standardize(
+                out.into_slice().expect("standard layout"),
                 &buffer,
-                x.index_axis_mut(ndarray::Axis(0), i),
                 &self.stats.x_mean,
                 &self.stats.x_std,
             );
             data.read_y(row, &mut buffer).map_err(io)?;
-            read(
+            let out = y.index_axis_mut(ndarray::Axis(0), i);
+            standardize(
+                out.into_slice().expect("standard layout"),
                 &buffer,
-                y.index_axis_mut(ndarray::Axis(0), i),
                 &self.stats.y_mean,
                 &self.stats.y_std,
             );
-            let ratios: [f32; 5] = data.ratios(row).try_into().expect("5 ratios");
-            let ratios = if is_mirror {
-                mocap_skeleton::mirror_ratios(ratios.map(f64::from)).map(|r| r as f32)
-            } else {
-                ratios
-            };
-            for (k, r) in ratios.iter().enumerate() {
+            for (k, r) in data.ratios(row).iter().enumerate() {
                 z[(i, k)] = *r;
             }
             real_frames.push(data.real_frames[row] as usize);
@@ -229,8 +175,7 @@ pub(crate) fn open_datasets(folders: &[PathBuf]) -> anyhow::Result<Vec<Dataset>>
 
 /// The rows of `datasets`, standardized by `stats` as they are read: training (at most
 /// `limit`), and validation in its two groups (each at most a ninth of `limit`), less the rows
-/// of clips whose path contains one of `leave_out`; with `mirror`, each split's windows and
-/// their mirror images (twice the limit).
+/// of clips whose path contains one of `leave_out`.
 pub(crate) struct Split<'a> {
     pub(crate) training: StreamedRows<'a>,
     /// Clips of whole actions never trained on (`prepare --hold-out`).
@@ -252,7 +197,6 @@ pub(crate) fn split<'a>(
     stats: &FeatureStats,
     limit: Option<usize>,
     leave_out: &[String],
-    mirror: bool,
 ) -> Split<'a> {
     // Per dataset, whether each of its clips is left out.
     let left_out: Vec<Vec<bool>> = datasets
@@ -285,7 +229,6 @@ pub(crate) fn split<'a>(
         StreamedRows {
             datasets,
             rows,
-            mirror,
             stats: stats.clone(),
         }
     };
@@ -331,22 +274,6 @@ fn check_leave_out(datasets: &[Dataset], leave_out: &[String]) -> anyhow::Result
     Ok(())
 }
 
-/// `--mirror` on a dataset prepared with `--mirror` would hold every motion four times, each
-/// mirror twice.
-fn check_not_mirrored(datasets: &[Dataset]) -> anyhow::Result<()> {
-    if let Some(data) = datasets
-        .iter()
-        .find(|d| d.clip_names.iter().any(|clip| clip.ends_with("#mirror")))
-    {
-        bail!(
-            "{} was prepared with --mirror: it holds the mirror images already, so train it \
-             without --mirror (or prepare it again without)",
-            data.folder.display()
-        );
-    }
-    Ok(())
-}
-
 /// The validation losses of one epoch: of each group (`None` for an empty one), and of both
 /// together, each group weighted by its windows.
 #[derive(Default)]
@@ -381,19 +308,14 @@ fn validate(
     })
 }
 
-/// The statistics a model trained on `datasets` keeps: their standardization, pooled (with
-/// `mirror`, of their windows and the windows' mirror images).
-pub(crate) fn feature_stats(datasets: &[Dataset], mirror: bool) -> anyhow::Result<FeatureStats> {
+/// The statistics a model trained on `datasets` keeps: their standardization, pooled.
+pub(crate) fn feature_stats(datasets: &[Dataset]) -> anyhow::Result<FeatureStats> {
     let mocap_dataset::Statistics {
         x_mean,
         x_std,
         y_mean,
         y_std,
-    } = if mirror {
-        mirrored_statistics(datasets)?
-    } else {
-        pooled_statistics(datasets)?
-    };
+    } = pooled_statistics(datasets)?;
     Ok(FeatureStats {
         x_mean,
         x_std,
@@ -508,10 +430,7 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     }
     let start = Instant::now();
     let datasets = open_datasets(&args.datasets)?;
-    if args.mirror {
-        check_not_mirrored(&datasets)?;
-    }
-    let stats = feature_stats(&datasets, args.mirror)?;
+    let stats = feature_stats(&datasets)?;
     let named = args
         .datasets
         .iter()
@@ -522,19 +441,8 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         Some(path) => {
             let checkpoint = Checkpoint::load(path)?;
             if checkpoint.stats.as_ref() != Some(&stats) {
-                // The same data read the other way is the likeliest slip: say so.
-                let other = feature_stats(&datasets, !args.mirror).ok();
-                let hint = if checkpoint.stats.is_some() && checkpoint.stats == other {
-                    if args.mirror {
-                        "; it was trained without --mirror"
-                    } else {
-                        "; it was trained with --mirror"
-                    }
-                } else {
-                    ""
-                };
                 bail!(
-                    "{} was trained on other data (its feature statistics differ from {named}){hint}",
+                    "{} was trained on other data (its feature statistics differ from {named})",
                     path.display(),
                 );
             }
@@ -561,13 +469,7 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         }
     };
     check_leave_out(&datasets, &args.leave_out)?;
-    let split = split(
-        &datasets,
-        &stats,
-        args.max_windows,
-        &args.leave_out,
-        args.mirror,
-    );
+    let split = split(&datasets, &stats, args.max_windows, &args.leave_out);
     let training = &split.training;
     if training.len() == 0 {
         bail!("{named}: no training windows");
@@ -685,7 +587,6 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         "steps": trainer.state.global_step,
         "training_windows": training.len(),
         "left_out": args.leave_out,
-        "mirror": args.mirror,
         "validation_windows": split.validation_len(),
         "training_loss": last.0,
         "validation_loss": last.1.pooled,

@@ -59,4 +59,4 @@ pub use prepare::{
     ClipWindows, DatasetConfig, DatasetSummary, DatasetWriter, FORMAT, FootSummary, IkSummary,
     is_validation, name_hash, prepare_clip, prepare_positions, shard_of, training_ratios,
 };
-pub use read::{Dataset, Statistics, mirrored_statistics, pooled_statistics};
+pub use read::{Dataset, Statistics, pooled_statistics};

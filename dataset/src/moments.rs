@@ -53,36 +53,6 @@ impl Moments {
         self.count += other.count;
     }
 
-    /// The sums of the same frames mirrored channel by channel: frame value `k` of the
-    /// mirror is `sign * v[source]` for `(source, sign)` = `channels[k]`, sign ±1 (as
-    /// [`mocap_skeleton::mirror_channels`] gives). Exact: a fixed-point value rounds
-    /// symmetrically about zero, and a square does not see the sign.
-    ///
-    /// # Panics
-    /// When `channels` has another length, a source out of range or a sign other than ±1.
-    #[track_caller]
-    #[expect(clippy::float_cmp, reason = "a sign is exactly 1 or -1")]
-    pub fn mirrored(&self, channels: &[(usize, f64)]) -> Moments {
-        assert_eq!(channels.len(), self.sum.len(), "a source for every channel");
-        let (sum, squares) = channels
-            .iter()
-            .map(|&(source, sign)| {
-                assert!(sign == 1.0 || sign == -1.0, "a sign of +-1, not {sign}");
-                let sum = if sign < 0.0 {
-                    -self.sum[source]
-                } else {
-                    self.sum[source]
-                };
-                (sum, self.squares[source])
-            })
-            .unzip();
-        Moments {
-            sum,
-            squares,
-            count: self.count,
-        }
-    }
-
     /// Frames added.
     pub fn count(&self) -> u64 {
         self.count
@@ -184,24 +154,5 @@ mod tests {
             mean[0]
         );
         assert!(deviation.iter().all(|d| *d > 0.0));
-    }
-
-    #[test]
-    fn mirrored_sums_are_the_sums_of_the_mirrored_frames() {
-        // Channel 0 takes channel 2 negated, 1 stays, 2 takes 0 negated.
-        let channels = [(2, -1.0), (1, 1.0), (0, -1.0)];
-        let frames: Vec<[f64; 3]> = (0..50)
-            .map(|i| {
-                let t = f64::from(i);
-                [t.cos() * 30.0, t * 0.1 - 2.0, (t * 0.7).sin() / 3.0]
-            })
-            .collect();
-        let (mut original, mut mirrored) = (Moments::new(3), Moments::new(3));
-        for f in &frames {
-            original.add(f);
-            mirrored.add(&channels.map(|(source, sign)| sign * f[source]));
-        }
-        assert_eq!(original.mirrored(&channels), mirrored);
-        assert_eq!(original.mirrored(&channels).mirrored(&channels), original);
     }
 }

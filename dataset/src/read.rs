@@ -318,36 +318,6 @@ pub fn pooled_statistics(datasets: &[Dataset]) -> Result<Statistics, DatasetErro
             y_std: one.y_std.clone(),
         });
     }
-    let (x, y) = pooled_moments(datasets)?;
-    Ok(Statistics::from_moments(&x, &y))
-}
-
-/// The training statistics of `datasets` with every window's mirror image added (read as
-/// `train --mirror` reads them: [`mocap_skeleton::mirror_channels`] on X and Y), from the
-/// exact sums: the original's and the same sums mirrored.
-pub fn mirrored_statistics(datasets: &[Dataset]) -> Result<Statistics, DatasetError> {
-    let channels = mocap_skeleton::mirror_channels();
-    let (mut x, mut y) = pooled_moments(datasets)?;
-    x.merge(&x.mirrored(&channels));
-    y.merge(&y.mirrored(&channels));
-    Ok(Statistics::from_moments(&x, &y))
-}
-
-impl Statistics {
-    /// Means and floored deviations of X's and Y's sums.
-    pub fn from_moments(x: &Moments, y: &Moments) -> Statistics {
-        let ((x_mean, x_std), (y_mean, y_std)) = (x.mean_and_deviation(), y.mean_and_deviation());
-        Statistics {
-            x_mean,
-            x_std,
-            y_mean,
-            y_std,
-        }
-    }
-}
-
-/// The training split's exact sums of X and of Y, over every dataset.
-fn pooled_moments(datasets: &[Dataset]) -> Result<(Moments, Moments), DatasetError> {
     let mut pooled: Option<(Moments, Moments)> = None;
     for data in datasets {
         let Some((x, y)) = &data.moments else {
@@ -378,5 +348,12 @@ fn pooled_moments(datasets: &[Dataset]) -> Result<(Moments, Moments), DatasetErr
             }
         }
     }
-    pooled.ok_or_else(|| bad(Path::new("."), "no dataset".into()))
+    let (x, y) = pooled.ok_or_else(|| bad(Path::new("."), "no dataset".into()))?;
+    let ((x_mean, x_std), (y_mean, y_std)) = (x.mean_and_deviation(), y.mean_and_deviation());
+    Ok(Statistics {
+        x_mean,
+        x_std,
+        y_mean,
+        y_std,
+    })
 }

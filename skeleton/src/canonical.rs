@@ -413,8 +413,11 @@ pub fn body_positions(motion: &crate::Motion) -> Vec<crate::Positions> {
         .collect()
 }
 
-/// Each canonical joint's twin on the other side (a joint of the spine is its own).
-pub(crate) fn twin_joints() -> [usize; JOINT_COUNT] {
+/// The mirror image of canonical positions: left and right exchanged (each left joint takes
+/// its right twin's place and the reverse) and x negated, the character's left-right axis
+/// in this project's world. A mirrored walk is a walk; mirroring twice gives the positions
+/// back exactly. Mirror augmentation doubles a dataset's motion.
+pub fn mirror_positions(positions: &[crate::Positions]) -> Vec<crate::Positions> {
     use joint::{ARMS, LEGS};
     let mut twin: [usize; JOINT_COUNT] = std::array::from_fn(|j| j);
     for (left, right) in LEGS[0]
@@ -425,23 +428,6 @@ pub(crate) fn twin_joints() -> [usize; JOINT_COUNT] {
         twin[*left] = *right;
         twin[*right] = *left;
     }
-    twin
-}
-
-/// The ratios of a body's mirror image: each side's arm and leg take the other's. They are
-/// its ratios to the mirror image of the reference body, which is not the reference body
-/// itself: the reference's shins differ by 1.6 cm and its forearms by 1.5.
-pub fn mirror_ratios(ratios: Ratios) -> Ratios {
-    let [right_arm, left_arm, right_leg, left_leg, spine] = ratios;
-    [left_arm, right_arm, left_leg, right_leg, spine]
-}
-
-/// The mirror image of canonical positions: left and right exchanged (each left joint takes
-/// its right twin's place and the reverse) and x negated, the character's left-right axis
-/// in this project's world. A mirrored walk is a walk; mirroring twice gives the positions
-/// back exactly. Mirror augmentation doubles a dataset's motion.
-pub fn mirror_positions(positions: &[crate::Positions]) -> Vec<crate::Positions> {
-    let twin = twin_joints();
     positions
         .iter()
         .map(|frame| {

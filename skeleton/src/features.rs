@@ -161,37 +161,6 @@ pub fn features_with_trajectory(
     out
 }
 
-/// The mirror image in feature space: channel `k` of the features of a motion's mirror
-/// ([`crate::mirror_positions`]: left and right exchanged, x negated) is `sign * f[source]` of
-/// the original's features, as `(source, sign)`. Each joint takes its twin's local position
-/// with x negated (the facing frame mirrors with the motion), the reference point's sideways
-/// velocity and the yaw velocity change sign, the forward velocity stays. So a dataset can be
-/// mirrored as it is read, without retargeting the mirror image again; but its bones then
-/// have their twins' lengths, and the reference body's two sides differ by up to 1.6 cm
-/// ([`crate::mirror_ratios`]).
-pub fn mirror_channels() -> [(usize, f64); FEATURE_COUNT] {
-    let twin = crate::canonical::twin_joints();
-    let mut channels = [(0, 1.0); FEATURE_COUNT];
-    // Point 0, the reference point, is its own twin; points 1.. are the joints.
-    for point in 0..=JOINT_COUNT {
-        let source = if point == 0 { 0 } else { twin[point - 1] + 1 };
-        for axis in 0..3 {
-            let sign = if axis == 0 { -1.0 } else { 1.0 };
-            channels[3 * point + axis] = (3 * source + axis, sign);
-        }
-    }
-    channels[VELOCITY_X] = (VELOCITY_X, -1.0);
-    channels[VELOCITY_Z] = (VELOCITY_Z, 1.0);
-    channels[YAW_VELOCITY] = (YAW_VELOCITY, -1.0);
-    channels
-}
-
-/// One frame's features mirrored by [`mirror_channels`]; twice gives the frame back exactly.
-pub fn mirror_features(frame: &FeatureFrame) -> FeatureFrame {
-    let channels = mirror_channels();
-    std::array::from_fn(|k| channels[k].1 * frame[channels[k].0])
-}
-
 /// World positions from features, integrating the velocities from the origin facing +Z. The
 /// result equals the original positions up to the first frame's reference point and facing
 /// (a rotation about Y and a horizontal translation). Also returns the rebuilt trajectory, so

@@ -65,7 +65,7 @@ pub mod strategies;
 
 pub use canonical::{
     Body, BoneGroup, JOINT_COUNT, JOINT_NAMES, PARENTS, Ratios, SKELETON_INDEX,
-    SKELETON_JOINT_COUNT, body_positions, canonical_index, joint, mirror_positions, mirror_ratios,
+    SKELETON_JOINT_COUNT, body_positions, canonical_index, joint, mirror_positions,
     symmetric_ratios,
 };
 pub use clip::MappedClip;
@@ -75,8 +75,8 @@ pub use contacts::{
 pub use error::{MissingJoint, SkeletonError};
 pub use features::{
     FACING_SIGMA, FEATURE_COUNT, FeatureFrame, Positions, REFERENCE_SIGMA, Trajectory, VELOCITY_X,
-    VELOCITY_Z, YAW_VELOCITY, features, features_with_trajectory, gaussian_smooth, mirror_channels,
-    mirror_features, positions_from_features, trajectory,
+    VELOCITY_Z, YAW_VELOCITY, features, features_with_trajectory, gaussian_smooth,
+    positions_from_features, trajectory,
 };
 pub use guess::{MapDraft, Pose};
 pub use joint_map::{JointMap, MappedPoint, ResolvedMap, SourcePoint, Unit, estimate_unit};

@@ -69,29 +69,6 @@ proptest! {
                 prop_assert!((a[j] - b[j]).norm() < 1e-6, "joint {j}: {} vs {}", a[j], b[j]);
             }
         }
-        // The same mirror in feature space, channel by channel: what `train --mirror` reads.
-        for (m, o) in features(&mirrored).iter().zip(&features(&original)) {
-            let flipped = mirror_features(o);
-            for k in 0..FEATURE_COUNT {
-                prop_assert!((m[k] - flipped[k]).abs() < 1e-9, "channel {k}: {} vs {}", m[k], flipped[k]);
-            }
-            prop_assert_eq!(mirror_features(&flipped).map(f64::to_bits), o.map(f64::to_bits));
-        }
-    }
-
-    /// The mirror image of a body with some ratios has, against the mirror image of the
-    /// reference body, its sides' ratios exchanged: what `train --mirror` gives the network
-    /// as a mirrored window's Z. (Against the reference body itself it does not: the
-    /// reference's left and right bones differ, by up to 1.6 cm.)
-    #[test]
-    fn a_mirrored_body_has_the_mirrored_ratios(ratios in prop::array::uniform5(0.5..2.0f64)) {
-        let mirror = |body: &Body| Body::measure(&mirror_positions(&[body.tpose()])[0]);
-        let reference = Body::reference();
-        let mirrored = mirror(&reference.scaled(&ratios)).ratios_to(&mirror(&reference));
-        for (a, b) in mirrored.iter().zip(mirror_ratios(ratios)) {
-            prop_assert!((a - b).abs() < 1e-12, "{mirrored:?} against {ratios:?}");
-        }
-        prop_assert_eq!(mirror_ratios(mirror_ratios(ratios)).map(f64::to_bits), ratios.map(f64::to_bits));
     }
 
     #[test]

@@ -191,42 +191,13 @@ def _moments_stats(moments):
     return (np.array(mean, dtype=np.float32), np.array([max(d, floor) for d in deviation], dtype=np.float32))
 
 
-def mirror_channels(channels=69):
-    """(source, sign) of each feature channel of a motion's mirror image (SPEC.md's 69 values:
-    22 points x 3, then the reference point's velocity x and z and the yaw velocity): each joint
-    takes its left or right twin's values with x negated; velocity x and yaw change sign."""
-    twin = list(range(21))
-    for left, right in ((1, 5), (2, 6), (3, 7), (4, 8), (13, 17), (14, 18), (15, 19), (16, 20)):
-        twin[left], twin[right] = right, left
-    source = np.zeros(channels, dtype=np.int64)
-    sign = np.ones(channels, dtype=np.float32)
-    for point in range(22):
-        twin_point = 0 if point == 0 else twin[point - 1] + 1
-        source[3 * point:3 * point + 3] = range(3 * twin_point, 3 * twin_point + 3)
-        sign[3 * point] = -1.0
-    source[66:69] = (66, 67, 68)
-    sign[66:69] = (-1.0, 1.0, -1.0)
-    return source, sign
-
-
-def _mirror_moments(moments):
-    """The exact sums of the same frames mirrored: each channel takes its source's, negated
-    where its sign is (squares unchanged)."""
-    source, sign = mirror_channels(len(moments["sum"]))
-    return {"frames": moments["frames"],
-            "sum": [str(-int(moments["sum"][s]) if g < 0 else int(moments["sum"][s])) for s, g in zip(source, sign)],
-            "squares": [moments["squares"][s] for s in source]}
-
-
 class Datasets:
     """Dataset folders written by `mocap prepare`, read as `mocap train` reads them: memory-
     mapped, X through its index (format 2; format 1 has one X row per row), the training and
     validation rows of every folder in order (less those of clips whose path has a text of
-    `leave_out`), statistics pooled from the exact sums. With `mirror` (`mocap train
-    --mirror`), each split's rows are followed by their mirror images: a row is (dataset, row,
-    mirrored)."""
+    `leave_out`), statistics pooled from the exact sums."""
 
-    def __init__(self, folders, max_windows=None, leave_out=(), mirror=False):
+    def __init__(self, folders, max_windows=None, leave_out=()):
         self.folders = folders
         self.parts = []
         named = set()
@@ -258,56 +229,43 @@ class Datasets:
                     kept &= ~hit
             stats = {n: np.asarray(load(f"{n}.npy")) for n in ["X_mean", "X_std", "Y_mean", "Y_std"]}
             self.parts.append({"X": X, "Y": Y, "Z": Z, "index": index, "real": real, "split": split, "stats": stats,
-                               "moments": manifest.get("training_moments"), "kept": kept, "held": held,
-                               "windows": windows})
+                               "moments": manifest.get("training_moments"), "kept": kept, "held": held})
         for text in leave_out:
             if text not in named:
                 raise SystemExit(f"--leave-out {json.dumps(text)}: no clip of the datasets has it in its path")
-        if mirror and any(w.get("clip", "").endswith("#mirror") for p in self.parts for w in p["windows"]):
-            raise SystemExit("a dataset was prepared with --mirror: it holds the mirror images already, "
-                             "so train it without --mirror")
-        if len(self.parts) == 1 and not mirror:
+        if len(self.parts) == 1:
             s = self.parts[0]["stats"]
             self.stats = {"x_mean": s["X_mean"], "x_std": s["X_std"], "y_mean": s["Y_mean"], "y_std": s["Y_std"]}
         else:
             pooled = {}
             for key in ("x", "y"):
                 moments = [p["moments"][key] for p in self.parts]
-                if mirror:
-                    moments += [_mirror_moments(m) for m in moments]
                 total = {"frames": sum(m["frames"] for m in moments),
                          "sum": [sum(int(m["sum"][k]) for m in moments) for k in range(len(moments[0]["sum"]))],
                          "squares": [sum(int(m["squares"][k]) for m in moments) for k in range(len(moments[0]["sum"]))]}
                 pooled[f"{key}_mean"], pooled[f"{key}_std"] = _moments_stats(total)
             self.stats = pooled
-        def rows(mask, limit):
-            plain = [(d, r, False) for d, p in enumerate(self.parts) for r in np.flatnonzero(mask(p) & p["kept"])]
-            plain = plain[:limit]
-            return plain + [(d, r, True) for d, r, _ in plain] if mirror else plain
-        self.training = rows(lambda p: p["split"] == 0, max_windows)
+        rows = lambda mask: [(d, r) for d, p in enumerate(self.parts) for r in np.flatnonzero(mask(p) & p["kept"])]
+        self.training = rows(lambda p: p["split"] == 0)[: max_windows]
         # Validation in `mocap train`'s two groups, each at most a ninth of --max-windows: the
         # actions held out whole, and the validation clips of the actions trained on.
         limit = None if max_windows is None else -(-max_windows // 9)
-        self.held_out = rows(lambda p: (p["split"] == 1) & p["held"], limit)
-        self.other = rows(lambda p: (p["split"] == 1) & ~p["held"], limit)
+        self.held_out = rows(lambda p: (p["split"] == 1) & p["held"])[:limit]
+        self.other = rows(lambda p: (p["split"] == 1) & ~p["held"])[:limit]
         self.validation = self.held_out + self.other
         first = self.parts[0]["Y"]
         self.frames, self.channels = first.shape[1], first.shape[2]
 
     def real_frames(self, rows):
         """The real frames of these (dataset, row) pairs, as an int64 tensor."""
-        return torch.tensor([int(self.parts[d]["real"][r]) for d, r, _ in rows], dtype=torch.int64)
+        return torch.tensor([int(self.parts[d]["real"][r]) for d, r in rows], dtype=torch.int64)
 
     def batch(self, rows):
         """Standardized (x, y, z) of these (dataset, row) pairs, as float32 tensors."""
         s = self.stats
-        source, sign = mirror_channels(self.channels)
-        # The mirror image of a window: channels taken from their twins, signs flipped; the
-        # ratios of the two sides exchanged (right arm, left arm, right leg, left leg, spine).
-        flip = lambda values, mirrored: values[..., source] * sign if mirrored else values
-        x = np.stack([flip(np.asarray(self.parts[d]["X"][self.parts[d]["index"][r]]), m) for d, r, m in rows])
-        y = np.stack([flip(np.asarray(self.parts[d]["Y"][r]), m) for d, r, m in rows])
-        z = np.stack([np.asarray(self.parts[d]["Z"][r])[[1, 0, 3, 2, 4] if m else slice(None)] for d, r, m in rows])
+        x = np.stack([self.parts[d]["X"][self.parts[d]["index"][r]] for d, r in rows])
+        y = np.stack([self.parts[d]["Y"][r] for d, r in rows])
+        z = np.stack([self.parts[d]["Z"][r] for d, r in rows])
         x = ((x - s["x_mean"]) / s["x_std"]).astype(np.float32)
         y = ((y - s["y_mean"]) / s["y_std"]).astype(np.float32)
         return torch.from_numpy(x), torch.from_numpy(y), torch.from_numpy(np.ascontiguousarray(z, dtype=np.float32))

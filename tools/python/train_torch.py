@@ -9,7 +9,7 @@ the same checkpoint format, which `mocap retarget --model` and `mocap eval --mod
 Options as `mocap train`'s: --epochs, --batch (the global batch: each of N processes takes
 1/N of it, and DistributedDataParallel averages their gradients, so the step is the one a
 single process would take), --lr, --lr-end, --noise-cm, --hold, --seed, --widths, --kernel,
---max-windows, --leave-out, --mirror, --resume (a checkpoint of either trainer: weights, Adam's
+--max-windows, --leave-out, --resume (a checkpoint of either trainer: weights, Adam's
 moments, the position in the epoch, the schedule). Denoising draws the same corruption in distribution as `mocap
 train`, from torch's generator: a denoising run resumed in the other trainer goes on with
 other draws.
@@ -40,8 +40,6 @@ def main():
     p.add_argument("--widths", default="64,128,256")
     p.add_argument("--kernel", type=int, default=7)
     p.add_argument("--max-windows", type=int)
-    p.add_argument("--mirror", action="store_true",
-                   help="every window also as its mirror image, as `mocap train --mirror` reads it")
     p.add_argument("--leave-out", action="append", default=[], metavar="TEXT",
                    help="leave out the windows of every clip whose path contains TEXT (repeatable)")
     p.add_argument("--resume")
@@ -66,7 +64,7 @@ def main():
         if a.batch % world:
             sys.exit(f"--batch {a.batch} does not split over {world} processes")
 
-    data = Datasets(a.datasets, a.max_windows, a.leave_out, a.mirror)
+    data = Datasets(a.datasets, a.max_windows, a.leave_out)
     adam_config = {"learning_rate": a.lr, "beta1": 0.9, "beta2": 0.999, "epsilon": 1e-8}
     state = {"seed": a.seed, "epoch": 0, "batch_in_epoch": 0, "global_step": 0, "batch_size": a.batch,
              "loss_weights": {"reconstruction": 1.0, "smoothness": 0.2}}
@@ -162,8 +160,7 @@ def main():
         save_checkpoint(a.out, model, data.stats_json(), (optimizer, adam_config), state)
         report = {"checkpoint": a.out, "steps": state["global_step"], "epochs": state["epoch"],
                   "seconds": time.time() - start, "device": str(device), "processes": world,
-                  "training_windows": len(data.training), "left_out": a.leave_out,
-                  "mirror": a.mirror}
+                  "training_windows": len(data.training), "left_out": a.leave_out}
         if validation is not None:
             report["validation_loss"] = validation["pooled"]
             report["validation_held_out"] = {"windows": len(data.held_out), "loss": validation["held_out"]}
