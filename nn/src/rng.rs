@@ -54,26 +54,6 @@ impl Rng {
         (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
     }
 
-    /// Two independent standard normals in single precision (Marsaglia's polar method: a
-    /// point drawn uniformly in the unit disc, by rejection from its square, scaled), both
-    /// coordinates from one 64-bit draw. Per normal it costs two thirds of a single-precision
-    /// logarithm and no cosine, a fifth of [`Rng::normal`]'s time: denoising draws half a
-    /// million a step.
-    pub fn normal_pair_f32(&mut self) -> (f32, f32) {
-        // 24 bits each, the float's precision: uniform in [-1, 1) on a grid of 2^-23.
-        let coordinate = |bits: u64| (bits & 0xFF_FFFF) as f32 * (2.0 / (1u32 << 24) as f32) - 1.0;
-        loop {
-            let bits = self.next_u64();
-            let (u, v) = (coordinate(bits >> 40), coordinate(bits >> 8));
-            let s = u * u + v * v;
-            // s = 0 has no direction (and a logarithm of minus infinity).
-            if s < 1.0 && s > 0.0 {
-                let scale = (-2.0 * s.ln() / s).sqrt();
-                return (u * scale, v * scale);
-            }
-        }
-    }
-
     /// Uniform below `bound` (Lemire's multiply; the bias is under 2^-40 for our sizes).
     pub fn below(&mut self, bound: usize) -> usize {
         (((self.next_u64() >> 32) * bound as u64) >> 32) as usize
@@ -112,33 +92,6 @@ mod tests {
             counts.iter().all(|&c| (c as f64 - 10_000.0).abs() < 400.0),
             "{counts:?}"
         );
-    }
-
-    #[test]
-    fn normal_pairs_are_standard_and_uncorrelated() {
-        let mut rng = Rng::new(5);
-        let n = 200_000;
-        let pairs: Vec<(f64, f64)> = (0..n)
-            .map(|_| {
-                let (a, b) = rng.normal_pair_f32();
-                (f64::from(a), f64::from(b))
-            })
-            .collect();
-        let moment = |f: &dyn Fn(&(f64, f64)) -> f64| pairs.iter().map(f).sum::<f64>() / n as f64;
-        for (name, value, expected) in [
-            ("mean of the first", moment(&|p| p.0), 0.0),
-            ("mean of the second", moment(&|p| p.1), 0.0),
-            ("variance of the first", moment(&|p| p.0 * p.0), 1.0),
-            ("variance of the second", moment(&|p| p.1 * p.1), 1.0),
-            ("correlation", moment(&|p| p.0 * p.1), 0.0),
-            // A normal's fourth moment is 3: this tells a normal from other unit variances.
-            ("fourth moment", moment(&|p| p.0.powi(4)), 3.0),
-        ] {
-            assert!((value - expected).abs() < 0.03, "{name}: {value}");
-        }
-        // Tails: P(|x| > 2) = 0.0455 for a normal.
-        let beyond = pairs.iter().filter(|p| p.0.abs() > 2.0).count() as f64 / n as f64;
-        assert!((beyond - 0.0455).abs() < 0.003, "{beyond}");
     }
 
     #[test]

@@ -74,19 +74,10 @@ impl Corruption {
                     window.index_axis_mut(Axis(0), t).assign(&before);
                 }
             }
-            // Normals in pairs, each pair to the next two noisy values in order.
-            let mut spare: Option<f32> = None;
-            let mut normal = || {
-                spare.take().unwrap_or_else(|| {
-                    let (first, second) = rng.normal_pair_f32();
-                    spare = Some(second);
-                    first
-                })
-            };
             for mut frame in window.outer_iter_mut() {
                 for (value, &deviation) in frame.iter_mut().zip(&self.noise) {
                     if deviation > 0.0 {
-                        *value += share * deviation * normal();
+                        *value += share * deviation * rng.normal() as f32;
                     }
                 }
             }
