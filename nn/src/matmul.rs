@@ -134,14 +134,39 @@ pub(crate) fn times_transposed<T: Scalar>(x: ArrayView2<'_, T>, w: ArrayView2<'_
         return rows_times_transposed(x, w);
     }
     let mut out = Array2::zeros((x.nrows(), w.nrows()));
-    product_into(
-        T::one(),
-        w,
-        x.t(),
-        T::zero(),
-        out.view_mut().reversed_axes(),
-    );
+    let out_t = out.view_mut().reversed_axes();
+    if cfg!(feature = "openblas") || w.nrows() < 2 * WEIGHT_ROW_BLOCK {
+        product_into(T::one(), w, x.t(), T::zero(), out_t);
+    } else {
+        weight_row_blocks(w, x.t(), out_t);
+    }
     out
+}
+
+/// Rows of the big operand per product in [`weight_row_blocks`]: the paper's dense layer in
+/// 16 blocks.
+const WEIGHT_ROW_BLOCK: usize = 480;
+
+/// `c = w · xt` as products of [`WEIGHT_ROW_BLOCK`] rows of `w`, taken by rayon's threads as
+/// they come free, rather than one half of `w` per thread. A product this size is bound by
+/// reading `w` (236 MB for the dense layer) as much as by arithmetic, and on a shared
+/// machine one thread's half often ran late while the other waited: measured in session 11
+/// (AMD EPYC, 2 cores), the dense forward at batch 32 took 36-39 ms in blocks of 480 rows
+/// against 42-55 ms in halves, over five alternating runs (blocks of 240 or 960 about the
+/// same, 1,920 as slow as halves).
+fn weight_row_blocks<T: Scalar>(
+    w: ArrayView2<'_, T>,
+    xt: ArrayView2<'_, T>,
+    mut c: ArrayViewMut2<'_, T>,
+) {
+    use rayon::prelude::*;
+    let blocks: Vec<_> = w
+        .axis_chunks_iter(Axis(0), WEIGHT_ROW_BLOCK)
+        .zip(c.axis_chunks_iter_mut(Axis(0), WEIGHT_ROW_BLOCK))
+        .collect();
+    blocks
+        .into_par_iter()
+        .for_each(|(w, mut c)| general_mat_mul(T::one(), &w, &xt, T::zero(), &mut c));
 }
 
 /// `x · wᵀ` for a few rows of `x` (`w (out, in)` row-major, as a dense layer holds it): each
@@ -259,8 +284,8 @@ mod tests {
     #[test]
     fn times_transposed_is_the_product_by_either_path() {
         // Few rows against a row-major w (dot products) or a transposed one (the product),
-        // and more rows (the product).
-        for (rows, width, outputs) in [(1, 37, 130), (2, 70, 65), (9, 40, 300)] {
+        // and more rows (the product; with 1,000 outputs, in blocks of rows of w).
+        for (rows, width, outputs) in [(1, 37, 130), (2, 70, 65), (9, 40, 300), (5, 30, 1000)] {
             let (x, w) = (matrix(rows, width, 6), matrix(outputs, width, 7));
             let want = x.dot(&w.t());
             let wt = w.t().as_standard_layout().into_owned();

@@ -311,18 +311,23 @@ impl<T: Scalar> Model<T> {
         let mut h = x;
         for layer in 0..3 {
             let (w, b) = vars.layer(layer);
-            h = tape.conv1d(h, w, b);
-            h = tape.relu(h);
-            h = tape.max_pool2(h);
+            let conv = tape.conv1d(h, w, b);
+            if layer > 0 {
+                tape.release(h);
+            }
+            h = then_release(tape, conv, |tape, h| tape.relu(h));
+            h = then_release(tape, h, |tape, h| tape.max_pool2(h));
         }
         let batch = tape.value(x).shape()[0];
         let [frames, width] = self.config.latent_shape();
-        let flat = tape.reshape(h, &[batch, frames * width]);
-        let joined = tape.concat(flat, z);
+        let flat = then_release(tape, h, |tape, h| tape.reshape(h, &[batch, frames * width]));
+        let joined = then_release(tape, flat, |tape, flat| tape.concat(flat, z));
         let (w, b) = vars.layer(3);
-        let dense = tape.linear(joined, w, b);
-        let dense = tape.elu(dense);
-        tape.reshape(dense, &[batch, frames, width])
+        let dense = then_release(tape, joined, |tape, joined| tape.linear(joined, w, b));
+        let dense = then_release(tape, dense, |tape, dense| tape.elu(dense));
+        then_release(tape, dense, |tape, dense| {
+            tape.reshape(dense, &[batch, frames, width])
+        })
     }
 
     /// The decoder: a latent code `(batch, latent_frames, widths[2])` -> `(batch, frames, channels)`.
@@ -333,9 +338,9 @@ impl<T: Scalar> Model<T> {
         let (w, b) = vars.layer(4);
         let mut h = tape.conv1d(latent, w, b);
         for layer in 5..8 {
-            h = tape.relu(h);
+            h = then_release(tape, h, |tape, h| tape.relu(h));
             let (w, b) = vars.layer(layer);
-            h = tape.upsample2_conv1d(h, w, b);
+            h = then_release(tape, h, |tape, h| tape.upsample2_conv1d(h, w, b));
         }
         h
     }
@@ -345,6 +350,18 @@ impl<T: Scalar> Model<T> {
         let latent = self.encode(tape, vars, x, z);
         (latent, self.decode(tape, vars, latent))
     }
+}
+
+/// `op` on `h`, then `h` released ([`Tape::release`]): within a layer stack each value is
+/// read by the next op alone, so without gradients it need not outlive it.
+fn then_release<'p, T: Scalar>(
+    tape: &mut Tape<'p, T>,
+    h: Var,
+    op: impl FnOnce(&mut Tape<'p, T>, Var) -> Var,
+) -> Var {
+    let out = op(tape, h);
+    tape.release(h);
+    out
 }
 
 /// The training loss on standardized values: `reconstruction * mean (ŷ - y)² + smoothness *

@@ -49,20 +49,22 @@ enum Op<T> {
         b: Var,
     },
     AddBias(Var, Var),
-    /// Same padding, stride 1; `columns` is the im2col matrix kept for the weight gradient.
+    /// Same padding, stride 1; `columns` is the im2col matrix, kept only where the weight's
+    /// gradient will be wanted (the input's needs the weight alone).
     Conv1d {
         x: Var,
         w: Var,
         b: Var,
-        columns: Array2<T>,
+        columns: Option<Array2<T>>,
     },
     /// `conv1d(upsample2(x))` as one product on `x`: `columns` its im2col over the folded
-    /// taps, `folded` the weight folded onto them (`conv::upsampled_weight`).
+    /// taps (kept as [`Op::Conv1d`]'s), `folded` the weight folded onto them
+    /// (`conv::upsampled_weight`).
     Upsample2Conv1d {
         x: Var,
         w: Var,
         b: Var,
-        columns: Array2<T>,
+        columns: Option<Array2<T>>,
         folded: Array2<T>,
     },
     /// For each output value, whether the second of its two inputs was the larger.
@@ -99,6 +101,11 @@ struct Node<'p, T> {
     value: CowArray<'p, T, IxDyn>,
     op: Op<T>,
     needs_grad: bool,
+    /// Whether an op that needs a gradient took this value as an input, so that the reverse
+    /// pass may read it: [`Tape::release`] keeps such values.
+    read_backward: bool,
+    /// Dropped by [`Tape::release`]: reading it is a bug in the caller.
+    released: bool,
 }
 
 /// The record of one evaluation. Ops compute their value at once; [`Tape::backward`] then
@@ -147,7 +154,33 @@ impl<'p, T: Scalar> Tape<'p, T> {
 
     /// The value of `var`.
     pub fn value(&self, var: Var) -> ArrayViewD<'_, T> {
-        self.nodes[var.0].value.view()
+        self.v(var).view()
+    }
+
+    /// Frees the value of `var`, an op's result that nothing will read again, unless the
+    /// reverse pass may need it. With no gradient to compute (inference, a frozen network's
+    /// forward pass) a layer's input is then freed as soon as the next layer has it, as
+    /// PyTorch frees it under `no_grad`, instead of every value living as long as the tape:
+    /// at batch 32 the paper's network held 30 MB of values to its end, which glibc mapped
+    /// afresh on every pass and gave back after it. Inputs and parameters stay. Reading a
+    /// released value panics.
+    pub fn release(&mut self, var: Var) {
+        let node = &mut self.nodes[var.0];
+        // A value with a gradient of its own is read by its op's reverse step (ReLU, ELU).
+        if !node.needs_grad && !node.read_backward && !matches!(node.op, Op::Leaf) {
+            node.value = CowArray::from(ArrayD::zeros(IxDyn(&[0])));
+            node.released = true;
+        }
+    }
+
+    /// How many scalars the tape's own values hold (borrowed parameters and released values
+    /// hold none): what a pass costs in memory, beside the parameters.
+    pub fn held_scalars(&self) -> usize {
+        self.nodes
+            .iter()
+            .filter(|node| node.value.is_owned())
+            .map(|node| node.value.len())
+            .sum()
     }
 
     /// Number of recorded values.
@@ -165,17 +198,27 @@ impl<'p, T: Scalar> Tape<'p, T> {
             value,
             op,
             needs_grad,
+            read_backward: false,
+            released: false,
         });
         Var(self.nodes.len() - 1)
     }
 
     fn derived(&mut self, value: ArrayD<T>, op: Op<T>, inputs: &[Var]) -> Var {
         let needs_grad = inputs.iter().any(|v| self.nodes[v.0].needs_grad);
+        if needs_grad {
+            for input in inputs {
+                self.nodes[input.0].read_backward = true;
+            }
+        }
         self.push(CowArray::from(value), op, needs_grad)
     }
 
+    #[track_caller]
     fn v(&self, var: Var) -> &CowArray<'p, T, IxDyn> {
-        &self.nodes[var.0].value
+        let node = &self.nodes[var.0];
+        assert!(!node.released, "the value of {var:?} was released");
+        &node.value
     }
 
     fn matrix(&self, var: Var) -> ArrayView2<'_, T> {
@@ -255,6 +298,7 @@ impl<'p, T: Scalar> Tape<'p, T> {
             .into_shape_with_order((batch, frames, wv.dim().0))
             .expect("rows are batch x frames")
             .into_dyn();
+        let columns = self.kept_for_weight_gradient(w, columns);
         self.derived(value, Op::Conv1d { x, w, b, columns }, &[x, w, b])
     }
 
@@ -279,6 +323,7 @@ impl<'p, T: Scalar> Tape<'p, T> {
             .expect("rows are batch x frames");
         value += &bv;
         let value = value.into_dyn();
+        let columns = self.kept_for_weight_gradient(w, columns);
         self.derived(
             value,
             Op::Upsample2Conv1d {
@@ -290,6 +335,16 @@ impl<'p, T: Scalar> Tape<'p, T> {
             },
             &[x, w, b],
         )
+    }
+
+    /// A convolution's im2col matrix if `w` will want its gradient, else nothing: dropped
+    /// here, its memory serves the next layer's. A forward pass with frozen weights (the
+    /// kinematic optimizer's, inference) would otherwise hold every layer's matrix to the end,
+    /// 82 MB at batch 32 for the paper's network, which glibc maps afresh for every pass and
+    /// gives back after it (measured in session 11: a fifth of the forward pass's time went to
+    /// page faults).
+    fn kept_for_weight_gradient(&self, w: Var, columns: Array2<T>) -> Option<Array2<T>> {
+        self.wants(w).then_some(columns)
     }
 
     /// A convolution's input `(batch, frames, in)`, weight `(out, in, kernel)` and bias
@@ -339,13 +394,42 @@ impl<'p, T: Scalar> Tape<'p, T> {
             .expect("max_pool2: x is 3-d");
         let (batch, frames, channels) = xv.dim();
         assert!(frames % 2 == 0, "max_pool2: an even number of frames");
-        let mut value = ndarray::Array3::<T>::zeros((batch, frames / 2, channels));
-        let mut took_second = Vec::with_capacity(value.len());
-        for ((b, t, c), out) in value.indexed_iter_mut() {
-            let (first, second) = (xv[(b, 2 * t, c)], xv[(b, 2 * t + 1, c)]);
-            took_second.push(second > first);
-            *out = if second > first { second } else { first };
+        let xv = xv.as_standard_layout();
+        let source = xv.as_slice().expect("standard layout");
+        let mut pooled = vec![T::zero(); batch * frames / 2 * channels];
+        // Output frame t of a window is the larger of input frames 2t and 2t + 1, channel by
+        // channel: one pair of neighbouring rows per output row.
+        let pool = |out: &mut [T], pair: &[T], took_second: Option<&mut [bool]>| {
+            let (first, second) = pair.split_at(channels);
+            for ((o, &a), &b) in out.iter_mut().zip(first).zip(second) {
+                *o = if b > a { b } else { a };
+            }
+            if let Some(took) = took_second {
+                for ((t, &a), &b) in took.iter_mut().zip(first).zip(second) {
+                    *t = b > a;
+                }
+            }
+        };
+        // Which input won is kept only for a gradient to route back.
+        let mut took_second = if self.wants(x) {
+            vec![false; pooled.len()]
+        } else {
+            Vec::new()
+        };
+        {
+            use rayon::prelude::*;
+            let rows = pooled
+                .par_chunks_mut(channels)
+                .zip(source.par_chunks(2 * channels));
+            if took_second.is_empty() {
+                rows.for_each(|(out, pair)| pool(out, pair, None));
+            } else {
+                rows.zip(took_second.par_chunks_mut(channels))
+                    .for_each(|((out, pair), took)| pool(out, pair, Some(took)));
+            }
         }
+        let value =
+            ndarray::Array3::from_shape_vec((batch, frames / 2, channels), pooled).expect("sizes");
         self.derived(value.into_dyn(), Op::MaxPool2 { x, took_second }, &[x])
     }
 
@@ -371,9 +455,21 @@ impl<'p, T: Scalar> Tape<'p, T> {
 
     /// ELU with alpha 1: x above 0, exp(x) - 1 below.
     pub fn elu(&mut self, x: Var) -> Var {
-        let value = self
-            .v(x)
-            .mapv(|v| if v > T::zero() { v } else { v.exp_m1() });
+        use rayon::prelude::*;
+        let mut value = self.v(x).as_standard_layout().into_owned();
+        // exp_m1 is some 10 ns a value: the dense layer's 245,760 outputs at batch 32 are
+        // worth both threads.
+        value
+            .as_slice_mut()
+            .expect("standard layout")
+            .par_chunks_mut(4096)
+            .for_each(|chunk| {
+                for v in chunk {
+                    if *v <= T::zero() {
+                        *v = v.exp_m1();
+                    }
+                }
+            });
         self.derived(value, Op::Elu(x), &[x])
     }
 
@@ -660,7 +756,7 @@ impl<'p, T: Scalar> Tape<'p, T> {
                     .into_shape_with_order((batch * frames, out_channels))
                     .expect("standard layout");
                 let wv = self.v(w).view().into_dimensionality::<Ix3>().expect("3-d");
-                if self.wants(w) {
+                if let Some(columns) = columns {
                     // gᵀ · columns is (out, in * k): PyTorch's layout, written row-major.
                     let mut weight_grad = Array2::<T>::zeros((out_channels, columns.ncols()));
                     matmul::product_into(
@@ -710,7 +806,7 @@ impl<'p, T: Scalar> Tape<'p, T> {
                 let g = grad
                     .into_shape_with_order((batch * frames, 2 * out))
                     .expect("standard layout");
-                if self.wants(w) {
+                if let Some(columns) = columns {
                     let folded_grad = matmul::product(g.t(), columns.view());
                     let weight_grad = conv::upsampled_weight_gradient(
                         folded_grad.view(),

@@ -329,6 +329,84 @@ fn the_decoder_gradient_reaches_the_latent_code_with_frozen_weights() {
     });
 }
 
+/// A forward pass with frozen weights and no gradient releases each layer's values as the
+/// next layer takes them (`Tape::release`), and that changes no value: the same output to the
+/// bit as a pass that keeps everything, on a fraction of the memory. Where a gradient is
+/// wanted (the latent code, frozen weights), the values its reverse pass reads stay.
+#[test]
+fn released_values_change_no_output_and_no_gradient() {
+    let mut rng = Rng::new(11);
+    let model = Model::<f64>::new(tiny(), 6);
+    let x = random(&mut rng, &[2, 16, 5]);
+    let z = random(&mut rng, &[2, 3]);
+    let pass = |trainable: bool| {
+        let mut tape = Tape::new();
+        let vars = model.record(&mut tape, trainable);
+        let (xv, zv) = (tape.input(x.clone(), false), tape.input(z.clone(), false));
+        let (latent, out) = model.forward(&mut tape, &vars, xv, zv);
+        let latent = tape.value(latent).to_owned();
+        (latent, tape.value(out).to_owned(), tape.held_scalars())
+    };
+    let (latent_kept, out_kept, held_kept) = pass(true);
+    let (latent_freed, out_freed, held_freed) = pass(false);
+    let bits = |a: &ArrayD<f64>| a.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&out_kept), bits(&out_freed));
+    assert_eq!(bits(&latent_kept), bits(&latent_freed));
+    // Kept: the inputs and every layer's values. Released: the inputs, the latent code (the
+    // caller reads it) and the output.
+    let ends = x.len() + z.len() + latent_freed.len() + out_freed.len();
+    assert_eq!(held_freed, ends, "kept {held_kept}");
+    assert!(
+        held_kept > 2 * held_freed,
+        "{held_kept} against {held_freed}"
+    );
+
+    // The frozen decoder's gradient to its latent code, as the latent optimizer takes it,
+    // equals the one from a tape whose weights are trainable (nothing released).
+    let gradient = |trainable: bool| {
+        let mut tape = Tape::new();
+        let vars = model.record(&mut tape, trainable);
+        let code = tape.input(latent_kept.clone(), true);
+        let out = model.decode(&mut tape, &vars, code);
+        let sum = tape.sum(out);
+        tape.backward(sum).get(code).expect("a gradient").to_owned()
+    };
+    assert_eq!(bits(&gradient(true)), bits(&gradient(false)));
+}
+
+#[test]
+#[should_panic(expected = "was released")]
+fn a_released_value_cannot_be_read() {
+    let mut tape = Tape::<f64>::new();
+    let x = tape.input(ArrayD::from_elem(IxDyn(&[3]), -1.0), false);
+    let y = tape.relu(x);
+    let _ = tape.scale(y, 2.0);
+    tape.release(y);
+    let _ = tape.value(y);
+}
+
+#[test]
+fn release_keeps_what_the_reverse_pass_reads() {
+    let mut tape = Tape::<f64>::new();
+    let x = tape.input(
+        ArrayD::from_shape_vec(IxDyn(&[3]), vec![-1.0, 2.0, 3.0]).unwrap(),
+        true,
+    );
+    let y = tape.relu(x);
+    let total = tape.sum(y);
+    tape.release(y);
+    tape.release(x);
+    assert_eq!(
+        tape.value(y).iter().copied().collect::<Vec<_>>(),
+        [0.0, 2.0, 3.0]
+    );
+    let grads = tape.backward(total);
+    assert_eq!(
+        grads.get(x).unwrap().iter().copied().collect::<Vec<_>>(),
+        [0.0, 1.0, 1.0]
+    );
+}
+
 /// The loss over each window's real frames is the loss of those frames alone: what follows
 /// them (a padded clip's held pose) changes neither its value nor its gradient; and with every
 /// window whole it is the plain loss to the bit.
