@@ -14,7 +14,7 @@ use mocap_nn::{Checkpoint, FeatureStats, Model};
 use mocap_skeleton::nalgebra::{Rotation3, Vector3};
 use mocap_skeleton::{
     Body, FEATURE_COUNT, FeatureFrame, JOINT_COUNT, Motion, Positions, VELOCITY_X, VELOCITY_Z,
-    YAW_VELOCITY, body_positions, features, positions_from_features, trajectory,
+    YAW_VELOCITY, body_positions, features, joint, positions_from_features, trajectory,
 };
 
 /// A trained network with the statistics of its data.
@@ -165,8 +165,32 @@ pub(crate) struct ModelRetarget {
 }
 
 /// `frames` with the root's velocity and turning of `path` (frame by frame; frames past its
-/// end keep their own): the pose of one motion on the path of another.
+/// end keep their own), and every joint moved across the floor by the low-passed
+/// ([`HIPS_PATH_CUTOFF_HZ`]) difference between `path`'s Hips and theirs: the pose of one
+/// motion on the path of another, the Hips following the other's but for its fastest
+/// wavering. The reference point's path alone left the network's Hips wavering about it:
+/// on 30 Bandai validation clips (never trained on; arms 0.8 / legs 1.3) the output's root
+/// velocity was 0.064 cm a frame off the source's. With the Hips moved onto the baseline's
+/// outright and weighted [`HIPS_FIT_WEIGHT`] in the fit, 0.0065, but then the baseline's Hips
+/// brought a noisy source's noise with them (1 cm of jitter: 2.6 cm a frame off, jerk nine
+/// times the network's). With the difference low-passed: 0.039 on the clean clips; with
+/// jitter 0.33 against 0.175 before (the filtered baseline's: 0.34), at 3 to 5% more jerk;
+/// the joints as far from the baseline's as before (5.94 cm; with jitter 6.08 cm from the
+/// clean baseline's, 6.03 before).
 fn with_path_of(frames: &[FeatureFrame], path: &[FeatureFrame]) -> Vec<FeatureFrame> {
+    let hips = 3 * (1 + joint::HIPS);
+    let shared = frames.len().min(path.len());
+    // The Hips' move per frame, x and z in the reference point's facing frame.
+    let difference = |axis: usize| -> Vec<f64> {
+        let raw: Vec<f64> = (0..shared)
+            .map(|t| path[t][hips + axis] - frames[t][hips + axis])
+            .collect();
+        if raw.len() < 2 {
+            return raw;
+        }
+        mocap_dataset::filter::low_pass_signal(&raw, HIPS_PATH_CUTOFF_HZ, 60.0)
+    };
+    let (dx, dz) = (difference(0), difference(2));
     frames
         .iter()
         .enumerate()
@@ -176,11 +200,29 @@ fn with_path_of(frames: &[FeatureFrame], path: &[FeatureFrame]) -> Vec<FeatureFr
                 for k in [VELOCITY_X, VELOCITY_Z, YAW_VELOCITY] {
                     out[k] = p[k];
                 }
+                for point in 1..=JOINT_COUNT {
+                    out[3 * point] += dx[t];
+                    out[3 * point + 2] += dz[t];
+                }
             }
             out
         })
         .collect()
 }
+
+/// The low-pass (Hz at 60 fps) of how far [`with_path_of`] moves the network's Hips onto the
+/// baseline's: the eval's filter's cutoff. On the 30 clips there, root velocity 0.039 / 0.33
+/// cm a frame off the clean source's (clean / 1 cm of jitter); 3 Hz: 0.048 / 0.20; 10 Hz:
+/// 0.034 / 0.61 with a fifth more jerk on the jittered clips.
+const HIPS_PATH_CUTOFF_HZ: f64 = 6.0;
+
+/// The weight of the Hips, against 1 for every other joint, in the IK fit of the target body
+/// to the network's positions when the root travels the baseline's path: the fit then keeps
+/// the Hips on it (measured with the Hips moved onto the baseline's outright, on the 30 clips
+/// of [`with_path_of`]: root velocity 0.0065 cm a frame off the source's; weight 1: 0.016 on
+/// its 18 standing clips and 0.038 on its 12 walks, 100: 0.0006 and 0.001, with 2% more jerk
+/// than 10).
+const HIPS_FIT_WEIGHT: f64 = 10.0;
 
 /// The low-pass (Hz at 60 fps) of the source whose feet the network's path holds in contact
 /// (not in the paper, which takes the source's as they are). On 30 Bandai validation clips
@@ -254,12 +296,11 @@ pub(crate) fn retarget_with_model(
         place(&result.optimized, start)
     };
     let first_positions = place(&result.first, start);
-    let (mut motion, fit) = fit_body(
-        body,
-        &optimized_positions,
-        &[1.0; JOINT_COUNT],
-        fitting_ik(),
-    );
+    let mut weights = [1.0; JOINT_COUNT];
+    if optimizer.root == RootPath::Baseline {
+        weights[joint::HIPS] = HIPS_FIT_WEIGHT;
+    }
+    let (mut motion, fit) = fit_body(body, &optimized_positions, &weights, fitting_ik());
     if !optimizer.no_plant_feet {
         motion = plant_feet(body.clone(), ratios, motion, &contacts, leg_ik()).motion;
     }
@@ -276,6 +317,66 @@ pub(crate) fn retarget_with_model(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_pose_on_another_path_takes_its_hips_but_not_their_wavering() {
+        // Two different motions: a T-pose walking a curve, and the same pose swaying, crouched
+        // and stepping sideways on a straight line.
+        let pose = Body::reference().tpose();
+        let curve: Vec<Positions> = (0..240)
+            .map(|t| {
+                let a = 0.01 * t as f64;
+                let turn = Rotation3::from_axis_angle(&Vector3::y_axis(), a);
+                pose.map(|p| turn * p + Vector3::new(50.0 * a.sin(), 0.0, 80.0 * a))
+            })
+            .collect();
+        let sway: Vec<Positions> = (0..240)
+            .map(|t| {
+                let a = 0.05 * t as f64;
+                let lean = Rotation3::from_axis_angle(&Vector3::z_axis(), 0.1 * a.sin());
+                pose.map(|p| lean * p + Vector3::new(3.0 * a.cos(), -2.0, 0.5 * t as f64))
+            })
+            .collect();
+        let (pose_frames, path) = (features(&sway), features(&curve));
+        let moved = with_path_of(&pose_frames, &path);
+        let hips = 3 * (1 + joint::HIPS);
+        for (t, ((m, p), own)) in moved.iter().zip(&path).zip(&pose_frames).enumerate() {
+            for k in [VELOCITY_X, VELOCITY_Z, YAW_VELOCITY] {
+                assert!((m[k] - p[k]).abs() < 1e-12, "frame {t} channel {k}");
+            }
+            // The path's Hips (their slow motion passes the filter; less closely within a few
+            // frames of either end, where the reference point's smoothing runs out of frames
+            // and the Hips move quickly about it), the pose's heights and every joint's place
+            // relative to the Hips.
+            let off = if (8..232).contains(&t) { 0.05 } else { 1.0 };
+            for k in [hips, hips + 2] {
+                assert!((m[k] - p[k]).abs() < off, "frame {t}: {} vs {}", m[k], p[k]);
+            }
+            for point in 1..=JOINT_COUNT {
+                assert!((m[3 * point + 1] - own[3 * point + 1]).abs() < 1e-9);
+                for axis in [0, 2] {
+                    let relative = m[3 * point + axis] - m[hips + axis];
+                    let own_relative = own[3 * point + axis] - own[hips + axis];
+                    assert!((relative - own_relative).abs() < 1e-9);
+                }
+            }
+        }
+        // The path's Hips shaking by 1 cm frame to frame, as a noisy capture's would: the
+        // moved pose does not shake with them.
+        let mut shaking = path.clone();
+        for (t, frame) in shaking.iter_mut().enumerate() {
+            frame[hips] += if t % 2 == 0 { 1.0 } else { -1.0 };
+        }
+        let shaken = with_path_of(&pose_frames, &shaking);
+        for (t, (a, b)) in shaken.iter().zip(&moved).enumerate().skip(10).take(220) {
+            assert!(
+                (a[hips] - b[hips]).abs() < 0.05,
+                "frame {t}: {} vs {}",
+                a[hips],
+                b[hips]
+            );
+        }
+    }
 
     #[test]
     fn placed_features_land_on_the_motion_they_came_from() {

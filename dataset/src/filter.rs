@@ -42,11 +42,7 @@ fn pass(signal: &mut [f64], [b0, b1, b2, a1, a2]: [f64; 5]) {
 /// When the cutoff is not between 0 and half of `fps`.
 #[track_caller]
 pub fn low_pass(positions: &[Positions], cutoff_hz: f64, fps: f64) -> Vec<Positions> {
-    assert!(
-        cutoff_hz > 0.0 && cutoff_hz < fps / 2.0,
-        "the cutoff must be between 0 and half the frame rate"
-    );
-    let coefficients = butterworth(cutoff_hz, fps);
+    let coefficients = checked_butterworth(cutoff_hz, fps);
     let mut out = positions.to_vec();
     let mut signal = vec![0.0; positions.len()];
     for j in 0..mocap_skeleton::JOINT_COUNT {
@@ -54,16 +50,42 @@ pub fn low_pass(positions: &[Positions], cutoff_hz: f64, fps: f64) -> Vec<Positi
             for (s, p) in signal.iter_mut().zip(positions) {
                 *s = p[j][axis];
             }
-            pass(&mut signal, coefficients);
-            signal.reverse();
-            pass(&mut signal, coefficients);
-            signal.reverse();
+            both_ways(&mut signal, coefficients);
             for (o, s) in out.iter_mut().zip(&signal) {
                 o[j][axis] = *s;
             }
         }
     }
     out
+}
+
+/// One signal (a value per frame) low-passed as [`low_pass`] does each coordinate.
+///
+/// # Panics
+/// When the cutoff is not between 0 and half of `fps`.
+#[track_caller]
+pub fn low_pass_signal(signal: &[f64], cutoff_hz: f64, fps: f64) -> Vec<f64> {
+    let coefficients = checked_butterworth(cutoff_hz, fps);
+    let mut out = signal.to_vec();
+    both_ways(&mut out, coefficients);
+    out
+}
+
+#[track_caller]
+fn checked_butterworth(cutoff_hz: f64, fps: f64) -> [f64; 5] {
+    assert!(
+        cutoff_hz > 0.0 && cutoff_hz < fps / 2.0,
+        "the cutoff must be between 0 and half the frame rate"
+    );
+    butterworth(cutoff_hz, fps)
+}
+
+/// The biquad forward, then backward: zero phase.
+fn both_ways(signal: &mut [f64], coefficients: [f64; 5]) {
+    pass(signal, coefficients);
+    signal.reverse();
+    pass(signal, coefficients);
+    signal.reverse();
 }
 
 /// The filter's cutoff for `eval --jitter`'s filtered baseline: chosen once, on 24 Bandai clips
@@ -107,5 +129,16 @@ mod tests {
             .map(|p| p[0].x.abs())
             .fold(0.0, f64::max);
         assert!(peak < 0.02, "20 Hz left at {peak}");
+    }
+
+    #[test]
+    fn one_signal_is_filtered_as_each_coordinate_is() {
+        let positions = signal(3.5, 300);
+        let filtered = low_pass(&positions, 6.0, 60.0);
+        let x: Vec<f64> = positions.iter().map(|p| p[5].x).collect();
+        let one = low_pass_signal(&x, 6.0, 60.0);
+        for (a, b) in one.iter().zip(&filtered) {
+            assert_eq!(a.to_bits(), b[5].x.to_bits());
+        }
     }
 }

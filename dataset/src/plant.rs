@@ -35,6 +35,17 @@ pub const PLANT_CREEP_CM: f64 = 0.3;
 /// follows the motion's when it rolls the foot.
 pub const PLANT_PITCH_CM: f64 = 0.1;
 
+/// How far (cm) the horizontal extent of a foot held at heel and toe may differ from the
+/// motion's before it follows the motion's roll at [`PLANT_PITCH_CM`]: a foot flat on the
+/// floor stays still while the motion's foot only wavers. Following every change had made the
+/// following itself the skating of feet standing still: measured in session 11 on 18
+/// Bandai clips of standing actions (raise and wave, validation clips never trained on, arms
+/// 0.8 / legs 1.3), 0.07 cm/s for the baseline and 1.55 for the network's output, whose
+/// feet waver more; with this slack, 0.00 and 0.09. On 12 walks the baseline went from 5.85
+/// to 5.38 cm/s and the network's output from 9.55 to 8.61 (a slack of 1 cm: 4.98 and 8.69;
+/// no following at all: 20 cm/s on some walks, where real rolls then held the leg short).
+pub const PLANT_PITCH_SLACK_CM: f64 = 0.5;
+
 /// How fast (cm a frame) a foot held at one point returns to the motion's pitch.
 const PLANT_PITCH_RELEASE_CM: f64 = 1.0;
 
@@ -164,9 +175,10 @@ impl FootShift {
     /// The shift that puts the points `held` (heel, toe) of the foot at `was` (x, z). One point
     /// held: this shift's turn is kept and its pitch returns to the motion's at
     /// [`PLANT_PITCH_RELEASE_CM`] a frame. Both held: the foot is turned to line up with where
-    /// they were and keeps their distance, except that its extent follows the motion's by up
-    /// to [`PLANT_PITCH_CM`] a frame at each end, so that a foot the motion rolls while both
-    /// points count as touching is not held pitched for the rest of the contact.
+    /// they were and keeps their distance, except that where its extent differs from the
+    /// motion's by more than [`PLANT_PITCH_SLACK_CM`] it follows by up to [`PLANT_PITCH_CM`]
+    /// a frame at each end, so that a foot the motion rolls while both points count as
+    /// touching is not held pitched for the rest of the contact.
     fn holding(
         &self,
         heel: &Vector3<f64>,
@@ -194,7 +206,8 @@ impl FootShift {
             [true, true] => {
                 let wanted = was[1] - was[0];
                 let kept = wanted.norm();
-                let follow = (across - kept).clamp(-2.0 * PLANT_PITCH_CM, 2.0 * PLANT_PITCH_CM);
+                let follow = towards_zero(across - kept, PLANT_PITCH_SLACK_CM)
+                    .clamp(-2.0 * PLANT_PITCH_CM, 2.0 * PLANT_PITCH_CM);
                 let extent = (kept + follow).clamp(0.0, length);
                 let yaw = if across > 1e-3 && kept > 1e-3 {
                     let turned = angle(wanted) - angle(direction);
@@ -658,6 +671,33 @@ mod tests {
         assert!(heights[0] > 8.0 && heights[0] < raised_y, "{heights:?}");
         let apart = (point(at[1], heights[1]) - point(at[0], heights[0])).norm();
         assert!((apart - length).abs() < 1e-9, "{apart} vs {length}");
+    }
+
+    #[test]
+    fn a_flat_foot_held_at_heel_and_toe_stays_still_while_the_motion_foot_wavers() {
+        // A foot flat on the floor, 20 cm long, held at both points for 200 frames while the
+        // motion's foot wavers: its heel up and down by up to 2.5 cm (the horizontal extent
+        // by up to 0.16 cm, within the slack), moved and turned a little each frame.
+        let start = foot(Vector2::new(3.0, -4.0), 0.4, 20.0, 0.0, 0.0);
+        let mut shift = FootShift::default();
+        let mut was = shift.apply(&start[0], &start[1]);
+        let first = was;
+        for k in 0..200 {
+            let (a, b, c) = (k as f64 * 1.7, k as f64 * 2.3, k as f64 * 0.9);
+            let [heel, toe] = foot(
+                Vector2::new(3.0 + 0.3 * a.sin(), -4.0 + 0.3 * c.sin()),
+                0.4 + 0.02 * b.cos(),
+                20.0,
+                0.0,
+                2.5 * (0.5 + 0.5 * b.cos()),
+            );
+            shift = shift.holding(&heel, &toe, [true, true], was);
+            was = shift.apply(&heel, &toe);
+            for point in 0..2 {
+                let moved = (was[point] - first[point]).norm();
+                assert!(moved < 1e-9, "frame {k}: point {point} moved {moved} cm");
+            }
+        }
     }
 
     /// A foot (heel, toe) of the given 3D length: heel `heel_up` above the toe's height
