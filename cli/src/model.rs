@@ -165,10 +165,10 @@ pub(crate) struct ModelRetarget {
 }
 
 /// `frames` with the root's velocity and turning of `path` (frame by frame; frames past its
-/// end keep their own), and every joint moved across the floor by the low-passed
-/// ([`HIPS_PATH_CUTOFF_HZ`]) difference between `path`'s Hips and theirs: the pose of one
-/// motion on the path of another, the Hips following the other's but for its fastest
-/// wavering. The reference point's path alone left the network's Hips wavering about it:
+/// end keep their own), and every joint moved by the low-passed ([`HIPS_PATH_CUTOFF_HZ`])
+/// difference between `path`'s Hips and theirs, across the floor and, by
+/// [`RISE_WITH_HIPS`], up and down: the pose of one motion on the path of another, the Hips
+/// following the other's but for its fastest wavering. The reference point's path alone left the network's Hips wavering about it:
 /// on 30 Bandai validation clips (never trained on; arms 0.8 / legs 1.3) the output's root
 /// velocity was 0.064 cm a frame off the source's. With the Hips moved onto the baseline's
 /// outright and weighted [`HIPS_FIT_WEIGHT`] in the fit, 0.0065, but then the baseline's Hips
@@ -191,6 +191,7 @@ fn with_path_of(frames: &[FeatureFrame], path: &[FeatureFrame]) -> Vec<FeatureFr
         mocap_dataset::filter::low_pass_signal(&raw, HIPS_PATH_CUTOFF_HZ, 60.0)
     };
     let (dx, dz) = (difference(0), difference(2));
+    let dy = difference(1);
     frames
         .iter()
         .enumerate()
@@ -203,12 +204,33 @@ fn with_path_of(frames: &[FeatureFrame], path: &[FeatureFrame]) -> Vec<FeatureFr
                 for point in 1..=JOINT_COUNT {
                     out[3 * point] += dx[t];
                     out[3 * point + 2] += dz[t];
+                    out[3 * point + 1] += RISE_WITH_HIPS[point - 1] * dy[t];
                 }
             }
             out
         })
         .collect()
 }
+
+/// How much of the Hips' rise or fall [`with_path_of`] gives each canonical joint: all above
+/// the legs, half at the knees, none at the feet, which stay where the network put them (the
+/// planting holds them on the floor); the fit then bends the legs. On the 30 Bandai clips
+/// there (arms 0.8 / legs 1.3) the distance to the baseline fell from 5.94 to 5.54 cm and
+/// skating from 4.11 to 3.68 cm/s; on 24 held-out runs 13.1 -> 11.3 cm; on 13 CMU clips 19.6 ->
+/// 16.5 cm, with skating 4.8 -> 5.3 (the baseline's 4.3). The knees wholly or not at all:
+/// within 0.04 cm of that.
+const RISE_WITH_HIPS: [f64; JOINT_COUNT] = {
+    let mut share = [1.0; JOINT_COUNT];
+    let mut side = 0;
+    while side < 2 {
+        let [_, knee, foot, toe] = joint::LEGS[side];
+        share[knee] = 0.5;
+        share[foot] = 0.0;
+        share[toe] = 0.0;
+        side += 1;
+    }
+    share
+};
 
 /// The low-pass (Hz at 60 fps) of how far [`with_path_of`] moves the network's Hips onto the
 /// baseline's: the eval's filter's cutoff. On the 30 clips there, root velocity 0.039 / 0.33
@@ -346,18 +368,22 @@ mod tests {
             }
             // The path's Hips (their slow motion passes the filter; less closely within a few
             // frames of either end, where the reference point's smoothing runs out of frames
-            // and the Hips move quickly about it), the pose's heights and every joint's place
-            // relative to the Hips.
+            // and the Hips move quickly about it), every joint's place across the floor
+            // relative to the Hips, the upper body's height relative to them, and the feet's
+            // own heights.
             let off = if (8..232).contains(&t) { 0.05 } else { 1.0 };
-            for k in [hips, hips + 2] {
+            for k in [hips, hips + 1, hips + 2] {
                 assert!((m[k] - p[k]).abs() < off, "frame {t}: {} vs {}", m[k], p[k]);
             }
             for point in 1..=JOINT_COUNT {
-                assert!((m[3 * point + 1] - own[3 * point + 1]).abs() < 1e-9);
+                let relative = |f: &FeatureFrame, axis: usize| f[3 * point + axis] - f[hips + axis];
                 for axis in [0, 2] {
-                    let relative = m[3 * point + axis] - m[hips + axis];
-                    let own_relative = own[3 * point + axis] - own[hips + axis];
-                    assert!((relative - own_relative).abs() < 1e-9);
+                    assert!((relative(m, axis) - relative(own, axis)).abs() < 1e-9);
+                }
+                match RISE_WITH_HIPS[point - 1] {
+                    1.0 => assert!((relative(m, 1) - relative(own, 1)).abs() < 1e-9),
+                    0.0 => assert!((m[3 * point + 1] - own[3 * point + 1]).abs() < 1e-9),
+                    _ => {}
                 }
             }
         }

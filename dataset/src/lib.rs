@@ -53,7 +53,7 @@ pub use error::DatasetError;
 pub use moments::Moments;
 pub use normalize::{Normalized, normalize};
 pub use plant::{
-    CONTACT_BLEND_FRAMES, PLANT_CREEP_CM, PLANT_DROP_CM, PLANT_PITCH_CM, PLANT_PITCH_SLACK_CM,
+    CONTACT_BLEND_FRAMES, PLANT_CREEP_CM, PLANT_DROP_CM, PLANT_PITCH_CM, PLANT_PITCH_FOLLOW_HZ,
     leg_ik, plant_feet,
 };
 pub use prepare::{

@@ -35,16 +35,17 @@ pub const PLANT_CREEP_CM: f64 = 0.3;
 /// follows the motion's when it rolls the foot.
 pub const PLANT_PITCH_CM: f64 = 0.1;
 
-/// How far (cm) the horizontal extent of a foot held at heel and toe may differ from the
-/// motion's before it follows the motion's roll at [`PLANT_PITCH_CM`]: a foot flat on the
-/// floor stays still while the motion's foot only wavers. Following every change had made the
-/// following itself the skating of feet standing still: measured in session 11 on 18
-/// Bandai clips of standing actions (raise and wave, validation clips never trained on, arms
-/// 0.8 / legs 1.3), 0.07 cm/s for the baseline and 1.55 for the network's output, whose
-/// feet waver more; with this slack, 0.00 and 0.09. On 12 walks the baseline went from 5.85
-/// to 5.38 cm/s and the network's output from 9.55 to 8.61 (a slack of 1 cm: 4.98 and 8.69;
-/// no following at all: 20 cm/s on some walks, where real rolls then held the leg short).
-pub const PLANT_PITCH_SLACK_CM: f64 = 0.5;
+/// The low-pass (Hz at 60 fps) of the motion's heel-to-toe extent that a foot held at heel
+/// and toe follows (at [`PLANT_PITCH_CM`]): a roll, not the wavering of a foot that stands.
+/// Following the extent frame by frame had made the following the skating of feet standing
+/// still: measured in session 11 on 18 Bandai clips of standing actions (raise and wave,
+/// validation clips never trained on, arms 0.8 / legs 1.3), the network's output skated 1.5
+/// cm/s (its feet waver more than capture's), 0.42 with this filter, and on 12 walks 8.8 ->
+/// 8.0 cm/s. The baseline's: 2.75 -> 2.80 cm/s on 30 Bandai validation clips, 5.2 -> 4.7 on
+/// 13 CMU clips. Lower cutoffs lag real rolls: at 1 to 2 Hz the CMU 21 walk fixture's
+/// baseline skated 3.3 to 5.2 cm/s against 2.6; a slack of 0.5 cm instead, 10.9, its long
+/// legs then out of reach.
+pub const PLANT_PITCH_FOLLOW_HZ: f64 = 4.0;
 
 /// How fast (cm a frame) a foot held at one point returns to the motion's pitch.
 const PLANT_PITCH_RELEASE_CM: f64 = 1.0;
@@ -175,16 +176,17 @@ impl FootShift {
     /// The shift that puts the points `held` (heel, toe) of the foot at `was` (x, z). One point
     /// held: this shift's turn is kept and its pitch returns to the motion's at
     /// [`PLANT_PITCH_RELEASE_CM`] a frame. Both held: the foot is turned to line up with where
-    /// they were and keeps their distance, except that where its extent differs from the
-    /// motion's by more than [`PLANT_PITCH_SLACK_CM`] it follows by up to [`PLANT_PITCH_CM`]
-    /// a frame at each end, so that a foot the motion rolls while both points count as
-    /// touching is not held pitched for the rest of the contact.
+    /// they were and keeps their distance, except that its extent follows `follow_across` (the
+    /// motion's, low-passed) by up to [`PLANT_PITCH_CM`] a frame at each end, so that a foot
+    /// the motion rolls while both points count as touching is not held pitched for the rest
+    /// of the contact.
     fn holding(
         &self,
         heel: &Vector3<f64>,
         toe: &Vector3<f64>,
         held: [bool; 2],
         was: [Vector2<f64>; 2],
+        follow_across: f64,
     ) -> FootShift {
         let (direction, across, length) = extent(heel, toe);
         let released = FootShift {
@@ -206,8 +208,8 @@ impl FootShift {
             [true, true] => {
                 let wanted = was[1] - was[0];
                 let kept = wanted.norm();
-                let follow = towards_zero(across - kept, PLANT_PITCH_SLACK_CM)
-                    .clamp(-2.0 * PLANT_PITCH_CM, 2.0 * PLANT_PITCH_CM);
+                let follow =
+                    (follow_across - kept).clamp(-2.0 * PLANT_PITCH_CM, 2.0 * PLANT_PITCH_CM);
                 let extent = (kept + follow).clamp(0.0, length);
                 let yaw = if across > 1e-3 && kept > 1e-3 {
                     let turned = angle(wanted) - angle(direction);
@@ -292,12 +294,28 @@ impl Foot {
     fn held_shifts(&self, run: Range<usize>) -> Vec<FootShift> {
         let mut shift = FootShift::default();
         let mut out = Vec::with_capacity(run.len());
+        // The extent a foot held at both points follows: the motion's, low-passed.
+        let raw: Vec<f64> = run
+            .clone()
+            .map(|t| extent(&self.heel[t], &self.toe[t]).1)
+            .collect();
+        let follow = if raw.len() > 1 {
+            crate::filter::low_pass_signal(&raw, PLANT_PITCH_FOLLOW_HZ, 60.0)
+        } else {
+            raw
+        };
         for t in run.clone() {
             if t > run.start {
                 let (now, before) = (self.touches[t], self.touches[t - 1]);
                 let held = [now[0] && before[0], now[1] && before[1]];
                 let was = shift.apply(&self.heel[t - 1], &self.toe[t - 1]);
-                shift = shift.holding(&self.heel[t], &self.toe[t], held, was);
+                shift = shift.holding(
+                    &self.heel[t],
+                    &self.toe[t],
+                    held,
+                    was,
+                    follow[t - run.start],
+                );
             }
             let length = (flat(&self.toe[t]) - flat(&self.heel[t])).norm().max(1.0);
             if shift.yaw.abs() > PLANT_YAW_SLACK {
@@ -636,7 +654,9 @@ mod tests {
         let [h, t] = creep.apply(&heel, &toe);
         let (heel, toe) = (point(h, 8.0), point(t, 2.0));
         for held in [[true, false], [false, true], [true, true]] {
-            let at = shift.holding(&heel, &toe, held, was).apply(&heel, &toe);
+            let at = shift
+                .holding(&heel, &toe, held, was, extent(&heel, &toe).1)
+                .apply(&heel, &toe);
             for k in (0..2).filter(|&k| held[k]) {
                 assert!(
                     (at[k] - was[k]).norm() < 1e-9,
@@ -658,7 +678,8 @@ mod tests {
         let raised_y: f64 = 10.0;
         let across = (length * length - raised_y * raised_y).sqrt();
         let (heel2, toe2) = (Vector3::new(0.0, raised_y, 15.0 - across), toe);
-        let shift = FootShift::default().holding(&heel2, &toe2, [true, true], was);
+        let shift =
+            FootShift::default().holding(&heel2, &toe2, [true, true], was, extent(&heel2, &toe2).1);
         let at = shift.apply(&heel2, &toe2);
         let heights = shift.heights(&heel2, &toe2);
         for k in 0..2 {
@@ -673,31 +694,73 @@ mod tests {
         assert!((apart - length).abs() < 1e-9, "{apart} vs {length}");
     }
 
+    /// Heel and toe, frame by frame.
+    type HeelsAndToes<P> = Vec<[P; 2]>;
+
+    /// A foot in contact at heel and toe for all `heel_up.len()` frames, 20 cm long, its heel
+    /// `heel_up[t]` above the floor: the places the planting holds heel and toe at (x, z), and
+    /// the motion's feet.
+    fn held_places(heel_up: &[f64]) -> (HeelsAndToes<Vector2<f64>>, HeelsAndToes<Vector3<f64>>) {
+        let frames = heel_up.len();
+        let feet: Vec<[Vector3<f64>; 2]> = heel_up
+            .iter()
+            .enumerate()
+            .map(|(t, &up)| {
+                let nudge = 0.2 * (t as f64 * 1.7).sin();
+                foot(Vector2::new(3.0 + nudge, -4.0), 0.4, 20.0, 0.0, up)
+            })
+            .collect();
+        let motion = Foot {
+            heel: feet.iter().map(|f| f[0]).collect(),
+            toe: feet.iter().map(|f| f[1]).collect(),
+            hip: vec![Vector3::new(3.0, 90.0, 5.0); frames],
+            leg: 90.0,
+            touches: vec![[true, true]; frames],
+        };
+        let held = motion
+            .held_shifts(0..frames)
+            .iter()
+            .zip(&feet)
+            .map(|(shift, [heel, toe])| shift.apply(heel, toe))
+            .collect();
+        (held, feet)
+    }
+
     #[test]
     fn a_flat_foot_held_at_heel_and_toe_stays_still_while_the_motion_foot_wavers() {
-        // A foot flat on the floor, 20 cm long, held at both points for 200 frames while the
-        // motion's foot wavers: its heel up and down by up to 2.5 cm (the horizontal extent
-        // by up to 0.16 cm, within the slack), moved and turned a little each frame.
-        let start = foot(Vector2::new(3.0, -4.0), 0.4, 20.0, 0.0, 0.0);
-        let mut shift = FootShift::default();
-        let mut was = shift.apply(&start[0], &start[1]);
-        let first = was;
-        for k in 0..200 {
-            let (a, b, c) = (k as f64 * 1.7, k as f64 * 2.3, k as f64 * 0.9);
-            let [heel, toe] = foot(
-                Vector2::new(3.0 + 0.3 * a.sin(), -4.0 + 0.3 * c.sin()),
-                0.4 + 0.02 * b.cos(),
-                20.0,
-                0.0,
-                2.5 * (0.5 + 0.5 * b.cos()),
-            );
-            shift = shift.holding(&heel, &toe, [true, true], was);
-            was = shift.apply(&heel, &toe);
-            for point in 0..2 {
-                let moved = (was[point] - first[point]).norm();
-                assert!(moved < 1e-9, "frame {k}: point {point} moved {moved} cm");
-            }
+        // The motion's heel up 2 cm on every other frame, as a network's foot wavers (the
+        // heel-to-toe extent by 0.1 cm): following it frame by frame, each held point would
+        // travel 0.05 cm a frame, 10 cm over the 200 frames.
+        let heel_up: Vec<f64> = (0..200)
+            .map(|t| if t % 2 == 0 { 2.0 } else { 0.0 })
+            .collect();
+        let (held, _) = held_places(&heel_up);
+        for point in 0..2 {
+            let travelled: f64 = held
+                .windows(2)
+                .map(|w| (w[1][point] - w[0][point]).norm())
+                .sum();
+            assert!(travelled < 0.1, "point {point} travelled {travelled} cm");
         }
+    }
+
+    #[test]
+    fn a_foot_held_at_heel_and_toe_follows_a_real_roll() {
+        // The heel rises smoothly from the floor to 6 cm over half a second, then stays: the
+        // held foot's extent ends where the motion's does (19.1 cm), not held flat.
+        let heel_up: Vec<f64> = (0..90)
+            .map(|t| 6.0 * (0.5 - 0.5 * (std::f64::consts::PI * (t.min(30) as f64) / 30.0).cos()))
+            .collect();
+        let (held, feet) = held_places(&heel_up);
+        let last = held.len() - 1;
+        let [heel, toe] = feet[last];
+        let motion_extent = (flat(&toe) - flat(&heel)).norm();
+        let held_extent = (held[last][1] - held[last][0]).norm();
+        assert!(
+            (held_extent - motion_extent).abs() < 0.05,
+            "held {held_extent} cm against the motion's {motion_extent}"
+        );
+        assert!(motion_extent < 19.2, "{motion_extent}");
     }
 
     /// A foot (heel, toe) of the given 3D length: heel `heel_up` above the toe's height
@@ -738,7 +801,7 @@ mod tests {
                 (heel_up + rolled).max(0.0),
             );
             for held in [[true, false], [false, true], [true, true]] {
-                let next = shift.holding(&heel, &toe, held, was);
+                let next = shift.holding(&heel, &toe, held, was, extent(&heel, &toe).1);
                 let at = next.apply(&heel, &toe);
                 let heights = next.heights(&heel, &toe);
                 for k in (0..2).filter(|&k| held[k]) {
