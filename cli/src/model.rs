@@ -174,9 +174,10 @@ pub(crate) struct ModelRetarget {
 /// outright and weighted [`HIPS_FIT_WEIGHT`] in the fit, 0.0065, but then the baseline's Hips
 /// brought a noisy source's noise with them (1 cm of jitter: 2.6 cm a frame off, jerk nine
 /// times the network's). With the difference low-passed: 0.039 on the clean clips; with
-/// jitter 0.33 against 0.175 before (the filtered baseline's: 0.34), at 3 to 5% more jerk;
-/// the joints as far from the baseline's as before (5.94 cm; with jitter 6.08 cm from the
-/// clean baseline's, 6.03 before).
+/// jitter 0.33 against 0.175 before (the filtered baseline's: 0.34), at 3 to 5% more jerk.
+/// Moved across the floor alone, the joints stood as far from the baseline's as before
+/// (5.94 cm; with jitter 6.08 cm from the clean baseline's, 6.03 before); the rise
+/// ([`RISE_WITH_HIPS`]) brought them nearer.
 fn with_path_of(frames: &[FeatureFrame], path: &[FeatureFrame]) -> Vec<FeatureFrame> {
     let hips = 3 * (1 + joint::HIPS);
     let shared = frames.len().min(path.len());
