@@ -4,7 +4,7 @@ train_step`: one training step (forward, backward, Adam) with PyTorch's default 
 forward + backward alone, forward at batch 1 and 32, peak memory.
 
     pip install torch safetensors numpy
-    python3 nn/benches/torch_train_step.py [--steps N] [--threads 2] [--compile] [--compare target/nn-bench]
+    python3 nn/benches/torch_train_step.py [--steps N] [--threads 2] [--compile] [--forward-only] [--compare target/nn-bench]
 
 With --compare FOLDER (written by the Rust bench's --out), it also loads mocap-nn's checkpoint
 into the module and checks that PyTorch computes the same output for the same input.
@@ -32,6 +32,8 @@ def main():
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--compare")
     p.add_argument("--compile", action="store_true", help="also time the step under torch.compile")
+    p.add_argument("--forward-only", action="store_true",
+                   help="the forward figures alone, to alternate with the Rust bench's --forward-only")
     a = p.parse_args()
     torch.set_num_threads(a.threads)
     torch.manual_seed(0)
@@ -62,6 +64,10 @@ def main():
         with torch.no_grad():
             ms = timed(lambda: model(x[:fb], z[:fb]), a.steps)
         print(f"forward, batch {fb:>2}: {ms:8.1f} ms (median of {a.steps})")
+    if a.forward_only:
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        print(f"peak memory: {peak:.0f} MiB")
+        return
 
     def forward_backward():
         model.zero_grad(set_to_none=True)

@@ -3,7 +3,8 @@
 //! backward at batch 1 (the latent optimizer's inner loop); then peak memory.
 //! `benches/torch_train_step.py` measures PyTorch on the same network, batch and threads.
 //!
-//! `cargo bench -p mocap-nn --bench train_step [-- --steps N --out FOLDER]`
+//! `cargo bench -p mocap-nn --bench train_step [-- --steps N --out FOLDER --forward-only]`
+//! With `--forward-only`, the forward passes alone (the PyTorch script takes the same flag).
 //! With `--out`, it also writes a checkpoint of the initial weights and one input/output pair
 //! (`.npy`-free: safetensors) that the PyTorch script compares against (`--compare FOLDER`).
 
@@ -110,6 +111,13 @@ fn main() {
             "forward, batch {forward_batch:>2}: {:8.1} ms (median of {steps})",
             median(times) * 1e3
         );
+    }
+
+    // `--forward-only`: the forward figures alone, quick enough to alternate with PyTorch's
+    // run by run on a machine whose speed wanders.
+    if args.iter().any(|a| a == "--forward-only") {
+        println!("peak memory: {:.0} MiB", peak_memory_mib());
+        return;
     }
 
     // Forward + backward without the update.
