@@ -341,18 +341,29 @@ pub(crate) fn retarget_with_model(
 mod tests {
     use super::*;
 
+    /// The reference body's T-pose walking a curve: turned by `turn + a` and placed at
+    /// `at(a)` on frame `t`, with `a = 0.01 t`.
+    fn walking_a_curve(
+        frames: usize,
+        turn: f64,
+        at: impl Fn(f64) -> Vector3<f64>,
+    ) -> Vec<Positions> {
+        let pose = Body::reference().tpose();
+        (0..frames)
+            .map(|t| {
+                let a = 0.01 * t as f64;
+                let rotation = Rotation3::from_axis_angle(&Vector3::y_axis(), turn + a);
+                pose.map(|p| rotation * p + at(a))
+            })
+            .collect()
+    }
+
     #[test]
     fn a_pose_on_another_path_takes_its_hips_but_not_their_wavering() {
         // Two different motions: a T-pose walking a curve, and the same pose swaying, crouched
         // and stepping sideways on a straight line.
         let pose = Body::reference().tpose();
-        let curve: Vec<Positions> = (0..240)
-            .map(|t| {
-                let a = 0.01 * t as f64;
-                let turn = Rotation3::from_axis_angle(&Vector3::y_axis(), a);
-                pose.map(|p| turn * p + Vector3::new(50.0 * a.sin(), 0.0, 80.0 * a))
-            })
-            .collect();
+        let curve = walking_a_curve(240, 0.0, |a| Vector3::new(50.0 * a.sin(), 0.0, 80.0 * a));
         let sway: Vec<Positions> = (0..240)
             .map(|t| {
                 let a = 0.05 * t as f64;
@@ -408,15 +419,9 @@ mod tests {
     #[test]
     fn placed_features_land_on_the_motion_they_came_from() {
         // Walking a curve: the rebuilt positions must start where the motion starts and follow it.
-        let pose = Body::reference().tpose();
-        let motion: Vec<Positions> = (0..200)
-            .map(|t| {
-                let a = 0.01 * t as f64;
-                let turn = Rotation3::from_axis_angle(&Vector3::y_axis(), 0.7 + a);
-                let at = Vector3::new(30.0 + 100.0 * a.sin(), 0.0, -20.0 + 100.0 * (1.0 - a.cos()));
-                pose.map(|p| turn * p + at)
-            })
-            .collect();
+        let motion = walking_a_curve(200, 0.7, |a| {
+            Vector3::new(30.0 + 100.0 * a.sin(), 0.0, -20.0 + 100.0 * (1.0 - a.cos()))
+        });
         let placed = place(&features(&motion), &motion);
         let worst = motion
             .iter()
