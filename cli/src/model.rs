@@ -254,6 +254,39 @@ const HIPS_FIT_WEIGHT: f64 = 10.0;
 /// has them (6 Hz: 4.2 and 4.1; 15 Hz: 4.7 and 3.9).
 const CONTACT_CUTOFF_HZ: f64 = 10.0;
 
+/// `low_passed` contacts (each foot point's flags, frame by frame), each run of contact grown
+/// at either end through the frames where `raw` has that point in contact too: a step starts
+/// and ends where the source's own contacts say, while the raw flags' flicker between steps
+/// (capture noise) stays out. Where the low-passed flags started a step later or ended it
+/// sooner than the raw ones, the feet had been free on frames the source has them down.
+/// Measured in session 11 on clips never trained on (arms 0.8 / legs 1.3, output
+/// skating in cm/s): 30 Bandai validation clips 3.93 -> 3.38 (the baseline 2.80), with 1 cm
+/// of jitter 4.27 -> 4.01; 24 held-out runs 30.6 -> 21.2; 13 CMU clips 5.90 -> 5.39, with
+/// jitter 6.83 -> 6.21; the distance to the baseline within 0.04 cm of before.
+fn grown_contacts(low_passed: &[[bool; 4]], raw: &[[bool; 4]]) -> Vec<[bool; 4]> {
+    let mut grown = low_passed.to_vec();
+    let frames = low_passed.len().min(raw.len());
+    for point in 0..4 {
+        for t in 0..frames {
+            if !low_passed[t][point] {
+                continue;
+            }
+            // Back from a run's first frame, forward from its last, while raw agrees.
+            if t == 0 || !low_passed[t - 1][point] {
+                for u in (0..t).rev().take_while(|&u| raw[u][point]) {
+                    grown[u][point] = true;
+                }
+            }
+            if t + 1 == frames || !low_passed[t + 1][point] {
+                for u in (t + 1..frames).take_while(|&u| raw[u][point]) {
+                    grown[u][point] = true;
+                }
+            }
+        }
+    }
+    grown
+}
+
 /// Positions rebuilt from features start at the origin facing +Z; this puts them where the
 /// baseline's motion starts, so that both can be compared and drawn together.
 fn place(frames: &[FeatureFrame], start: &[Positions]) -> Vec<Positions> {
@@ -296,12 +329,14 @@ pub(crate) fn retarget_with_model(
     );
     let tick = || bar.inc(1);
     // The feet the optimizer and the planting hold: found on the source low-passed, so that
-    // capture noise does not flicker them (ARCHITECTURE.md).
-    let contacts = mocap_skeleton::foot_contacts(&mocap_dataset::filter::low_pass(
+    // capture noise does not flicker them, then grown to the raw source's ends of each
+    // contact (ARCHITECTURE.md).
+    let low_passed = mocap_skeleton::foot_contacts(&mocap_dataset::filter::low_pass(
         &baseline.normalized.positions,
         CONTACT_CUTOFF_HZ,
         60.0,
     ));
+    let contacts = grown_contacts(&low_passed, &baseline.contacts);
     let result = retarget_clip(
         &trained.model,
         &trained.stats,
@@ -414,6 +449,24 @@ mod tests {
                 b[hips]
             );
         }
+    }
+
+    #[test]
+    fn contacts_grow_to_the_raw_ends_of_each_step_but_take_no_flicker() {
+        // One foot point: the low-passed flags hold frames 3..7; the raw ones start at 1, end
+        // at 8, and flicker at 11 and 13 with nothing low-passed there.
+        let flags = |on: &[usize]| -> Vec<[bool; 4]> {
+            (0..16)
+                .map(|t| [on.contains(&t), false, false, false])
+                .collect()
+        };
+        let low = flags(&[3, 4, 5, 6]);
+        let raw = flags(&[1, 2, 3, 4, 5, 7, 8, 11, 13]);
+        let grown = grown_contacts(&low, &raw);
+        assert_eq!(grown, flags(&[1, 2, 3, 4, 5, 6, 7, 8]));
+        // Contacts of the raw source alone, or none of it, change nothing.
+        assert_eq!(grown_contacts(&low, &flags(&[])), low);
+        assert_eq!(grown_contacts(&flags(&[]), &raw), flags(&[]));
     }
 
     #[test]
