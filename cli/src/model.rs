@@ -168,9 +168,9 @@ pub(crate) struct ModelRetarget {
 /// end keep their own), and every joint moved by the low-passed ([`HIPS_PATH_CUTOFF_HZ`])
 /// difference between `path`'s Hips and theirs, across the floor and, by
 /// [`RISE_WITH_HIPS`], up and down: the pose of one motion on the path of another, the Hips
-/// following the other's but for its fastest wavering. The reference point's path alone left the network's Hips wavering about it:
-/// on 30 Bandai validation clips (never trained on; arms 0.8 / legs 1.3) the output's root
-/// velocity was 0.064 cm a frame off the source's. With the Hips moved onto the baseline's
+/// following the other's but for its fastest wavering. The reference point's path alone left
+/// the network's Hips wavering about it: on 30 Bandai validation clips (never trained on;
+/// arms 0.8 / legs 1.3) the output's root velocity was 0.064 cm a frame off the source's. With the Hips moved onto the baseline's
 /// outright and weighted [`HIPS_FIT_WEIGHT`] in the fit, 0.0065, but then the baseline's Hips
 /// brought a noisy source's noise with them (1 cm of jitter: 2.6 cm a frame off, jerk nine
 /// times the network's). With the difference low-passed: 0.039 on the clean clips; with
@@ -181,18 +181,13 @@ pub(crate) struct ModelRetarget {
 fn with_path_of(frames: &[FeatureFrame], path: &[FeatureFrame]) -> Vec<FeatureFrame> {
     let hips = 3 * (1 + joint::HIPS);
     let shared = frames.len().min(path.len());
-    // The Hips' move per frame, x and z in the reference point's facing frame.
-    let difference = |axis: usize| -> Vec<f64> {
+    // The Hips' move per frame, x, y and z in the reference point's facing frame.
+    let [dx, dy, dz] = [0, 1, 2].map(|axis| {
         let raw: Vec<f64> = (0..shared)
             .map(|t| path[t][hips + axis] - frames[t][hips + axis])
             .collect();
-        if raw.len() < 2 {
-            return raw;
-        }
         mocap_dataset::filter::low_pass_signal(&raw, HIPS_PATH_CUTOFF_HZ, 60.0)
-    };
-    let (dx, dz) = (difference(0), difference(2));
-    let dy = difference(1);
+    });
     frames
         .iter()
         .enumerate()

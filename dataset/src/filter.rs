@@ -59,7 +59,8 @@ pub fn low_pass(positions: &[Positions], cutoff_hz: f64, fps: f64) -> Vec<Positi
     out
 }
 
-/// One signal (a value per frame) low-passed as [`low_pass`] does each coordinate.
+/// One signal (a value per frame) low-passed as [`low_pass`] does each coordinate; a signal
+/// of fewer than two values has nothing to filter and comes back as it is.
 ///
 /// # Panics
 /// When the cutoff is not between 0 and half of `fps`.
@@ -67,7 +68,9 @@ pub fn low_pass(positions: &[Positions], cutoff_hz: f64, fps: f64) -> Vec<Positi
 pub fn low_pass_signal(signal: &[f64], cutoff_hz: f64, fps: f64) -> Vec<f64> {
     let coefficients = checked_butterworth(cutoff_hz, fps);
     let mut out = signal.to_vec();
-    both_ways(&mut out, coefficients);
+    if out.len() > 1 {
+        both_ways(&mut out, coefficients);
+    }
     out
 }
 

@@ -299,11 +299,7 @@ impl Foot {
             .clone()
             .map(|t| extent(&self.heel[t], &self.toe[t]).1)
             .collect();
-        let follow = if raw.len() > 1 {
-            crate::filter::low_pass_signal(&raw, PLANT_PITCH_FOLLOW_HZ, 60.0)
-        } else {
-            raw
-        };
+        let follow = crate::filter::low_pass_signal(&raw, PLANT_PITCH_FOLLOW_HZ, 60.0);
         for t in run.clone() {
             if t > run.start {
                 let (now, before) = (self.touches[t], self.touches[t - 1]);
