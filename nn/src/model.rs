@@ -311,11 +311,9 @@ impl<T: Scalar> Model<T> {
         let mut h = x;
         for layer in 0..3 {
             let (w, b) = vars.layer(layer);
-            let conv = tape.conv1d(h, w, b);
-            if layer > 0 {
-                tape.release(h);
-            }
-            h = then_release(tape, conv, |tape, h| tape.relu(h));
+            // The first layer's input is the caller's, which release keeps.
+            h = then_release(tape, h, |tape, h| tape.conv1d(h, w, b));
+            h = then_release(tape, h, |tape, h| tape.relu(h));
             h = then_release(tape, h, |tape, h| tape.max_pool2(h));
         }
         let batch = tape.value(x).shape()[0];
