@@ -8,7 +8,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use mocap_dataset::{Baseline, leg_ik, plant_feet};
 use mocap_ik::{IkReport, fit_body, fitting_ik};
 use mocap_latent_opt::{
-    ClipResult, LatentInit, OptimizeOptions, Solver, TrajectoryReference, retarget_clip,
+    ClipResult, Inputs, LatentInit, ObjectiveWeights, OptimizeOptions, Solver, TrajectoryReference,
+    retarget_clip,
 };
 use mocap_nn::{Checkpoint, FeatureStats, Model};
 use mocap_skeleton::nalgebra::{Rotation3, Vector3};
@@ -91,7 +92,41 @@ pub(crate) struct OptimizerArgs {
     /// Bandai validation clips 44 cm from the baseline's joints, against 5.7).
     #[arg(long, value_enum, default_value_t = RootPath::Baseline)]
     pub(crate) root: RootPath,
+    /// Weight of the optimizer's pose term, which holds the answer near the IK baseline's
+    /// pose (not in the paper, whose objective has none: 0). See [`POSE_WEIGHT`].
+    #[arg(long, default_value_t = POSE_WEIGHT, value_name = "W")]
+    pub(crate) pose_weight: f64,
+    /// Weight of the optimizer's foot-contact term (the paper's: 5). See [`CONTACT_WEIGHT`].
+    #[arg(long, default_value_t = CONTACT_WEIGHT, value_name = "W")]
+    pub(crate) contact_weight: f64,
+    /// Low-pass (Hz) of the optimized answer's joints before the IK fit, against the
+    /// decoder's buzz (not in the paper: 0 leaves it out). See [`SMOOTH_HZ`].
+    #[arg(long, default_value_t = SMOOTH_HZ, value_name = "HZ")]
+    pub(crate) smooth_hz: f64,
 }
+
+/// The default `--pose-weight`, with [`CONTACT_WEIGHT`] chosen in session 12 on clips never
+/// trained on (30 Bandai validation clips, 13 CMU clips, 24 held-out Bandai runs; session
+/// 10's hour model; arms 0.8 / legs 1.3, arms 1.3 / legs 0.8, spine 1.5; with the feet held
+/// on the baseline's path, `TrajectoryReference::Guide`). Without the term the joints stood
+/// 5.2-6.6 cm from the baseline's on Bandai (16 on CMU, 11 on the runs), the network's
+/// reconstruction error; with it 2.4-2.7 (9.0, 6.8). Its price is skating: pose 0 with
+/// contacts 50 skated 1.09-1.13 times the baseline's on Bandai, 0.82 on CMU; this pair
+/// 1.16-1.26, 1.04. Pose 1 with contacts 50, 2 with 100 and 5 with 500 lie on the same front.
+pub(crate) const POSE_WEIGHT: f64 = 3.0;
+
+/// The default `--contact-weight` (the paper's 5): with the pose term the feet are held by
+/// this term against the pull of the baseline's pose; at 5 with pose 3 the Bandai bodies
+/// skated up to 1.42 times the baseline's ([`POSE_WEIGHT`]).
+pub(crate) const CONTACT_WEIGHT: f64 = 200.0;
+
+/// The default `--smooth-hz`. The decoder's answer carries power the motion does not, from
+/// 5 Hz up (10 to 35 times the baseline's above 9 Hz on 30 Bandai validation clips): its jerk
+/// was 5 times the baseline's. Low-passed at 8 Hz, the output's jerk fell from 170 to 25 k
+/// cm/s³ (the baseline's 62) with the distance to the baseline within 0.02 cm and skating as
+/// before; at 12 Hz 39 k, at 4 Hz 20 k with more skating; with the pose term 12 Hz left the
+/// decoder's 6-12 Hz wavering in the hands (CMU: 96 k against 49 k at 8 Hz).
+pub(crate) const SMOOTH_HZ: f64 = 8.0;
 
 /// Whose path the network's output root travels (`--root`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -103,6 +138,25 @@ pub(crate) enum RootPath {
 }
 
 impl OptimizerArgs {
+    /// An error naming the flag whose value cannot be used.
+    fn check(&self) -> anyhow::Result<()> {
+        for (flag, weight) in [
+            ("--pose-weight", self.pose_weight),
+            ("--contact-weight", self.contact_weight),
+        ] {
+            if !(weight >= 0.0 && weight.is_finite()) {
+                bail!("{flag} must be a weight of 0 or more; got {weight}");
+            }
+        }
+        if !(0.0..30.0).contains(&self.smooth_hz) {
+            bail!(
+                "--smooth-hz must be 0 (off) or a cutoff under 30 Hz (half of 60 fps); got {}",
+                self.smooth_hz
+            );
+        }
+        Ok(())
+    }
+
     pub(crate) fn options(&self) -> OptimizeOptions {
         OptimizeOptions {
             solver: match self.solver {
@@ -114,6 +168,11 @@ impl OptimizerArgs {
                 SolverChoice::SteepestDescent => Solver::SteepestDescent,
             },
             max_iterations: self.iterations,
+            weights: ObjectiveWeights {
+                pose: self.pose_weight,
+                contacts: self.contact_weight,
+                ..ObjectiveWeights::default()
+            },
             init: if self.project_back {
                 LatentInit::ProjectBack
             } else {
@@ -121,6 +180,9 @@ impl OptimizerArgs {
             },
             trajectory: if self.source_trajectory {
                 TrajectoryReference::Source
+            } else if self.root == RootPath::Baseline {
+                // The baseline's path is the one the answer will travel (`with_path_of`).
+                TrajectoryReference::Guide
             } else {
                 TrajectoryReference::Prediction
             },
@@ -282,6 +344,23 @@ fn grown_contacts(low_passed: &[[bool; 4]], raw: &[[bool; 4]]) -> Vec<[bool; 4]>
     grown
 }
 
+/// `frames` with every joint's coordinates (relative to the reference point) low-passed at
+/// `cutoff_hz` ([`SMOOTH_HZ`]); the root's velocities as they were.
+///
+/// # Panics
+/// When the cutoff is not under 30 Hz (half of 60 fps).
+fn joints_low_passed(frames: &[FeatureFrame], cutoff_hz: f64) -> Vec<FeatureFrame> {
+    let mut out = frames.to_vec();
+    for c in 3..3 * (JOINT_COUNT + 1) {
+        let signal: Vec<f64> = frames.iter().map(|f| f[c]).collect();
+        let low = mocap_dataset::filter::low_pass_signal(&signal, cutoff_hz, 60.0);
+        for (frame, value) in out.iter_mut().zip(low) {
+            frame[c] = value;
+        }
+    }
+    out
+}
+
 /// Positions rebuilt from features start at the origin facing +Z; this puts them where the
 /// baseline's motion starts, so that both can be compared and drawn together.
 fn place(frames: &[FeatureFrame], start: &[Positions]) -> Vec<Positions> {
@@ -303,6 +382,7 @@ pub(crate) fn retarget_with_model(
     optimizer: &OptimizerArgs,
     show_progress: bool,
 ) -> anyhow::Result<ModelRetarget> {
+    optimizer.check()?;
     // The network knows a body by its five ratios; the fit after it gives every bone the
     // body's own length.
     let ratios = &body.ratios_to(&Body::reference());
@@ -332,19 +412,24 @@ pub(crate) fn retarget_with_model(
         60.0,
     ));
     let contacts = grown_contacts(&low_passed, &baseline.contacts);
-    let result = retarget_clip(
+    // The baseline's answer guides the optimizer: its pose for the pose term, its path for
+    // the feet (ARCHITECTURE.md).
+    let start = &baseline.retargeted.positions;
+    let guide = features(start);
+    let mut result = retarget_clip(
         &trained.model,
         &trained.stats,
-        &source,
-        &contacts,
+        Inputs::new(&source, &contacts).with_guide(&guide),
         ratios,
         &optimizer.options(),
         &tick,
     )?;
     bar.finish_and_clear();
-    let start = &baseline.retargeted.positions;
+    if optimizer.smooth_hz > 0.0 {
+        result.optimized = joints_low_passed(&result.optimized, optimizer.smooth_hz);
+    }
     let optimized_positions = if optimizer.root == RootPath::Baseline {
-        place(&with_path_of(&result.optimized, &features(start)), start)
+        place(&with_path_of(&result.optimized, &guide), start)
     } else {
         place(&result.optimized, start)
     };
@@ -477,5 +562,40 @@ mod tests {
             .flat_map(|(a, b)| a.iter().zip(b).map(|(p, q)| (p - q).norm()))
             .fold(0.0, f64::max);
         assert!(worst < 1e-6, "placed {worst} cm away");
+    }
+
+    #[test]
+    fn the_low_pass_takes_the_buzz_off_the_joints_and_leaves_the_path() {
+        // A walk along a curve, every joint shaking 1 cm at 20 Hz (the decoder's buzz is
+        // there) and swaying 10 cm at 1 Hz (motion).
+        let motion = walking_a_curve(300, 0.4, |a| Vector3::new(50.0 * a, 0.0, 10.0 * a));
+        let clean = features(&motion);
+        let wave = |hz: f64, t: usize| (std::f64::consts::TAU * hz * t as f64 / 60.0).sin();
+        let with = |buzz: f64| -> Vec<FeatureFrame> {
+            clean
+                .iter()
+                .enumerate()
+                .map(|(t, f)| {
+                    std::array::from_fn(|c| match c {
+                        3..66 => f[c] + 10.0 * wave(1.0, t) + buzz * wave(20.0, t),
+                        _ => f[c],
+                    })
+                })
+                .collect()
+        };
+        let smoothed = joints_low_passed(&with(1.0), SMOOTH_HZ);
+        let swaying = with(0.0);
+        for t in 30..270 {
+            for c in 0..FEATURE_COUNT {
+                let off = (smoothed[t][c] - swaying[t][c]).abs();
+                match c {
+                    // The sway passes all but its Butterworth loss, (1/8)^4 of it; the buzz
+                    // is cut to a few hundredths.
+                    3..66 => assert!(off < 0.05, "frame {t} channel {c}: {off} cm off"),
+                    // The root's velocities (and the unused first values) are untouched.
+                    _ => assert!(off.abs() < 1e-12, "frame {t} channel {c} changed"),
+                }
+            }
+        }
     }
 }

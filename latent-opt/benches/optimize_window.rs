@@ -7,7 +7,7 @@
 //! loss figures then mean little). The source is a synthetic walk-like motion of the
 //! reference body, so the benchmark needs no data.
 
-use mocap_latent_opt::{LatentInit, OptimizeOptions, Solver, retarget_window};
+use mocap_latent_opt::{Inputs, LatentInit, OptimizeOptions, Solver, retarget_window};
 use mocap_nn::{Checkpoint, FeatureStats, Model, ModelConfig};
 use mocap_skeleton::nalgebra::{Rotation3, Vector3};
 use mocap_skeleton::{Body, FEATURE_COUNT, features, foot_contacts, joint, symmetric_ratios};
@@ -85,8 +85,9 @@ fn main() {
                 ..OptimizeOptions::default()
             };
             let start = std::time::Instant::now();
-            let result = retarget_window(&model, &stats, &source, &contacts, &ratios, &options)
-                .expect("optimize");
+            let inputs = Inputs::new(&source, &contacts);
+            let result =
+                retarget_window(&model, &stats, inputs, &ratios, &options).expect("optimize");
             let seconds = start.elapsed().as_secs_f64();
             let r = &result.report;
             println!(

@@ -3,7 +3,9 @@
 //! while staying on the motion manifold the decoder learned.
 //!
 //! - [`KinematicObjective`]: `5 f_b + 5 f_f + 0.5 f_t` on world positions rebuilt from the
-//!   de-standardized features (velocities integrated), with its exact gradient.
+//!   de-standardized features (velocities integrated), with its exact gradient; optionally
+//!   (not in the paper) a pose term towards a guide, such as the IK baseline's answer, and
+//!   the feet held on the guide's path ([`Inputs`], [`TrajectoryReference::Guide`]).
 //! - [`LatentProblem`]: the frozen decoder followed by the objective, as argmin's
 //!   `CostFunction` and `Gradient` over the flattened latent code.
 //! - [`optimize_latent`]: argmin's L-BFGS with More-Thuente line search (or conjugate
@@ -12,7 +14,7 @@
 //!   clip of any length (overlapping windows, cross-faded).
 //!
 //! ```
-//! use mocap_latent_opt::{OptimizeOptions, retarget_window};
+//! use mocap_latent_opt::{Inputs, OptimizeOptions, retarget_window};
 //! use mocap_nn::{FeatureStats, Model, ModelConfig};
 //! use mocap_skeleton::{Body, features, symmetric_ratios};
 //!
@@ -25,7 +27,8 @@
 //! let contacts = vec![[true; 4]; 16];
 //!
 //! let options = OptimizeOptions { max_iterations: 20, ..OptimizeOptions::default() };
-//! let result = retarget_window(&model, &stats, &source, &contacts, &symmetric_ratios(1.0, 1.3, 1.0), &options)?;
+//! let inputs = Inputs::new(&source, &contacts);
+//! let result = retarget_window(&model, &stats, inputs, &symmetric_ratios(1.0, 1.3, 1.0), &options)?;
 //! // Whatever the untrained network said, the optimizer brought it closer to the body.
 //! assert!(result.report.after.total < result.report.before.total);
 //! assert!(result.report.after.bones < result.report.before.bones);
@@ -44,4 +47,4 @@ pub use optimize::{
     optimize_latent,
 };
 pub use problem::LatentProblem;
-pub use window::{ClipResult, WindowResult, retarget_clip, retarget_window, window_starts};
+pub use window::{ClipResult, Inputs, WindowResult, retarget_clip, retarget_window, window_starts};

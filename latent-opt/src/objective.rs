@@ -1,4 +1,5 @@
-//! The kinematic objective of the paper's Section 3.2 on features, with its exact gradient.
+//! The kinematic objective of the paper's Section 3.2 on features, with its exact gradient,
+//! and a pose term the paper does not have (ARCHITECTURE.md, mocap-latent-opt).
 //!
 //! World positions are rebuilt from the (de-standardized) features as
 //! `mocap_skeleton::positions_from_features` does: the reference point and facing start at
@@ -10,7 +11,7 @@ use mocap_skeleton::{
     YAW_VELOCITY,
 };
 
-/// Weights of the three terms (the paper: 5, 5, 0.5).
+/// Weights of the terms (the paper: 5, 5, 0.5, and no pose term).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ObjectiveWeights {
     /// Bone-length term.
@@ -19,6 +20,8 @@ pub struct ObjectiveWeights {
     pub contacts: f64,
     /// Trajectory term.
     pub trajectory: f64,
+    /// Pose term (not in the paper: 0).
+    pub pose: f64,
 }
 
 impl Default for ObjectiveWeights {
@@ -27,6 +30,7 @@ impl Default for ObjectiveWeights {
             bones: 5.0,
             contacts: 5.0,
             trajectory: 0.5,
+            pose: 0.0,
         }
     }
 }
@@ -43,7 +47,10 @@ pub struct Terms {
     /// Mean over frames of the squared difference of (vx, vz, yaw velocity) from the
     /// reference's (the network's first answer).
     pub trajectory: f64,
-    /// `weights.bones * bones + weights.contacts * contacts + weights.trajectory * trajectory`.
+    /// Mean over frames and the 21 joints of the squared distance (cm²) between each joint's
+    /// place relative to the reference point and the reference pose's; 0 without one.
+    pub pose: f64,
+    /// The weighted sum of the four.
     pub total: f64,
 }
 
@@ -56,6 +63,14 @@ pub struct KinematicObjective {
     pub contacts: Vec<[bool; 4]>,
     /// Per frame, the (vx, vz, yaw velocity) to follow.
     pub reference_velocities: Vec<[f64; 3]>,
+    /// Per frame, the pose to stay near (features: the joints relative to the reference
+    /// point), such as the IK baseline's answer; empty: no pose term.
+    pub reference_pose: Vec<FeatureFrame>,
+    /// Per frame, the (vx, vz, yaw velocity) of the path the result will be placed on, when
+    /// that is not its own: the feet's world positions then travel it, so that the feet the
+    /// term holds are held on the path they will walk. Empty: the features' own velocities
+    /// (the paper).
+    pub path: Vec<[f64; 3]>,
     /// Term weights.
     pub weights: ObjectiveWeights,
 }
@@ -85,16 +100,17 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
-/// Facing and reference point of every frame, integrated from the velocities.
-fn integrate(features: &[FeatureFrame]) -> (Vec<f64>, Vec<[f64; 3]>) {
-    let mut facing = Vec::with_capacity(features.len());
-    let mut points = Vec::with_capacity(features.len());
+/// Facing and reference point of every frame, integrated from the (vx, vz, yaw velocity)
+/// of each.
+fn integrate(velocities: impl ExactSizeIterator<Item = [f64; 3]>) -> (Vec<f64>, Vec<[f64; 3]>) {
+    let mut facing = Vec::with_capacity(velocities.len());
+    let mut points = Vec::with_capacity(velocities.len());
     let (mut phi, mut r) = (0.0, [0.0; 3]);
-    for f in features {
+    for [vx, vz, omega] in velocities {
         facing.push(phi);
         points.push(r);
-        phi += f[YAW_VELOCITY];
-        let step = rotate(phi, [f[VELOCITY_X], 0.0, f[VELOCITY_Z]]);
+        phi += omega;
+        let step = rotate(phi, [vx, 0.0, vz]);
         r = [r[0] + step[0], r[1], r[2] + step[2]];
     }
     (facing, points)
@@ -124,6 +140,14 @@ impl KinematicObjective {
             self.reference_velocities.len(),
             frames,
             "one reference velocity per frame"
+        );
+        assert!(
+            self.reference_pose.is_empty() || self.reference_pose.len() == frames,
+            "no reference pose, or one per frame"
+        );
+        assert!(
+            self.path.is_empty() || self.path.len() == frames,
+            "no path, or one velocity per frame"
         );
         if frames == 0 {
             return Terms::default();
@@ -164,8 +188,30 @@ impl KinematicObjective {
             }
         }
 
-        // Feet: world positions through the integrated trajectory.
-        let (facing, points) = integrate(features);
+        // Pose: every joint relative to the reference point, against the reference pose's.
+        let joint_count = (frames * JOINT_COUNT) as f64;
+        for (t, (f, r)) in features.iter().zip(&self.reference_pose).enumerate() {
+            for i in 3..3 * (JOINT_COUNT + 1) {
+                let error = f[i] - r[i];
+                terms.pose += error * error / joint_count;
+                if let Some(g) = gradient.as_deref_mut() {
+                    g[t][i] += w.pose * 2.0 * error / joint_count;
+                }
+            }
+        }
+
+        // Feet: world positions through the integrated trajectory (the given path's, if any:
+        // then the velocities do not move the feet).
+        let own_path = self.path.is_empty();
+        let (facing, points) = if own_path {
+            integrate(
+                features
+                    .iter()
+                    .map(|f| [f[VELOCITY_X], f[VELOCITY_Z], f[YAW_VELOCITY]]),
+            )
+        } else {
+            integrate(self.path.iter().copied())
+        };
         let world = |t: usize, joint: usize| {
             let p = rotate(facing[t], local(&features[t], joint));
             [p[0] + points[t][0], p[1], p[2] + points[t][2]]
@@ -199,8 +245,10 @@ impl KinematicObjective {
                 }
             }
         }
-        terms.total =
-            w.bones * terms.bones + w.contacts * terms.contacts + w.trajectory * terms.trajectory;
+        terms.total = w.bones * terms.bones
+            + w.contacts * terms.contacts
+            + w.trajectory * terms.trajectory
+            + w.pose * terms.pose;
 
         if let Some(g) = gradient {
             // P = R(φ_t) l + r_t: to the local positions, the facing and the point.
@@ -218,8 +266,9 @@ impl KinematicObjective {
                     point_grad[t] = [point_grad[t][0] + gp[0], 0.0, point_grad[t][2] + gp[2]];
                 }
             }
-            // Back through r_t = r_{t-1} + R(φ_t) v_{t-1} and φ_t = φ_{t-1} + ω_{t-1}.
-            for t in (1..frames).rev() {
+            // Back through r_t = r_{t-1} + R(φ_t) v_{t-1} and φ_t = φ_{t-1} + ω_{t-1}, where
+            // those are the features' own.
+            for t in (1..frames).rev().filter(|_| own_path) {
                 let v = [
                     features[t - 1][VELOCITY_X],
                     0.0,

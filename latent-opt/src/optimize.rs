@@ -58,6 +58,10 @@ pub enum TrajectoryReference {
     /// The source's root velocities with the horizontal ones scaled by the mean leg ratio
     /// (the baseline's trajectory).
     Source,
+    /// The guide's ([`crate::Inputs::guide`]), and the feet held on the guide's path: the
+    /// path the result will travel when it is placed on the guide's (not in the paper;
+    /// ARCHITECTURE.md). Without a guide, as [`TrajectoryReference::Prediction`].
+    Guide,
 }
 
 /// How to optimize.

@@ -35,24 +35,70 @@ fn standardized<T: Scalar>(frames: &[FeatureFrame], mean: &[f32], std: &[f32]) -
     ArrayD::from_shape_vec(IxDyn(&[1, frames.len(), FEATURE_COUNT]), values).expect("size")
 }
 
-/// Retargets one window: `source` holds the source's features on the reference body (as the
-/// dataset's X, not standardized), `contacts` its foot contacts, `ratios` the target body.
+/// What a window or a clip is retargeted from, frame by frame.
+#[derive(Debug, Clone, Copy)]
+pub struct Inputs<'a> {
+    /// The source's features on the reference body (as the dataset's X, not standardized).
+    pub source: &'a [FeatureFrame],
+    /// The source's foot contacts (left heel, left toe, right heel, right toe).
+    pub contacts: &'a [[bool; 4]],
+    /// Another answer for the target body, as features: the IK baseline's, say. The pose term
+    /// ([`crate::ObjectiveWeights::pose`]) stays near its pose, and
+    /// [`TrajectoryReference::Guide`] follows its path. None: neither (the paper).
+    pub guide: Option<&'a [FeatureFrame]>,
+}
+
+impl<'a> Inputs<'a> {
+    /// A source and its contacts, with no guide.
+    pub fn new(source: &'a [FeatureFrame], contacts: &'a [[bool; 4]]) -> Self {
+        Inputs {
+            source,
+            contacts,
+            guide: None,
+        }
+    }
+
+    /// The same with `guide`.
+    pub fn with_guide(self, guide: &'a [FeatureFrame]) -> Self {
+        Inputs {
+            guide: Some(guide),
+            ..self
+        }
+    }
+
+    fn check(&self, frames: usize) -> Result<(), OptimizeError> {
+        let guide = self.guide.map_or(frames, <[FeatureFrame]>::len);
+        if self.contacts.len() != frames || guide != frames {
+            return Err(OptimizeError(format!(
+                "{frames} frames, {} contact rows and {guide} frames of the guide",
+                self.contacts.len()
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Retargets one window of `inputs` to the body of `ratios`.
 pub fn retarget_window<T: Scalar>(
     model: &Model<T>,
     stats: &FeatureStats,
-    source: &[FeatureFrame],
-    contacts: &[[bool; 4]],
+    inputs: Inputs<'_>,
     ratios: &Ratios,
     options: &OptimizeOptions,
 ) -> Result<WindowResult, OptimizeError> {
     let frames = model.config.frames;
-    if source.len() != frames || contacts.len() != frames {
+    if inputs.source.len() != frames {
         return Err(OptimizeError(format!(
-            "a window is {frames} frames; got {} frames and {} contact rows",
-            source.len(),
-            contacts.len()
+            "a window is {frames} frames; got {}",
+            inputs.source.len()
         )));
     }
+    inputs.check(frames)?;
+    let Inputs {
+        source,
+        contacts,
+        guide,
+    } = inputs;
     let z = ArrayD::from_shape_vec(
         IxDyn(&[1, 5]),
         ratios.iter().map(|&r| T::from_f64(r)).collect(),
@@ -73,6 +119,8 @@ pub fn retarget_window<T: Scalar>(
         bone_lengths: *Body::reference().scaled(ratios).lengths(),
         contacts: contacts.to_vec(),
         reference_velocities: Vec::new(),
+        reference_pose: guide.map(<[FeatureFrame]>::to_vec).unwrap_or_default(),
+        path: Vec::new(),
         weights: options.weights,
     };
     let mut problem = LatentProblem::new(model, objective, &stats.y_mean, &stats.y_std);
@@ -81,12 +129,19 @@ pub fn retarget_window<T: Scalar>(
         LatentInit::Forward => forward_latent,
         LatentInit::ProjectBack => encode(standardized(&first, &stats.x_mean, &stats.x_std)),
     };
-    let reference_velocities = match options.trajectory {
-        TrajectoryReference::Prediction => first
+    let velocities = |frames: &[FeatureFrame]| -> Vec<[f64; 3]> {
+        frames
             .iter()
             .map(|f| [f[VELOCITY_X], f[VELOCITY_Z], f[YAW_VELOCITY]])
-            .collect(),
-        TrajectoryReference::Source => {
+            .collect()
+    };
+    let reference_velocities = match (options.trajectory, guide) {
+        (TrajectoryReference::Guide, Some(guide)) => {
+            problem.set_path(velocities(guide));
+            velocities(guide)
+        }
+        (TrajectoryReference::Prediction | TrajectoryReference::Guide, _) => velocities(&first),
+        (TrajectoryReference::Source, _) => {
             let legs = 0.5 * (ratios[2] + ratios[3]);
             source
                 .iter()
@@ -146,41 +201,28 @@ fn blend_weight(t: usize, window: usize) -> f64 {
 pub fn retarget_clip<T: Scalar>(
     model: &Model<T>,
     stats: &FeatureStats,
-    source: &[FeatureFrame],
-    contacts: &[[bool; 4]],
+    inputs: Inputs<'_>,
     ratios: &Ratios,
     options: &OptimizeOptions,
     on_window_done: &(dyn Fn() + Sync),
 ) -> Result<ClipResult, OptimizeError> {
-    let (frames, window) = (source.len(), model.config.frames);
-    if frames == 0 || contacts.len() != frames {
-        return Err(OptimizeError(format!(
-            "{frames} frames and {} contact rows",
-            contacts.len()
-        )));
+    let (frames, window) = (inputs.source.len(), model.config.frames);
+    if frames == 0 {
+        return Err(OptimizeError("a clip of no frames".into()));
     }
-    let mut padded = source.to_vec();
-    let mut padded_contacts = contacts.to_vec();
-    while padded.len() < window {
-        let mut still = *source.last().expect("not empty");
-        still[VELOCITY_X] = 0.0;
-        still[VELOCITY_Z] = 0.0;
-        still[YAW_VELOCITY] = 0.0;
-        padded.push(still);
-        padded_contacts.push(*contacts.last().expect("not empty"));
-    }
+    inputs.check(frames)?;
+    let padded = standing_to(inputs.source, window);
+    let padded_contacts = padded_with_last(inputs.contacts, window);
+    let padded_guide = inputs.guide.map(|guide| standing_to(guide, window));
     let starts = window_starts(padded.len(), window);
     let results: Vec<WindowResult> = starts
         .par_iter()
         .map(|&s| {
-            let result = retarget_window(
-                model,
-                stats,
-                &padded[s..s + window],
-                &padded_contacts[s..s + window],
-                ratios,
-                options,
-            );
+            let mut inputs = Inputs::new(&padded[s..s + window], &padded_contacts[s..s + window]);
+            if let Some(guide) = &padded_guide {
+                inputs = inputs.with_guide(&guide[s..s + window]);
+            }
+            let result = retarget_window(model, stats, inputs, ratios, options);
             on_window_done();
             result
         })
@@ -209,4 +251,23 @@ pub fn retarget_clip<T: Scalar>(
         window_starts: starts,
         reports: results.into_iter().map(|r| r.report).collect(),
     })
+}
+
+/// `rows` with its last row repeated up to `len` rows.
+fn padded_with_last<R: Copy>(rows: &[R], len: usize) -> Vec<R> {
+    let mut padded = rows.to_vec();
+    let last = *rows.last().expect("not empty");
+    padded.resize(len.max(rows.len()), last);
+    padded
+}
+
+/// `frames` with its last pose held, standing still (no velocities), up to `len` frames.
+fn standing_to(frames: &[FeatureFrame], len: usize) -> Vec<FeatureFrame> {
+    let mut still = *frames.last().expect("not empty");
+    still[VELOCITY_X] = 0.0;
+    still[VELOCITY_Z] = 0.0;
+    still[YAW_VELOCITY] = 0.0;
+    let mut padded = frames.to_vec();
+    padded.resize(len.max(frames.len()), still);
+    padded
 }

@@ -5,7 +5,7 @@ mod common;
 
 use common::{moving_stats, moving_tpose, tiny};
 use mocap_latent_opt::{
-    KinematicObjective, LatentProblem, ObjectiveWeights, OptimizeOptions, retarget_clip,
+    Inputs, KinematicObjective, LatentProblem, ObjectiveWeights, OptimizeOptions, retarget_clip,
     window_starts,
 };
 use mocap_nn::{Model, ModelConfig, Rng};
@@ -40,11 +40,41 @@ fn random_objective(rng: &mut Rng, frames: usize) -> KinematicObjective {
         contacts: (0..frames)
             .map(|_| std::array::from_fn(|_| rng.uniform() < 0.5))
             .collect(),
-        reference_velocities: (0..frames)
-            .map(|_| [rng.normal(), rng.normal(), 0.05 * rng.normal()])
-            .collect(),
-        weights: ObjectiveWeights::default(),
+        reference_velocities: random_velocities(rng, frames),
+        reference_pose: random_features(rng, frames),
+        path: Vec::new(),
+        weights: ObjectiveWeights {
+            pose: 0.7,
+            ..ObjectiveWeights::default()
+        },
     }
+}
+
+fn random_velocities(rng: &mut Rng, frames: usize) -> Vec<[f64; 3]> {
+    (0..frames)
+        .map(|_| [rng.normal(), rng.normal(), 0.05 * rng.normal()])
+        .collect()
+}
+
+/// The largest difference between `objective`'s gradient at `features` and central
+/// differences of its total, relative to the largest of those.
+fn gradient_error(objective: &KinematicObjective, features: &[FeatureFrame]) -> f64 {
+    let (_, gradient) = objective.evaluate_with_gradient(features);
+    let h = 1e-6;
+    let (mut worst, mut scale) = (0.0f64, 1e-12f64);
+    for t in 0..features.len() {
+        for c in 0..FEATURE_COUNT {
+            let mut plus = features.to_vec();
+            plus[t][c] += h;
+            let mut minus = features.to_vec();
+            minus[t][c] -= h;
+            let numeric =
+                (objective.evaluate(&plus).total - objective.evaluate(&minus).total) / (2.0 * h);
+            worst = worst.max((numeric - gradient[t][c]).abs());
+            scale = scale.max(numeric.abs());
+        }
+    }
+    worst / scale
 }
 
 #[test]
@@ -54,28 +84,58 @@ fn the_objective_gradient_equals_central_differences() {
         let frames = 12;
         let objective = random_objective(&mut rng, frames);
         let features = random_features(&mut rng, frames);
-        let (terms, gradient) = objective.evaluate_with_gradient(&features);
+        let terms = objective.evaluate(&features);
         assert!(terms.bones > 0.0 && terms.contacts > 0.0 && terms.trajectory > 0.0);
-        let h = 1e-6;
-        let (mut worst, mut scale) = (0.0f64, 1e-12f64);
-        for t in 0..frames {
-            for c in 0..FEATURE_COUNT {
-                let mut plus = features.clone();
-                plus[t][c] += h;
-                let mut minus = features.clone();
-                minus[t][c] -= h;
-                let numeric = (objective.evaluate(&plus).total - objective.evaluate(&minus).total)
-                    / (2.0 * h);
-                worst = worst.max((numeric - gradient[t][c]).abs());
-                scale = scale.max(numeric.abs());
-            }
-        }
+        assert!(terms.pose > 0.0);
+        let error = gradient_error(&objective, &features);
+        assert!(error < 1e-6, "seed {seed}: relative error {error:.2e}");
+        // The feet on a given path instead of their own.
+        let on_path = KinematicObjective {
+            path: random_velocities(&mut rng, frames),
+            ..objective
+        };
+        let error = gradient_error(&on_path, &features);
         assert!(
-            worst / scale < 1e-6,
-            "seed {seed}: relative error {:.2e}",
-            worst / scale
+            error < 1e-6,
+            "seed {seed}, given path: relative error {error:.2e}"
         );
     }
+}
+
+#[test]
+fn on_a_given_path_the_velocities_move_no_foot() {
+    let mut rng = Rng::new(7);
+    let frames = 10;
+    let objective = KinematicObjective {
+        path: random_velocities(&mut rng, frames),
+        ..random_objective(&mut rng, frames)
+    };
+    let features = random_features(&mut rng, frames);
+    let (_, gradient) = objective.evaluate_with_gradient(&features);
+    // Only the trajectory term reads the velocities then.
+    for (t, g) in gradient.iter().enumerate() {
+        for (k, c) in [66, 67, 68].into_iter().enumerate() {
+            let trajectory = objective.weights.trajectory
+                * 2.0
+                * (features[t][c] - objective.reference_velocities[t][k])
+                / frames as f64;
+            assert!((g[c] - trajectory).abs() < 1e-12, "frame {t}, channel {c}");
+        }
+    }
+    // And a motion's own velocities given as its path change nothing.
+    let own = KinematicObjective {
+        path: features.iter().map(|f| [f[66], f[67], f[68]]).collect(),
+        ..objective.clone()
+    };
+    let free = KinematicObjective {
+        path: Vec::new(),
+        ..objective
+    };
+    let (a, b) = (own.evaluate(&features), free.evaluate(&features));
+    assert!(
+        (a.contacts - b.contacts).abs() < 1e-9 * b.contacts.max(1.0),
+        "{a:?} {b:?}"
+    );
 }
 
 #[test]
@@ -116,10 +176,23 @@ fn each_term_vanishes_where_its_constraint_holds() {
         bone_lengths: *body.lengths(),
         contacts: vec![[false; 4]; frames],
         reference_velocities: own_velocities,
-        weights: ObjectiveWeights::default(),
+        reference_pose: moving.clone(),
+        path: Vec::new(),
+        weights: ObjectiveWeights {
+            pose: 1.0,
+            ..ObjectiveWeights::default()
+        },
     };
     let terms = objective.evaluate(&moving);
     assert!(terms.bones < 1e-18, "bones {}", terms.bones);
+    assert!(terms.pose < 1e-24, "pose {}", terms.pose);
+    // Another pose is seen: every joint 2 cm higher is 4 cm² away.
+    let higher: Vec<FeatureFrame> = moving
+        .iter()
+        .map(|f| std::array::from_fn(|c| f[c] + if c < 66 && c % 3 == 1 { 2.0 } else { 0.0 }))
+        .collect();
+    let pose = objective.evaluate(&higher).pose;
+    assert!((pose - 4.0).abs() < 1e-9, "pose {pose}");
     assert!(terms.trajectory < 1e-24, "trajectory {}", terms.trajectory);
     assert!(
         terms.contacts < 1e-24,
@@ -181,8 +254,7 @@ fn a_long_clip_has_no_seam_where_windows_meet() {
     let result = retarget_clip(
         &model,
         &stats,
-        &source,
-        &contacts,
+        Inputs::new(&source, &contacts),
         &symmetric_ratios(1.0, 1.0, 1.0),
         &options,
         &|| (),

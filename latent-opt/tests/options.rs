@@ -7,8 +7,8 @@ mod common;
 
 use common::{moving_stats, moving_tpose, tiny};
 use mocap_latent_opt::{
-    KinematicObjective, LatentInit, OptimizeOptions, Solver, TrajectoryReference, WindowResult,
-    retarget_window,
+    Inputs, KinematicObjective, LatentInit, OptimizeOptions, Solver, TrajectoryReference,
+    WindowResult, retarget_window,
 };
 use mocap_nn::{FeatureStats, Model, ModelConfig, Tape};
 use mocap_skeleton::{
@@ -82,13 +82,22 @@ fn objective(
         bone_lengths: *Body::reference().scaled(ratios).lengths(),
         contacts: contacts.to_vec(),
         reference_velocities,
+        reference_pose: Vec::new(),
+        path: Vec::new(),
         weights: OptimizeOptions::default().weights,
     }
 }
 
 fn run(model: &Model<f64>, ratios: &Ratios, options: &OptimizeOptions) -> WindowResult {
     let (source, contacts) = source();
-    retarget_window(model, &moving_stats(), &source, &contacts, ratios, options).unwrap()
+    retarget_window(
+        model,
+        &moving_stats(),
+        Inputs::new(&source, &contacts),
+        ratios,
+        options,
+    )
+    .unwrap()
 }
 
 fn close(a: f64, b: f64) -> bool {
@@ -217,4 +226,63 @@ fn the_source_trajectory_holds_the_root_to_the_source_scaled_by_the_legs() {
     // The untrained network's root does not move as the source does: following the source
     // starts with a trajectory term to remove.
     assert!(follow_source.evaluate(&first).trajectory > 1e-3);
+}
+
+#[test]
+fn a_guide_is_stayed_near_and_its_path_walked() {
+    let ratios = symmetric_ratios(0.9, 1.2, 1.0);
+    let (source, contacts) = source();
+    let model = Model::<f64>::new(config(), 3);
+    let first = predict(&model, &moving_stats(), &source, &ratios);
+    // The guide: the reference body walking another way, scaled (any motion will do).
+    let guide: Vec<FeatureFrame> = source
+        .iter()
+        .map(|f| std::array::from_fn(|c| if c < 66 { 1.1 * f[c] } else { -f[c] }))
+        .collect();
+    let options = OptimizeOptions {
+        trajectory: TrajectoryReference::Guide,
+        weights: mocap_latent_opt::ObjectiveWeights {
+            pose: 2.0,
+            ..OptimizeOptions::default().weights
+        },
+        max_iterations: 20,
+        ..OptimizeOptions::default()
+    };
+    let guided = retarget_window(
+        &model,
+        &moving_stats(),
+        Inputs::new(&source, &contacts).with_guide(&guide),
+        &ratios,
+        &options,
+    )
+    .unwrap();
+    // What the report says is the objective with the guide's pose, velocities and path.
+    let measure = KinematicObjective {
+        reference_pose: guide.clone(),
+        path: root_velocities(&guide),
+        weights: options.weights,
+        ..objective(&contacts, &ratios, root_velocities(&guide))
+    };
+    let (start, end) = (
+        measure.evaluate(&first),
+        measure.evaluate(&guided.optimized),
+    );
+    assert!(close(guided.report.before.total, start.total));
+    assert!(close(guided.report.after.total, end.total));
+    // Without a guide the same options are the paper's objective with no pose term.
+    let alone = run(&model, &ratios, &options);
+    assert!(
+        alone.report.after.pose.abs() < f64::MIN_POSITIVE,
+        "no pose term"
+    );
+    // The guided answer comes nearer the guide's pose than the network's first answer was,
+    // and than the answer optimized without it.
+    let unguided = measure.evaluate(&alone.optimized).pose;
+    assert!(end.pose < start.pose, "{} -> {}", start.pose, end.pose);
+    assert!(end.pose < unguided, "{} against {unguided}", end.pose);
+    let paper = objective(&contacts, &ratios, root_velocities(&first));
+    assert!(close(
+        alone.report.before.total,
+        paper.evaluate(&first).total
+    ));
 }
