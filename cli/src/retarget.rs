@@ -197,6 +197,8 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
                 "contact_term_after_cm2": mean(|r| r.after.contacts),
                 "trajectory_term_before": mean(|r| r.before.trajectory),
                 "trajectory_term_after": mean(|r| r.after.trajectory),
+                "pose_term_before_cm2": mean(|r| r.before.pose),
+                "pose_term_after_cm2": mean(|r| r.after.pose),
                 "stopped": reports.iter().map(|r| r.stopped.clone()).collect::<Vec<_>>(),
                 "ik_fit_worst_cm": result.fit.iter().map(|r| r.max_error).fold(0.0, f64::max),
                 "seconds_per_window": mean(|r| r.seconds),

@@ -159,9 +159,10 @@ fn demo_writes_every_file_it_names_and_the_eval_table() {
 }
 
 /// `retarget --model` with each solver and start and trajectory reference: every one lowers
-/// the objective; the default starts at the network's own answer, so the trajectory term
-/// (held to that answer) starts at zero, while project back starts elsewhere and the source
-/// trajectory holds the root to another reference.
+/// the objective; the paper's starts at the network's own answer, so the trajectory term
+/// (held to that answer) starts at zero, while project back starts elsewhere, and the source
+/// trajectory and the default (the baseline's path, its pose as the guide) hold the root to
+/// another reference.
 fn optimizer_options_do_what_their_help_says(walk: &Path, model: &Path, dir: &Path) {
     let out = dir.join("options.bvh");
     let run = |flags: &[&str]| -> serde_json::Value {
@@ -225,26 +226,43 @@ fn optimizer_options_do_what_their_help_says(walk: &Path, model: &Path, dir: &Pa
             assert!(method.contains(&name), "{flags:?}: {method}");
         }
     }
-    // The paper's start and reference: the trajectory term starts at zero.
-    assert!(
-        value(&default, "trajectory_term_before") < 1e-12,
-        "{default}"
-    );
-    let project_back = run(&["--project-back"]);
+    // The paper's start and reference (`--root network`, no guide): the trajectory term
+    // starts at zero, and there is no pose term.
+    let paper = run(&["--root", "network", "--pose-weight", "0"]);
+    assert!(value(&paper, "trajectory_term_before") < 1e-12, "{paper}");
+    let project_back = run(&["--root", "network", "--project-back"]);
     assert!(
         value(&project_back, "trajectory_term_before") > 1e-9,
         "{project_back}"
     );
-    let source = run(&["--source-trajectory"]);
+    let source = run(&["--root", "network", "--source-trajectory"]);
     assert!(value(&source, "trajectory_term_before") > 1e-9, "{source}");
-    // Only the reference moved, not the start: the other terms start where the default's do.
+    // Only the reference moved, not the start: the other terms start where the paper's do.
     for term in ["bone_term_before_cm2", "contact_term_before_cm2"] {
-        let (a, b) = (value(&default, term), value(&source, term));
+        let (a, b) = (value(&paper, term), value(&source, term));
         assert!(
             (a - b).abs() <= 1e-9 * a.abs().max(1.0),
             "{term}: {a} vs {b}"
         );
     }
+    // The default is guided by the baseline's answer: its pose term falls, and its trajectory
+    // term holds the root to the baseline's path, which the network's answer does not travel.
+    let (pose_before, pose_after) = (
+        value(&default, "pose_term_before_cm2"),
+        value(&default, "pose_term_after_cm2"),
+    );
+    assert!(
+        pose_after < pose_before,
+        "pose {pose_before} -> {pose_after}"
+    );
+    assert!(
+        value(&default, "trajectory_term_before") > 1e-9,
+        "{default}"
+    );
+    assert!(
+        value(&paper, "pose_term_after_cm2") > 0.0,
+        "measured, weight 0"
+    );
 
     // By default the hips travel the baseline's path (the scaled source's), the network
     // shaping the pose; with --root network (the paper's) they go their own way.
