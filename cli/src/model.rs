@@ -77,8 +77,10 @@ pub(crate) struct OptimizerArgs {
     /// back") instead of from the network's own latent code.
     #[arg(long)]
     pub(crate) project_back: bool,
-    /// Hold the root's velocities to the source's (scaled by the legs, as the baseline does)
-    /// instead of to the network's first answer (the paper's choice).
+    /// Hold the root's velocities to the source's (scaled by the legs, as the baseline does),
+    /// the feet on the network's own path, instead of holding both to the baseline's path
+    /// (the default, with `--root baseline`) or the velocities to the network's first answer
+    /// (`--root network`, the paper's).
     #[arg(long)]
     pub(crate) source_trajectory: bool,
     /// Leave the feet as the IK fit puts them. By default the feet the source has in contact
@@ -93,14 +95,18 @@ pub(crate) struct OptimizerArgs {
     #[arg(long, value_enum, default_value_t = RootPath::Baseline)]
     pub(crate) root: RootPath,
     /// Weight of the optimizer's pose term, which holds the answer near the IK baseline's
-    /// pose (not in the paper, whose objective has none: 0). See [`POSE_WEIGHT`].
+    /// pose (not in the paper, whose objective has none: 0). On Bandai validation clips the
+    /// network's output stood 5.2-6.6 cm from the baseline's joints without it, 2.4-2.7 with
+    /// the default, its feet skating a little more (ARCHITECTURE.md).
     #[arg(long, default_value_t = POSE_WEIGHT, value_name = "W")]
     pub(crate) pose_weight: f64,
-    /// Weight of the optimizer's foot-contact term (the paper's: 5). See [`CONTACT_WEIGHT`].
+    /// Weight of the optimizer's foot-contact term (the paper's: 5), which holds the feet
+    /// against the pose term's pull.
     #[arg(long, default_value_t = CONTACT_WEIGHT, value_name = "W")]
     pub(crate) contact_weight: f64,
     /// Low-pass (Hz) of the optimized answer's joints before the IK fit, against the
-    /// decoder's buzz (not in the paper: 0 leaves it out). See [`SMOOTH_HZ`].
+    /// decoder's buzz (not in the paper: 0 leaves it out). On Bandai validation clips it
+    /// takes the output's jerk from 170 k to 25 k cm/s³ (the baseline's: 62 k).
     #[arg(long, default_value_t = SMOOTH_HZ, value_name = "HZ")]
     pub(crate) smooth_hz: f64,
 }
