@@ -62,13 +62,6 @@ impl<'m, T: Scalar> LatentProblem<'m, T> {
         *self.last.borrow_mut() = None;
     }
 
-    /// Replaces the path the feet's world positions travel (one (vx, vz, yaw velocity) per
-    /// frame; empty: the decoded motion's own).
-    pub fn set_path(&mut self, path: Vec<[f64; 3]>) {
-        self.objective.path = path;
-        *self.last.borrow_mut() = None;
-    }
-
     /// The objective.
     pub fn objective(&self) -> &KinematicObjective {
         &self.objective

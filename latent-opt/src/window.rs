@@ -35,6 +35,14 @@ fn standardized<T: Scalar>(frames: &[FeatureFrame], mean: &[f32], std: &[f32]) -
     ArrayD::from_shape_vec(IxDyn(&[1, frames.len(), FEATURE_COUNT]), values).expect("size")
 }
 
+/// Each frame's (vx, vz, yaw velocity).
+fn velocities(frames: &[FeatureFrame]) -> Vec<[f64; 3]> {
+    frames
+        .iter()
+        .map(|f| [f[VELOCITY_X], f[VELOCITY_Z], f[YAW_VELOCITY]])
+        .collect()
+}
+
 /// What a window or a clip is retargeted from, frame by frame.
 #[derive(Debug, Clone, Copy)]
 pub struct Inputs<'a> {
@@ -120,7 +128,11 @@ pub fn retarget_window<T: Scalar>(
         contacts: contacts.to_vec(),
         reference_velocities: Vec::new(),
         reference_pose: guide.map(<[FeatureFrame]>::to_vec).unwrap_or_default(),
-        path: Vec::new(),
+        // The feet travel the guide's path where the trajectory follows it.
+        path: match (options.trajectory, guide) {
+            (TrajectoryReference::Guide, Some(guide)) => velocities(guide),
+            _ => Vec::new(),
+        },
         weights: options.weights,
     };
     let mut problem = LatentProblem::new(model, objective, &stats.y_mean, &stats.y_std);
@@ -129,17 +141,8 @@ pub fn retarget_window<T: Scalar>(
         LatentInit::Forward => forward_latent,
         LatentInit::ProjectBack => encode(standardized(&first, &stats.x_mean, &stats.x_std)),
     };
-    let velocities = |frames: &[FeatureFrame]| -> Vec<[f64; 3]> {
-        frames
-            .iter()
-            .map(|f| [f[VELOCITY_X], f[VELOCITY_Z], f[YAW_VELOCITY]])
-            .collect()
-    };
     let reference_velocities = match (options.trajectory, guide) {
-        (TrajectoryReference::Guide, Some(guide)) => {
-            problem.set_path(velocities(guide));
-            velocities(guide)
-        }
+        (TrajectoryReference::Guide, Some(guide)) => velocities(guide),
         (TrajectoryReference::Prediction | TrajectoryReference::Guide, _) => velocities(&first),
         (TrajectoryReference::Source, _) => {
             let legs = 0.5 * (ratios[2] + ratios[3]);
