@@ -116,7 +116,7 @@ pub(crate) struct OptimizerArgs {
 /// 10's hour model; arms 0.8 / legs 1.3, arms 1.3 / legs 0.8, spine 1.5; with the feet held
 /// on the baseline's path, `TrajectoryReference::Guide`). Without the term the joints stood
 /// 5.2-6.6 cm from the baseline's on Bandai (16 on CMU, 11 on the runs), the network's
-/// reconstruction error; with it 2.4-2.7 (9.0, 6.8). Its price is skating: pose 0 with
+/// reconstruction error; with it 2.4-2.7 (9.0, 6.5). Its price is skating: pose 0 with
 /// contacts 50 skated 1.09-1.13 times the baseline's on Bandai, 0.82 on CMU; this pair
 /// 1.16-1.26, 1.04. Pose 1 with contacts 50, 2 with 100 and 5 with 500 lie on the same front.
 pub(crate) const POSE_WEIGHT: f64 = 3.0;
