@@ -100,6 +100,15 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
+/// Each frame's root velocities (vx, vz, yaw velocity).
+pub(crate) fn root_velocities(
+    frames: &[FeatureFrame],
+) -> impl ExactSizeIterator<Item = [f64; 3]> + '_ {
+    frames
+        .iter()
+        .map(|f| [f[VELOCITY_X], f[VELOCITY_Z], f[YAW_VELOCITY]])
+}
+
 /// Facing and reference point of every frame, integrated from the (vx, vz, yaw velocity)
 /// of each.
 fn integrate(velocities: impl ExactSizeIterator<Item = [f64; 3]>) -> (Vec<f64>, Vec<[f64; 3]>) {
@@ -204,11 +213,7 @@ impl KinematicObjective {
         // then the velocities do not move the feet).
         let own_path = self.path.is_empty();
         let (facing, points) = if own_path {
-            integrate(
-                features
-                    .iter()
-                    .map(|f| [f[VELOCITY_X], f[VELOCITY_Z], f[YAW_VELOCITY]]),
-            )
+            integrate(root_velocities(features))
         } else {
             integrate(self.path.iter().copied())
         };
@@ -268,24 +273,26 @@ impl KinematicObjective {
             }
             // Back through r_t = r_{t-1} + R(φ_t) v_{t-1} and φ_t = φ_{t-1} + ω_{t-1}, where
             // those are the features' own.
-            for t in (1..frames).rev().filter(|_| own_path) {
-                let v = [
-                    features[t - 1][VELOCITY_X],
-                    0.0,
-                    features[t - 1][VELOCITY_Z],
-                ];
-                let gr = point_grad[t];
-                let gv = rotate_back(facing[t], gr);
-                g[t - 1][VELOCITY_X] += gv[0];
-                g[t - 1][VELOCITY_Z] += gv[2];
-                facing_grad[t] += dot(gr, rotate_derivative(facing[t], v));
-                point_grad[t - 1] = [
-                    point_grad[t - 1][0] + gr[0],
-                    0.0,
-                    point_grad[t - 1][2] + gr[2],
-                ];
-                facing_grad[t - 1] += facing_grad[t];
-                g[t - 1][YAW_VELOCITY] += facing_grad[t];
+            if own_path {
+                for t in (1..frames).rev() {
+                    let v = [
+                        features[t - 1][VELOCITY_X],
+                        0.0,
+                        features[t - 1][VELOCITY_Z],
+                    ];
+                    let gr = point_grad[t];
+                    let gv = rotate_back(facing[t], gr);
+                    g[t - 1][VELOCITY_X] += gv[0];
+                    g[t - 1][VELOCITY_Z] += gv[2];
+                    facing_grad[t] += dot(gr, rotate_derivative(facing[t], v));
+                    point_grad[t - 1] = [
+                        point_grad[t - 1][0] + gr[0],
+                        0.0,
+                        point_grad[t - 1][2] + gr[2],
+                    ];
+                    facing_grad[t - 1] += facing_grad[t];
+                    g[t - 1][YAW_VELOCITY] += facing_grad[t];
+                }
             }
         }
         terms

@@ -7,7 +7,7 @@ use mocap_skeleton::{
 use ndarray::{ArrayD, IxDyn};
 use rayon::prelude::*;
 
-use crate::objective::KinematicObjective;
+use crate::objective::{KinematicObjective, root_velocities};
 use crate::optimize::{
     LatentInit, OptimizeError, OptimizeOptions, Report, TrajectoryReference, optimize_latent,
 };
@@ -33,14 +33,6 @@ fn standardized<T: Scalar>(frames: &[FeatureFrame], mean: &[f32], std: &[f32]) -
         })
         .collect();
     ArrayD::from_shape_vec(IxDyn(&[1, frames.len(), FEATURE_COUNT]), values).expect("size")
-}
-
-/// Each frame's (vx, vz, yaw velocity).
-fn velocities(frames: &[FeatureFrame]) -> Vec<[f64; 3]> {
-    frames
-        .iter()
-        .map(|f| [f[VELOCITY_X], f[VELOCITY_Z], f[YAW_VELOCITY]])
-        .collect()
 }
 
 /// What a window or a clip is retargeted from, frame by frame.
@@ -123,16 +115,17 @@ pub fn retarget_window<T: Scalar>(
             .collect::<Vec<f64>>()
     };
     let forward_latent = encode(standardized(source, &stats.x_mean, &stats.x_std));
+    // Following the guide's trajectory, the feet travel its path too.
+    let guide_path: Option<Vec<[f64; 3]>> = match (options.trajectory, guide) {
+        (TrajectoryReference::Guide, Some(guide)) => Some(root_velocities(guide).collect()),
+        _ => None,
+    };
     let objective = KinematicObjective {
         bone_lengths: *Body::reference().scaled(ratios).lengths(),
         contacts: contacts.to_vec(),
         reference_velocities: Vec::new(),
         reference_pose: guide.map(<[FeatureFrame]>::to_vec).unwrap_or_default(),
-        // The feet travel the guide's path where the trajectory follows it.
-        path: match (options.trajectory, guide) {
-            (TrajectoryReference::Guide, Some(guide)) => velocities(guide),
-            _ => Vec::new(),
-        },
+        path: guide_path.clone().unwrap_or_default(),
         weights: options.weights,
     };
     let mut problem = LatentProblem::new(model, objective, &stats.y_mean, &stats.y_std);
@@ -141,10 +134,12 @@ pub fn retarget_window<T: Scalar>(
         LatentInit::Forward => forward_latent,
         LatentInit::ProjectBack => encode(standardized(&first, &stats.x_mean, &stats.x_std)),
     };
-    let reference_velocities = match (options.trajectory, guide) {
-        (TrajectoryReference::Guide, Some(guide)) => velocities(guide),
-        (TrajectoryReference::Prediction | TrajectoryReference::Guide, _) => velocities(&first),
-        (TrajectoryReference::Source, _) => {
+    let reference_velocities = match (guide_path, options.trajectory) {
+        (Some(path), _) => path,
+        (None, TrajectoryReference::Prediction | TrajectoryReference::Guide) => {
+            root_velocities(&first).collect()
+        }
+        (None, TrajectoryReference::Source) => {
             let legs = 0.5 * (ratios[2] + ratios[3]);
             source
                 .iter()
