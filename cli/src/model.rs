@@ -5,7 +5,7 @@ use std::path::Path;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use mocap_dataset::{Baseline, leg_ik, plant_feet};
+use mocap_dataset::{Baseline, leg_ik, plant_feet_rolling_at};
 use mocap_ik::{IkReport, fit_body, fitting_ik};
 use mocap_latent_opt::{
     ClipResult, Inputs, LatentInit, ObjectiveWeights, OptimizeOptions, Solver, TrajectoryReference,
@@ -310,6 +310,20 @@ const HIPS_PATH_CUTOFF_HZ: f64 = 6.0;
 /// than 10).
 const HIPS_FIT_WEIGHT: f64 = 10.0;
 
+/// The low-pass (Hz at 60 fps) of the heel-to-toe extent that a foot of the network's output
+/// held at heel and toe follows when it is planted: lower than the baseline's
+/// (`PLANT_PITCH_FOLLOW_HZ`, 4 Hz), because the network's feet pitch to and fro while they
+/// stand and the planting's following of that was the whole of the output's extra skating
+/// (session 13, 30 Bandai validation clips never trained on, arms 0.8 / legs 1.3: heel and
+/// toe held both slid 1.67 cm/s against each other along the foot, the baseline's 1.07;
+/// translation and turn were the baseline's or less). Measured on the three bodies of
+/// ARCHITECTURE.md (output skating over the baseline's; Bandai validation / 13 CMU clips /
+/// 24 held-out runs): 4 Hz 1.16-1.26 / 1.04-1.17 / 0.74-0.88; 3 Hz 1.12-1.20 / 1.01-1.12;
+/// 2 Hz 1.04-1.09 / 0.95-1.05; 1.5 Hz 0.98-1.03 / 0.90-0.99 / 0.58-0.71; 1 Hz 0.89-0.92 /
+/// 0.84-0.93, the distance to the baseline within 0.02 cm and jerk 5 % (1.5 Hz) to 9 % (1 Hz)
+/// above 4 Hz's. 1.5 Hz keeps the most of a real roll that meets the bound with a margin.
+const OUTPUT_PITCH_FOLLOW_HZ: f64 = 1.5;
+
 /// The low-pass (Hz at 60 fps) of the source whose feet the network's path holds in contact
 /// (not in the paper, which takes the source's as they are). On 30 Bandai validation clips
 /// with 1 cm of jitter it took the output's skating from 22.3 to 4.1 cm/s (the baseline on
@@ -446,7 +460,15 @@ pub(crate) fn retarget_with_model(
     }
     let (mut motion, fit) = fit_body(body, &optimized_positions, &weights, fitting_ik());
     if !optimizer.no_plant_feet {
-        motion = plant_feet(body.clone(), ratios, motion, &contacts, leg_ik()).motion;
+        motion = plant_feet_rolling_at(
+            body.clone(),
+            ratios,
+            motion,
+            &contacts,
+            leg_ik(),
+            OUTPUT_PITCH_FOLLOW_HZ,
+        )
+        .motion;
     }
     Ok(ModelRetarget {
         positions: body_positions(&motion),

@@ -54,7 +54,7 @@ pub use moments::Moments;
 pub use normalize::{Normalized, normalize};
 pub use plant::{
     CONTACT_BLEND_FRAMES, PLANT_CREEP_CM, PLANT_DROP_CM, PLANT_PITCH_CM, PLANT_PITCH_FOLLOW_HZ,
-    leg_ik, plant_feet,
+    leg_ik, plant_feet, plant_feet_rolling_at,
 };
 pub use prepare::{
     ClipWindows, DatasetConfig, DatasetSummary, DatasetWriter, FORMAT, FootSummary, IkSummary,

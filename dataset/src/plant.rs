@@ -290,8 +290,9 @@ impl Foot {
     /// The shifts over one run of contact (`run`: frames where heel or toe touches) that hold
     /// each point touching on a frame and on the one before where it was, starting from no
     /// shift. A turn held past [`PLANT_YAW_SLACK`] follows the motion's at
-    /// [`PLANT_YAW_CREEP_CM`] a frame at the toe.
-    fn held_shifts(&self, run: Range<usize>) -> Vec<FootShift> {
+    /// [`PLANT_YAW_CREEP_CM`] a frame at the toe; a foot held at both points follows the
+    /// motion's heel-to-toe extent low-passed at `pitch_follow_hz`.
+    fn held_shifts(&self, run: Range<usize>, pitch_follow_hz: f64) -> Vec<FootShift> {
         let mut shift = FootShift::default();
         let mut out = Vec::with_capacity(run.len());
         // The extent a foot held at both points follows: the motion's, low-passed.
@@ -299,7 +300,7 @@ impl Foot {
             .clone()
             .map(|t| extent(&self.heel[t], &self.toe[t]).1)
             .collect();
-        let follow = crate::filter::low_pass_signal(&raw, PLANT_PITCH_FOLLOW_HZ, 60.0);
+        let follow = crate::filter::low_pass_signal(&raw, pitch_follow_hz, 60.0);
         for t in run.clone() {
             if t > run.start {
                 let (now, before) = (self.touches[t], self.touches[t - 1]);
@@ -442,7 +443,7 @@ fn runs(flags: impl Iterator<Item = bool>) -> Vec<Range<usize>> {
 /// before the next over [`CONTACT_BLEND_FRAMES`] (across the whole gap if it is shorter than
 /// two blends). The hips sink by what the further foot needs ([`Foot::drop_needed`]),
 /// spread over [`CONTACT_BLEND_FRAMES`] each way.
-fn plan_feet(positions: &[Positions], contacts: &[[bool; 4]]) -> Plan {
+fn plan_feet(positions: &[Positions], contacts: &[[bool; 4]], pitch_follow_hz: f64) -> Plan {
     let n = positions.len();
     let mut out = vec![[FootShift::default(); 2]; n];
     let mut needed = vec![0.0_f64; n];
@@ -450,7 +451,7 @@ fn plan_feet(positions: &[Positions], contacts: &[[bool; 4]]) -> Plan {
         let foot = Foot::new(positions, contacts, side);
         let runs = runs(foot.touches.iter().map(|c| c[0] || c[1]));
         for run in &runs {
-            let held = foot.held_shifts(run.clone());
+            let held = foot.held_shifts(run.clone(), pitch_follow_hz);
             let path = foot.anchor_path(run.clone(), &held);
             for ((t, shift), moved) in run.clone().zip(held).zip(path) {
                 out[t][side] = FootShift {
@@ -560,17 +561,35 @@ fn frame_targets(
 /// sink, at most [`PLANT_DROP_CM`], and past that it moves at [`PLANT_CREEP_CM`] a frame), the
 /// foot otherwise follows the motion, and none goes under the floor. Only the legs bend
 /// (UpLeg, Leg, Foot) and the root only sinks; frames that need nothing are left as they are.
+/// A foot held at heel and toe follows the motion's roll at [`PLANT_PITCH_FOLLOW_HZ`].
 pub fn plant_feet(
+    body: Body,
+    ratios: &Ratios,
+    motion: Motion,
+    contacts: &[[bool; 4]],
+    ik: IkConfig,
+) -> Augmented {
+    plant_feet_rolling_at(body, ratios, motion, contacts, ik, PLANT_PITCH_FOLLOW_HZ)
+}
+
+/// [`plant_feet`], a foot held at heel and toe following the motion's heel-to-toe extent
+/// low-passed at `pitch_follow_hz` (Hz at 60 fps) in place of [`PLANT_PITCH_FOLLOW_HZ`]: lower
+/// for a motion whose feet waver more while they stand than capture's do (the network's).
+///
+/// # Panics
+/// When `pitch_follow_hz` is not between 0 and 30 Hz.
+pub fn plant_feet_rolling_at(
     body: Body,
     ratios: &Ratios,
     mut motion: Motion,
     contacts: &[[bool; 4]],
     ik: IkConfig,
+    pitch_follow_hz: f64,
 ) -> Augmented {
     let skeleton = motion.skeleton().clone();
     let frames = motion.frame_count();
     let copied = body_positions(&motion);
-    let plan = plan_feet(&copied, contacts);
+    let plan = plan_feet(&copied, contacts, pitch_follow_hz);
 
     // UpLeg, Leg and Foot of each leg: the toe's bone follows its foot.
     let movable: Vec<usize> = joint::LEGS
@@ -694,9 +713,12 @@ mod tests {
     type HeelsAndToes<P> = Vec<[P; 2]>;
 
     /// A foot in contact at heel and toe for all `heel_up.len()` frames, 20 cm long, its heel
-    /// `heel_up[t]` above the floor: the places the planting holds heel and toe at (x, z), and
-    /// the motion's feet.
-    fn held_places(heel_up: &[f64]) -> (HeelsAndToes<Vector2<f64>>, HeelsAndToes<Vector3<f64>>) {
+    /// `heel_up[t]` above the floor: the places the planting (following the foot's roll at
+    /// `pitch_follow_hz`) holds heel and toe at (x, z), and the motion's feet.
+    fn held_places(
+        heel_up: &[f64],
+        pitch_follow_hz: f64,
+    ) -> (HeelsAndToes<Vector2<f64>>, HeelsAndToes<Vector3<f64>>) {
         let frames = heel_up.len();
         let feet: Vec<[Vector3<f64>; 2]> = heel_up
             .iter()
@@ -714,7 +736,7 @@ mod tests {
             touches: vec![[true, true]; frames],
         };
         let held = motion
-            .held_shifts(0..frames)
+            .held_shifts(0..frames, pitch_follow_hz)
             .iter()
             .zip(&feet)
             .map(|(shift, [heel, toe])| shift.apply(heel, toe))
@@ -730,33 +752,60 @@ mod tests {
         let heel_up: Vec<f64> = (0..200)
             .map(|t| if t % 2 == 0 { 2.0 } else { 0.0 })
             .collect();
-        let (held, _) = held_places(&heel_up);
+        let (held, _) = held_places(&heel_up, PLANT_PITCH_FOLLOW_HZ);
         for point in 0..2 {
-            let travelled: f64 = held
-                .windows(2)
-                .map(|w| (w[1][point] - w[0][point]).norm())
-                .sum();
+            let travelled = travelled(&held, point);
             assert!(travelled < 0.1, "point {point} travelled {travelled} cm");
+        }
+    }
+
+    /// How far (cm) point `point` (0 heel, 1 toe) of `held` travels from first frame to last.
+    fn travelled(held: &HeelsAndToes<Vector2<f64>>, point: usize) -> f64 {
+        held.windows(2)
+            .map(|w| (w[1][point] - w[0][point]).norm())
+            .sum()
+    }
+
+    #[test]
+    fn a_lower_roll_cutoff_holds_a_foot_that_pitches_to_and_fro_stiller() {
+        // The motion's heel rocks 0 to 4 cm up at 2.5 Hz for 4 s, as the network's standing
+        // feet do: at the baseline's cutoff the held points follow part of it, at the 1.5 Hz
+        // of the network's output (mocap's OUTPUT_PITCH_FOLLOW_HZ) under a third as far.
+        let heel_up: Vec<f64> = (0..240)
+            .map(|t| 2.0 - 2.0 * (2.0 * std::f64::consts::PI * 2.5 * t as f64 / 60.0).cos())
+            .collect();
+        let (baseline, _) = held_places(&heel_up, PLANT_PITCH_FOLLOW_HZ);
+        let (lower, _) = held_places(&heel_up, 1.5);
+        for point in 0..2 {
+            let (at_baseline, at_lower) = (travelled(&baseline, point), travelled(&lower, point));
+            assert!(at_baseline > 1.0, "point {point}: {at_baseline} cm");
+            assert!(
+                at_lower < at_baseline / 3.0,
+                "point {point}: {at_lower} cm against {at_baseline}"
+            );
         }
     }
 
     #[test]
     fn a_foot_held_at_heel_and_toe_follows_a_real_roll() {
         // The heel rises smoothly from the floor to 6 cm over half a second, then stays: the
-        // held foot's extent ends where the motion's does (19.1 cm), not held flat.
+        // held foot's extent ends where the motion's does (19.1 cm), not held flat, at the
+        // baseline's cutoff and at the network output's lower one.
         let heel_up: Vec<f64> = (0..90)
             .map(|t| 6.0 * (0.5 - 0.5 * (std::f64::consts::PI * (t.min(30) as f64) / 30.0).cos()))
             .collect();
-        let (held, feet) = held_places(&heel_up);
-        let last = held.len() - 1;
-        let [heel, toe] = feet[last];
-        let motion_extent = (flat(&toe) - flat(&heel)).norm();
-        let held_extent = (held[last][1] - held[last][0]).norm();
-        assert!(
-            (held_extent - motion_extent).abs() < 0.05,
-            "held {held_extent} cm against the motion's {motion_extent}"
-        );
-        assert!(motion_extent < 19.2, "{motion_extent}");
+        for pitch_follow_hz in [PLANT_PITCH_FOLLOW_HZ, 1.5] {
+            let (held, feet) = held_places(&heel_up, pitch_follow_hz);
+            let last = held.len() - 1;
+            let [heel, toe] = feet[last];
+            let motion_extent = (flat(&toe) - flat(&heel)).norm();
+            let held_extent = (held[last][1] - held[last][0]).norm();
+            assert!(
+                (held_extent - motion_extent).abs() < 0.05,
+                "{pitch_follow_hz} Hz: held {held_extent} cm against the motion's {motion_extent}"
+            );
+            assert!(motion_extent < 19.2, "{motion_extent}");
+        }
     }
 
     /// A foot (heel, toe) of the given 3D length: heel `heel_up` above the toe's height
