@@ -236,25 +236,44 @@ pub(crate) struct ModelRetarget {
 /// end keep their own), and every joint moved by the low-passed ([`HIPS_PATH_CUTOFF_HZ`])
 /// difference between `path`'s Hips and theirs, across the floor and, by
 /// [`RISE_WITH_HIPS`], up and down: the pose of one motion on the path of another, the Hips
-/// following the other's but for its fastest wavering. The reference point's path alone left
-/// the network's Hips wavering about it: on 30 Bandai validation clips (never trained on;
-/// arms 0.8 / legs 1.3) the output's root velocity was 0.064 cm a frame off the source's. With the Hips moved onto the baseline's
-/// outright and weighted [`HIPS_FIT_WEIGHT`] in the fit, 0.0065, but then the baseline's Hips
-/// brought a noisy source's noise with them (1 cm of jitter: 2.6 cm a frame off, jerk nine
-/// times the network's). With the difference low-passed: 0.039 on the clean clips; with
-/// jitter 0.33 against 0.175 before (the filtered baseline's: 0.34), at 3 to 5% more jerk.
-/// Moved across the floor alone, the joints stood as far from the baseline's as before
-/// (5.94 cm; with jitter 6.08 cm from the clean baseline's, 6.03 before); the rise
-/// ([`RISE_WITH_HIPS`]) brought them nearer.
+/// following the other's but for its fastest wavering. Where `path`'s Hips carry no more
+/// noise than clean capture does ([`FAST_HIPS_NOISE_CM`]), the difference across the floor is
+/// taken whole, fastest part too: the Hips then travel exactly the path's.
+///
+/// The reference point's path alone left the network's Hips wavering about it: on 30 Bandai
+/// validation clips (never trained on; arms 0.8 / legs 1.3) the output's root velocity was
+/// 0.064 cm a frame off the source's. With the Hips moved onto the baseline's outright and
+/// weighted [`HIPS_FIT_WEIGHT`] in the fit, 0.0065, but then the baseline's Hips brought a
+/// noisy source's noise with them (1 cm of jitter: 2.6 cm a frame off, jerk nine times the
+/// network's). With the difference low-passed: 0.039 on the clean clips; with jitter 0.33
+/// against 0.175 before (the filtered baseline's: 0.34), at 3 to 5% more jerk. Moved across
+/// the floor alone, the joints stood as far from the baseline's as before (5.94 cm; with
+/// jitter 6.08 cm from the clean baseline's, 6.03 before); the rise ([`RISE_WITH_HIPS`])
+/// brought them nearer.
 fn with_path_of(frames: &[FeatureFrame], path: &[FeatureFrame]) -> Vec<FeatureFrame> {
     let hips = 3 * (1 + joint::HIPS);
     let shared = frames.len().min(path.len());
-    // The Hips' move per frame, x, y and z in the reference point's facing frame.
+    // The white noise on the path's Hips across the floor, x and z pooled.
+    let noise = {
+        let deviation = |axis: usize| {
+            let guide: Vec<f64> = path[..shared].iter().map(|f| f[hips + axis]).collect();
+            mocap_dataset::filter::white_noise_deviation(&guide, 60.0)
+        };
+        (0.5 * (deviation(0).powi(2) + deviation(2).powi(2))).sqrt()
+    };
+    let fast_share = fast_hips_share(noise);
+    // The Hips' move per frame, x, y and z in the reference point's facing frame: the
+    // difference's slow part, and across the floor its fast part by `fast_share`.
     let [dx, dy, dz] = [0, 1, 2].map(|axis| {
         let raw: Vec<f64> = (0..shared)
             .map(|t| path[t][hips + axis] - frames[t][hips + axis])
             .collect();
-        mocap_dataset::filter::low_pass_signal(&raw, HIPS_PATH_CUTOFF_HZ, 60.0)
+        let slow = mocap_dataset::filter::low_pass_signal(&raw, HIPS_PATH_CUTOFF_HZ, 60.0);
+        let share = if axis == 1 { 0.0 } else { fast_share };
+        raw.iter()
+            .zip(slow)
+            .map(|(r, s)| s + share * (r - s))
+            .collect::<Vec<f64>>()
     });
     frames
         .iter()
@@ -275,6 +294,30 @@ fn with_path_of(frames: &[FeatureFrame], path: &[FeatureFrame]) -> Vec<FeatureFr
         })
         .collect()
 }
+
+/// How much (0 to 1) of the path's fastest Hips motion across the floor (above
+/// [`HIPS_PATH_CUTOFF_HZ`]) [`with_path_of`] takes, given the white noise estimated on them
+/// (`noise`, cm, `white_noise_deviation`): all of it below [`FAST_HIPS_NOISE_CM`]'s first
+/// value, none above its second, linearly between.
+fn fast_hips_share(noise: f64) -> f64 {
+    let [all, none] = FAST_HIPS_NOISE_CM;
+    ((none - noise) / (none - all)).clamp(0.0, 1.0)
+}
+
+/// The noise (cm, on the baseline's Hips in the features' frame) below which [`with_path_of`]
+/// takes the path's fastest Hips motion across the floor whole, and above which it takes none
+/// of it: a clean source's root is followed as the baseline follows it (the root motion a game
+/// drives its character with), a noisy one's is low-passed. Measured in session 13 (arms 0.8 /
+/// legs 1.3; the clips never trained on of ARCHITECTURE.md): clean sources' Hips carry 0.001
+/// to 0.057 cm (30 Bandai validation clips), 0.000 to 0.097 (13 CMU), 0.036 to 0.092 (24
+/// held-out runs); with 0.1 cm of jitter 0.054 to 0.26, with 0.3 cm 0.16 to 0.87. The output's
+/// root velocity off the clean source's (cm a frame; Bandai / CMU / runs over the three
+/// bodies), before (the low-pass alone) -> after: clean 0.024-0.039 -> 0.005 / 0.049-0.078 ->
+/// 0.011-0.027 / 0.091-0.145 -> 0.034-0.066, at more jerk (Bandai 24-27 k -> 31-39 k cm/s³,
+/// the baseline's 57-62 k; CMU 38-45 k -> 47-56 k, the baseline's 68-85 k); 0.3 cm and 1 cm of
+/// jitter unchanged; 0.1 cm 0.044-0.079 -> 0.064-0.100. Thresholds of 0.1 and 0.15 took more
+/// of 0.1 cm of jitter (0.069-0.131) and some of 0.3 cm's (CMU 0.056 -> 0.134).
+const FAST_HIPS_NOISE_CM: [f64; 2] = [0.06, 0.1];
 
 /// How much of the Hips' rise or fall [`with_path_of`] gives each canonical joint: all above
 /// the legs, half at the knees, none at the feet, which stay where the network put them (the
@@ -299,7 +342,8 @@ const RISE_WITH_HIPS: [f64; JOINT_COUNT] = {
 /// The low-pass (Hz at 60 fps) of how far [`with_path_of`] moves the network's Hips onto the
 /// baseline's: the eval's filter's cutoff. On the 30 clips there, root velocity 0.039 / 0.33
 /// cm a frame off the clean source's (clean / 1 cm of jitter); 3 Hz: 0.048 / 0.20; 10 Hz:
-/// 0.034 / 0.61 with a fifth more jerk on the jittered clips.
+/// 0.034 / 0.61 with a fifth more jerk on the jittered clips. (Measured before the fast part
+/// came back whole on clean sources: [`FAST_HIPS_NOISE_CM`].)
 const HIPS_PATH_CUTOFF_HZ: f64 = 6.0;
 
 /// The weight of the Hips, against 1 for every other joint, in the IK fit of the target body
@@ -541,6 +585,40 @@ mod tests {
                     _ => {}
                 }
             }
+        }
+        // A clean path's fast motion (a 12 Hz wiggle of 0.3 cm across the floor) is taken
+        // whole: the Hips travel exactly the path's there.
+        let mut wiggling = path.clone();
+        for (t, frame) in wiggling.iter_mut().enumerate() {
+            frame[hips] += 0.3 * (std::f64::consts::TAU * 12.0 * t as f64 / 60.0).sin();
+        }
+        let wiggled = with_path_of(&pose_frames, &wiggling);
+        for (t, (m, p)) in wiggled.iter().zip(&wiggling).enumerate().skip(10).take(220) {
+            assert!(
+                (m[hips] - p[hips]).abs() < 1e-9,
+                "frame {t}: {} vs {}",
+                m[hips],
+                p[hips]
+            );
+        }
+        // White noise of 0.5 cm on the path's Hips, as a noisy capture's: its fast part is not
+        // taken (taken whole, the Hips would step 0.56 cm a frame on average more than
+        // `moved`'s; its part under 6 Hz alone moves them 0.05).
+        let mut rng = mocap_nn::Rng::new(5);
+        let mut noisy = path.clone();
+        for frame in &mut noisy {
+            frame[hips] += 0.5 * rng.normal();
+            frame[hips + 2] += 0.5 * rng.normal();
+        }
+        let denoised = with_path_of(&pose_frames, &noisy);
+        for k in [hips, hips + 2] {
+            let off: Vec<f64> = denoised
+                .iter()
+                .zip(&moved)
+                .map(|(a, b)| a[k] - b[k])
+                .collect();
+            let step = off.windows(2).map(|w| (w[1] - w[0]).abs()).sum::<f64>() / 239.0;
+            assert!(step < 0.1, "channel {k}: {step} cm a frame");
         }
         // The path's Hips shaking by 1 cm frame to frame, as a noisy capture's would: the
         // moved pose does not shake with them.

@@ -96,6 +96,55 @@ fn both_ways(signal: &mut [f64], coefficients: [f64; 5]) {
 /// baseline stood nearest the clean source's (ARCHITECTURE.md).
 pub const EVAL_CUTOFF_HZ: f64 = 6.0;
 
+/// The band (as a share of `fps`) above which [`white_noise_deviation`] takes a signal's power
+/// for noise: 20 Hz at 60 fps, two thirds of the way to half the frame rate. Human motion as
+/// captured has next to none there (measured in session 13 on the Hips of 30 Bandai and 13 CMU
+/// clips: a thousandth of the power of 1 cm of jitter between 20 and 30 Hz).
+const NOISE_BAND_SHARE: f64 = 1.0 / 3.0;
+
+/// An estimate of the deviation of white noise on `signal` (a value per frame at `fps`): its
+/// power above [`NOISE_BAND_SHARE`] of `fps` (what [`low_pass_signal`] at that cutoff takes
+/// away), over the share of white noise's power the same filter takes away. The first and
+/// last sixth of a second are left out: there the filter starts from a standstill that a
+/// clip begun in motion does not have. 0 for a signal too short to have a middle.
+pub fn white_noise_deviation(signal: &[f64], fps: f64) -> f64 {
+    let edge = (fps / 6.0).ceil() as usize;
+    if signal.len() <= 2 * edge {
+        return 0.0;
+    }
+    let cutoff = NOISE_BAND_SHARE * fps;
+    let low = low_pass_signal(signal, cutoff, fps);
+    let middle = edge..signal.len() - edge;
+    let power = signal[middle.clone()]
+        .iter()
+        .zip(&low[middle.clone()])
+        .map(|(s, l)| (s - l) * (s - l))
+        .sum::<f64>()
+        / middle.len() as f64;
+    (power / white_share_above(butterworth(cutoff, fps))).sqrt()
+}
+
+/// The share of white noise's power that the biquad `coefficients` run both ways take away:
+/// the mean over frequency of (1 - |H|^2)^2, |H|^2 being the zero-phase pair's response.
+fn white_share_above([b0, b1, b2, a1, a2]: [f64; 5]) -> f64 {
+    const STEPS: usize = 4096;
+    let response = |w: f64| {
+        let z = |c0: f64, c1: f64, c2: f64| {
+            let re = c0 + c1 * w.cos() + c2 * (2.0 * w).cos();
+            let im = -c1 * w.sin() - c2 * (2.0 * w).sin();
+            re * re + im * im
+        };
+        z(b0, b1, b2) / z(1.0, a1, a2)
+    };
+    (0..STEPS)
+        .map(|k| {
+            let w = std::f64::consts::PI * (k as f64 + 0.5) / STEPS as f64;
+            (1.0 - response(w)).powi(2)
+        })
+        .sum::<f64>()
+        / STEPS as f64
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -132,6 +181,51 @@ mod tests {
             .map(|p| p[0].x.abs())
             .fold(0.0, f64::max);
         assert!(peak < 0.02, "20 Hz left at {peak}");
+    }
+
+    /// `n` draws of a standard normal (Box-Muller on SplitMix64), seeded.
+    fn gaussian(n: usize, mut seed: u64) -> Vec<f64> {
+        let mut uniform = || {
+            seed = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = seed;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        (0..n)
+            .map(|_| {
+                let (u, v) = (1.0 - uniform(), uniform());
+                (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn white_noise_is_measured_under_motion_and_motion_alone_is_not_noise() {
+        // A sway of 5 cm at 1.3 Hz and a bounce of 1 cm at 4 Hz, as Hips move: no noise.
+        let motion: Vec<f64> = (0..1200)
+            .map(|t| {
+                let s = t as f64 / 60.0;
+                5.0 * (std::f64::consts::TAU * 1.3 * s).sin()
+                    + (std::f64::consts::TAU * 4.0 * s).sin()
+            })
+            .collect();
+        let clean = white_noise_deviation(&motion, 60.0);
+        assert!(clean < 0.01, "{clean}");
+        for (seed, deviation) in [0.05, 0.3, 1.0].into_iter().enumerate() {
+            let noisy: Vec<f64> = motion
+                .iter()
+                .zip(gaussian(motion.len(), seed as u64))
+                .map(|(m, g)| m + deviation * g)
+                .collect();
+            let estimate = white_noise_deviation(&noisy, 60.0);
+            assert!(
+                (estimate / deviation - 1.0).abs() < 0.08,
+                "{estimate} for {deviation}"
+            );
+        }
+        // Too short to have a middle: nothing measured.
+        assert!(white_noise_deviation(&motion[..20], 60.0) == 0.0);
     }
 
     #[test]
