@@ -1,6 +1,8 @@
 //! A standard low-pass filter for capture noise: second-order Butterworth, run forward and
 //! backward (zero phase, as `scipy.signal.filtfilt` runs it), the filter biomechanics applies
 //! to marker trajectories. The reference peer of a network that claims to clean noisy capture.
+//! [`white_noise_deviation`] says how much white noise a signal carries, from its power above
+//! a third of the frame rate, where captured human motion has next to none.
 
 use mocap_skeleton::Positions;
 
