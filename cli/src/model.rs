@@ -5,7 +5,8 @@ use std::path::Path;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use mocap_dataset::{Baseline, leg_ik, plant_feet_rolling_at};
+use mocap_dataset::filter::{EVAL_CUTOFF_HZ, low_pass};
+use mocap_dataset::{Baseline, leg_ik, plant_feet_rolling_at, retarget_positions_onto};
 use mocap_ik::{IkReport, fit_body, fitting_ik};
 use mocap_latent_opt::{
     ClipResult, Inputs, LatentInit, ObjectiveWeights, OptimizeOptions, Solver, TrajectoryReference,
@@ -94,6 +95,13 @@ pub(crate) struct OptimizerArgs {
     /// Bandai validation clips 44 cm from the baseline's joints, against 5.7).
     #[arg(long, value_enum, default_value_t = RootPath::Baseline)]
     pub(crate) root: RootPath,
+    /// Which baseline's answer guides the optimizer (its pose, its path, its feet): `auto`
+    /// (the default; not in the paper), the baseline on the source as it is where the
+    /// source's root carries no more white noise than clean capture, on the source low-passed
+    /// (6 Hz, `eval --jitter`'s filtered baseline) where it carries that of noisy capture;
+    /// `raw` or `filtered` for either always.
+    #[arg(long, value_enum, default_value_t = GuideChoice::Auto)]
+    pub(crate) guide: GuideChoice,
     /// Weight of the optimizer's pose term, which holds the answer near the IK baseline's
     /// pose (not in the paper, whose objective has none: 0). On Bandai validation clips the
     /// network's output stood 5.2-6.6 cm from the baseline's joints without it, 2.4-2.7 with
@@ -141,6 +149,17 @@ pub(crate) enum RootPath {
     Baseline,
     /// The network's optimized answer's (the paper).
     Network,
+}
+
+/// Which baseline's answer guides the optimizer (`--guide`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum GuideChoice {
+    /// By the white noise estimated on the source's root ([`guide_positions`]).
+    Auto,
+    /// The baseline on the source as it is.
+    Raw,
+    /// The baseline on the source low-passed (`EVAL_CUTOFF_HZ`).
+    Filtered,
 }
 
 impl OptimizerArgs {
@@ -253,15 +272,7 @@ pub(crate) struct ModelRetarget {
 fn with_path_of(frames: &[FeatureFrame], path: &[FeatureFrame]) -> Vec<FeatureFrame> {
     let hips = 3 * (1 + joint::HIPS);
     let shared = frames.len().min(path.len());
-    // The white noise on the path's Hips across the floor, x and z pooled.
-    let noise = {
-        let deviation = |axis: usize| {
-            let guide: Vec<f64> = path[..shared].iter().map(|f| f[hips + axis]).collect();
-            mocap_dataset::filter::white_noise_deviation(&guide, 60.0)
-        };
-        (0.5 * (deviation(0).powi(2) + deviation(2).powi(2))).sqrt()
-    };
-    let fast_share = fast_hips_share(noise);
+    let fast_share = fast_hips_share(hips_noise(&path[..shared]));
     // The Hips' move per frame, x, y and z in the reference point's facing frame: the
     // difference's slow part, and across the floor its fast part by `fast_share`.
     let [dx, dy, dz] = [0, 1, 2].map(|axis| {
@@ -293,6 +304,51 @@ fn with_path_of(frames: &[FeatureFrame], path: &[FeatureFrame]) -> Vec<FeatureFr
             out
         })
         .collect()
+}
+
+/// The white noise (cm, [`white_noise_deviation`]) on the Hips of `frames` across the floor,
+/// x and z pooled: what tells a noisy capture from a clean one ([`FAST_HIPS_NOISE_CM`]).
+///
+/// [`white_noise_deviation`]: mocap_dataset::filter::white_noise_deviation
+fn hips_noise(frames: &[FeatureFrame]) -> f64 {
+    let hips = 3 * (1 + joint::HIPS);
+    let deviation = |axis: usize| {
+        let signal: Vec<f64> = frames.iter().map(|f| f[hips + axis]).collect();
+        mocap_dataset::filter::white_noise_deviation(&signal, 60.0)
+    };
+    (0.5 * (deviation(0).powi(2) + deviation(2).powi(2))).sqrt()
+}
+
+/// The baseline's answer that guides the optimizer (`--guide`): with `auto`, the baseline on
+/// the source as it is where the white noise on its Hips ([`hips_noise`]) is what clean
+/// capture carries, the baseline on the source low-passed at `EVAL_CUTOFF_HZ` where it is
+/// what noisy capture carries, and between [`FAST_HIPS_NOISE_CM`]'s two values a blend by
+/// [`fast_hips_share`]: the same rule that decides how much of the Hips' fast motion the
+/// output takes. The guide's pose is what the pose term pulls towards and its feet what the
+/// contacts hold, so a noisy guide put the noise back into the network's answer.
+fn guide_positions(
+    baseline: &Baseline,
+    body: &Body,
+    choice: GuideChoice,
+) -> anyhow::Result<Vec<Positions>> {
+    let raw = &baseline.retargeted.positions;
+    let raw_share = match choice {
+        GuideChoice::Raw => 1.0,
+        GuideChoice::Filtered => 0.0,
+        GuideChoice::Auto => fast_hips_share(hips_noise(&features(raw))),
+    };
+    if raw_share >= 1.0 {
+        return Ok(raw.clone());
+    }
+    let low_passed = low_pass(&baseline.normalized.positions, EVAL_CUTOFF_HZ, 60.0);
+    let filtered = retarget_positions_onto(&low_passed, body)?
+        .retargeted
+        .positions;
+    Ok(raw
+        .iter()
+        .zip(&filtered)
+        .map(|(r, f)| std::array::from_fn(|j| f[j] + raw_share * (r[j] - f[j])))
+        .collect())
 }
 
 /// How much (0 to 1) of the path's fastest Hips motion across the floor (above
@@ -478,7 +534,7 @@ pub(crate) fn retarget_with_model(
     let contacts = grown_contacts(&low_passed, &baseline.contacts);
     // The baseline's answer guides the optimizer: its pose for the pose term, its path for
     // the feet (ARCHITECTURE.md).
-    let start = &baseline.retargeted.positions;
+    let start = &guide_positions(baseline, body, optimizer.guide)?;
     let guide = features(start);
     let mut result = retarget_clip(
         &trained.model,
@@ -634,6 +690,44 @@ mod tests {
                 a[hips],
                 b[hips]
             );
+        }
+    }
+
+    #[test]
+    fn a_noisy_source_is_guided_by_the_filtered_baseline_and_a_clean_one_by_its_own() {
+        let body = Body::reference().scaled(&[0.8, 0.8, 1.3, 1.3, 1.0]);
+        let walk = crate::synthetic::synthetic_walk(6.0);
+        let clean = retarget_positions_onto(&walk, &body).unwrap();
+        let mean_distance = |a: &[Positions], b: &[Positions]| {
+            let sum: f64 = a
+                .iter()
+                .zip(b)
+                .flat_map(|(p, q)| p.iter().zip(q).map(|(x, y)| (x - y).norm()))
+                .sum();
+            sum / (a.len() * JOINT_COUNT) as f64
+        };
+        // Clean capture: the baseline's own answer, untouched.
+        let guide = guide_positions(&clean, &body, GuideChoice::Auto).unwrap();
+        assert_eq!(guide, clean.retargeted.positions);
+        // 1 cm of capture noise: the baseline on the low-passed source, which stands far
+        // nearer the clean baseline than the noisy baseline does.
+        for seed in [1, 2] {
+            let noisy =
+                retarget_positions_onto(&crate::eval::jittered(&walk, 1.0, seed), &body).unwrap();
+            let guide = guide_positions(&noisy, &body, GuideChoice::Auto).unwrap();
+            let filtered = guide_positions(&noisy, &body, GuideChoice::Filtered).unwrap();
+            assert_eq!(guide, filtered);
+            let (guided, copied) = (
+                mean_distance(&guide, &clean.retargeted.positions),
+                mean_distance(&noisy.retargeted.positions, &clean.retargeted.positions),
+            );
+            assert!(
+                guided < 0.5 * copied,
+                "seed {seed}: {guided} vs {copied} cm"
+            );
+            // `raw` keeps the noise.
+            let raw = guide_positions(&noisy, &body, GuideChoice::Raw).unwrap();
+            assert_eq!(raw, noisy.retargeted.positions);
         }
     }
 
