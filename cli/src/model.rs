@@ -108,6 +108,11 @@ pub(crate) struct OptimizerArgs {
     /// the default, its feet skating a little more (ARCHITECTURE.md).
     #[arg(long, default_value_t = POSE_WEIGHT, value_name = "W")]
     pub(crate) pose_weight: f64,
+    /// The pose term's weight where the optimizer is guided by the filtered baseline (a noisy
+    /// source, `--guide`; not in the paper): that guide stands nearer the clean motion than
+    /// the network's answer does, so it pulls harder (ARCHITECTURE.md).
+    #[arg(long, default_value_t = NOISY_POSE_WEIGHT, value_name = "W")]
+    pub(crate) noisy_pose_weight: f64,
     /// Weight of the optimizer's foot-contact term (the paper's: 5), which holds the feet
     /// against the pose term's pull.
     #[arg(long, default_value_t = CONTACT_WEIGHT, value_name = "W")]
@@ -128,6 +133,17 @@ pub(crate) struct OptimizerArgs {
 /// contacts 50 skated 1.09-1.13 times the baseline's on Bandai, 0.82 on CMU; this pair
 /// 1.16-1.26, 1.04. Pose 1 with contacts 50, 2 with 100 and 5 with 500 lie on the same front.
 pub(crate) const POSE_WEIGHT: f64 = 3.0;
+
+/// The default `--noisy-pose-weight`: the pose weight where the guide is the baseline on the
+/// low-passed source ([`guide_positions`]), blended with [`POSE_WEIGHT`] as the guide is.
+/// Measured in session 14 (the hour's model; with 1 cm of jitter, the three bodies; distance
+/// to the clean baseline in cm, skating in cm/s): 30 Bandai validation clips 3: 2.75, 2.75,
+/// 2.68; 10: 2.44, 2.41, 2.35; 30: 2.30, 2.26, 2.21, skating 3.09-3.15 against the filter's
+/// 4.30 on the first body at all three. On 13 CMU clips 9.24, 8.76, 9.94 -> 8.43, 8.04, 9.16
+/// (10) -> 8.04, 7.72, 8.78 (30), skating 4.90, 3.40, 4.04 -> 5.49, 3.88, 4.60 -> 6.01,
+/// 4.27, 5.05, the filter's 5.77, 3.73, 4.68: 30 skates more than the filter there, 10 on one
+/// body by 4 %.
+pub(crate) const NOISY_POSE_WEIGHT: f64 = 10.0;
 
 /// The default `--contact-weight` (the paper's 5): with the pose term the feet are held by
 /// this term against the pull of the baseline's pose; at 5 with pose 3 the Bandai bodies
@@ -167,6 +183,7 @@ impl OptimizerArgs {
     fn check(&self) -> anyhow::Result<()> {
         for (flag, weight) in [
             ("--pose-weight", self.pose_weight),
+            ("--noisy-pose-weight", self.noisy_pose_weight),
             ("--contact-weight", self.contact_weight),
         ] {
             if !(weight >= 0.0 && weight.is_finite()) {
@@ -326,11 +343,13 @@ fn hips_noise(frames: &[FeatureFrame]) -> f64 {
 /// [`fast_hips_share`]: the same rule that decides how much of the Hips' fast motion the
 /// output takes. The guide's pose is what the pose term pulls towards and its feet what the
 /// contacts hold, so a noisy guide put the noise back into the network's answer.
+///
+/// Returns the guide and how much of it (0 to 1) is the baseline on the source as it is.
 fn guide_positions(
     baseline: &Baseline,
     body: &Body,
     choice: GuideChoice,
-) -> anyhow::Result<Vec<Positions>> {
+) -> anyhow::Result<(Vec<Positions>, f64)> {
     let raw = &baseline.retargeted.positions;
     let raw_share = match choice {
         GuideChoice::Raw => 1.0,
@@ -338,17 +357,18 @@ fn guide_positions(
         GuideChoice::Auto => fast_hips_share(hips_noise(&features(raw))),
     };
     if raw_share >= 1.0 {
-        return Ok(raw.clone());
+        return Ok((raw.clone(), 1.0));
     }
     let low_passed = low_pass(&baseline.normalized.positions, EVAL_CUTOFF_HZ, 60.0);
     let filtered = retarget_positions_onto(&low_passed, body)?
         .retargeted
         .positions;
-    Ok(raw
+    let blend = raw
         .iter()
         .zip(&filtered)
         .map(|(r, f)| std::array::from_fn(|j| f[j] + raw_share * (r[j] - f[j])))
-        .collect())
+        .collect();
+    Ok((blend, raw_share))
 }
 
 /// How much (0 to 1) of the path's fastest Hips motion across the floor (above
@@ -534,14 +554,17 @@ pub(crate) fn retarget_with_model(
     let contacts = grown_contacts(&low_passed, &baseline.contacts);
     // The baseline's answer guides the optimizer: its pose for the pose term, its path for
     // the feet (ARCHITECTURE.md).
-    let start = &guide_positions(baseline, body, optimizer.guide)?;
+    let (start, raw_share) = &guide_positions(baseline, body, optimizer.guide)?;
     let guide = features(start);
+    let mut options = optimizer.options();
+    options.weights.pose =
+        raw_share * optimizer.pose_weight + (1.0 - raw_share) * optimizer.noisy_pose_weight;
     let mut result = retarget_clip(
         &trained.model,
         &trained.stats,
         Inputs::new(&source, &contacts).with_guide(&guide),
         ratios,
-        &optimizer.options(),
+        &options,
         &tick,
     )?;
     bar.finish_and_clear();
@@ -707,16 +730,16 @@ mod tests {
             sum / (a.len() * JOINT_COUNT) as f64
         };
         // Clean capture: the baseline's own answer, untouched.
-        let guide = guide_positions(&clean, &body, GuideChoice::Auto).unwrap();
-        assert_eq!(guide, clean.retargeted.positions);
+        let (guide, share) = guide_positions(&clean, &body, GuideChoice::Auto).unwrap();
+        assert_eq!((guide, share), (clean.retargeted.positions.clone(), 1.0));
         // 1 cm of capture noise: the baseline on the low-passed source, which stands far
         // nearer the clean baseline than the noisy baseline does.
         for seed in [1, 2] {
             let noisy =
                 retarget_positions_onto(&crate::eval::jittered(&walk, 1.0, seed), &body).unwrap();
-            let guide = guide_positions(&noisy, &body, GuideChoice::Auto).unwrap();
+            let (guide, share) = guide_positions(&noisy, &body, GuideChoice::Auto).unwrap();
             let filtered = guide_positions(&noisy, &body, GuideChoice::Filtered).unwrap();
-            assert_eq!(guide, filtered);
+            assert_eq!((&guide, share), (&filtered.0, 0.0));
             let (guided, copied) = (
                 mean_distance(&guide, &clean.retargeted.positions),
                 mean_distance(&noisy.retargeted.positions, &clean.retargeted.positions),
@@ -727,7 +750,7 @@ mod tests {
             );
             // `raw` keeps the noise.
             let raw = guide_positions(&noisy, &body, GuideChoice::Raw).unwrap();
-            assert_eq!(raw, noisy.retargeted.positions);
+            assert_eq!(raw, (noisy.retargeted.positions.clone(), 1.0));
         }
     }
 
