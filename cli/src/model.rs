@@ -341,8 +341,12 @@ fn hips_noise(frames: &[FeatureFrame]) -> f64 {
 /// capture carries, the baseline on the source low-passed at `EVAL_CUTOFF_HZ` where it is
 /// what noisy capture carries, and between [`FAST_HIPS_NOISE_CM`]'s two values a blend by
 /// [`fast_hips_share`]: the same rule that decides how much of the Hips' fast motion the
-/// output takes. The guide's pose is what the pose term pulls towards and its feet what the
-/// contacts hold, so a noisy guide put the noise back into the network's answer.
+/// output takes. The guide's path is the one the output's root travels ([`with_path_of`]),
+/// its pose what the pose term pulls towards and its feet where the contacts hold them: a
+/// noisy guide put the noise back into the answer. Measured in session 14 (the hour's model,
+/// 1 cm of jitter, 30 Bandai validation clips, three bodies): 3.12, 2.91, 2.92 -> 2.75, 2.75,
+/// 2.68 cm from the clean baseline, all of it from the root's path (with the path from the
+/// raw baseline instead, 3.12 on the first body again).
 ///
 /// Returns the guide and how much of it (0 to 1) is the baseline on the source as it is.
 fn guide_positions(
