@@ -445,8 +445,14 @@ const HIPS_FIT_WEIGHT: f64 = 10.0;
 /// 24 held-out runs): 4 Hz 1.16-1.26 / 1.04-1.17 / 0.74-0.88; 3 Hz 1.12-1.20 / 1.01-1.12;
 /// 2 Hz 1.04-1.09 / 0.95-1.05; 1.5 Hz 0.98-1.03 / 0.90-0.99 / 0.58-0.71; 1 Hz 0.89-0.92 /
 /// 0.84-0.93, the distance to the baseline within 0.02 cm and jerk 5 % (1.5 Hz) to 9 % (1 Hz)
-/// above 4 Hz's. 1.5 Hz keeps the most of a real roll that meets the bound with a margin.
-const OUTPUT_PITCH_FOLLOW_HZ: f64 = 1.5;
+/// above 4 Hz's (session 10's run of the hour's command). Session 14's run of the same
+/// command, with session 14's noisy guide: 1.5 Hz 1.00-1.09 / 0.91-0.98 / 0.60-0.73, 1 Hz
+/// 0.92-0.99 / 0.86-0.93 / 0.55-0.70, the distance within 0.02 cm and the jerk within 1 k
+/// cm/s³; with 1 cm of jitter 1 Hz skates under the filtered baseline on CMU too (0.91-0.99
+/// times its, 1.5 Hz 0.95-1.04). Two runs of one recipe left 1.5 Hz from 3 % under the
+/// bound to 1 % under it; 1 Hz keeps a margin on both. A held foot's real roll still ends
+/// where the motion's does (`plant.rs`'s tests).
+const OUTPUT_PITCH_FOLLOW_HZ: f64 = 1.0;
 
 /// The low-pass (Hz at 60 fps) of the source whose feet the network's path holds in contact
 /// (not in the paper, which takes the source's as they are). On 30 Bandai validation clips

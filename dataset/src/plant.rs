@@ -769,13 +769,13 @@ mod tests {
     #[test]
     fn a_lower_roll_cutoff_holds_a_foot_that_pitches_to_and_fro_stiller() {
         // The motion's heel rocks 0 to 4 cm up at 2.5 Hz for 4 s, as the network's standing
-        // feet do: at the baseline's cutoff the held points follow part of it, at the 1.5 Hz
+        // feet do: at the baseline's cutoff the held points follow part of it, at the 1 Hz
         // of the network's output (mocap's OUTPUT_PITCH_FOLLOW_HZ) under a third as far.
         let heel_up: Vec<f64> = (0..240)
             .map(|t| 2.0 - 2.0 * (2.0 * std::f64::consts::PI * 2.5 * t as f64 / 60.0).cos())
             .collect();
         let (baseline, _) = held_places(&heel_up, PLANT_PITCH_FOLLOW_HZ);
-        let (lower, _) = held_places(&heel_up, 1.5);
+        let (lower, _) = held_places(&heel_up, 1.0);
         for point in 0..2 {
             let (at_baseline, at_lower) = (travelled(&baseline, point), travelled(&lower, point));
             assert!(at_baseline > 1.0, "point {point}: {at_baseline} cm");
@@ -794,7 +794,7 @@ mod tests {
         let heel_up: Vec<f64> = (0..90)
             .map(|t| 6.0 * (0.5 - 0.5 * (std::f64::consts::PI * (t.min(30) as f64) / 30.0).cos()))
             .collect();
-        for pitch_follow_hz in [PLANT_PITCH_FOLLOW_HZ, 1.5] {
+        for pitch_follow_hz in [PLANT_PITCH_FOLLOW_HZ, 1.0] {
             let (held, feet) = held_places(&heel_up, pitch_follow_hz);
             let last = held.len() - 1;
             let [heel, toe] = feet[last];
