@@ -142,7 +142,8 @@ pub(crate) const POSE_WEIGHT: f64 = 3.0;
 /// 4.30 on the first body at all three. On 13 CMU clips 9.24, 8.76, 9.94 -> 8.43, 8.04, 9.16
 /// (10) -> 8.04, 7.72, 8.78 (30), skating 4.90, 3.40, 4.04 -> 5.49, 3.88, 4.60 -> 6.01,
 /// 4.27, 5.05, the filter's 5.77, 3.73, 4.68: 30 skates more than the filter there, 10 on one
-/// body by 4 %.
+/// body by 4 % (the feet's roll followed at 1.5 Hz; at [`OUTPUT_PITCH_FOLLOW_HZ`]'s 1 Hz, 10
+/// skates 5.24, 3.70, 4.39, under the filter on all three).
 pub(crate) const NOISY_POSE_WEIGHT: f64 = 10.0;
 
 /// The default `--contact-weight` (the paper's 5): with the pose term the feet are held by
