@@ -76,7 +76,7 @@ pub(crate) const METHODS: [(&str, &str); 6] = [
     ),
     (
         "output",
-        "network + optimizer, the target body fitted by IK (its feet planted, unless --no-plant-feet; its root on the baseline's path, unless --root network): what `retarget --model` writes",
+        "network + optimizer, the target body fitted by IK (its feet planted, unless --no-plant-feet; its root on the baseline's path, the filtered baseline's on a noisy source, unless --root network): what `retarget --model` writes",
     ),
 ];
 

@@ -171,11 +171,12 @@ pub(crate) enum RootPath {
 /// Which baseline's answer guides the optimizer (`--guide`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub(crate) enum GuideChoice {
-    /// By the white noise estimated on the source's root ([`guide_positions`]).
+    /// The baseline on the source as it is where the source is clean, on the source
+    /// low-passed where it is noisy, by the white noise estimated on the baseline's hips.
     Auto,
     /// The baseline on the source as it is.
     Raw,
-    /// The baseline on the source low-passed (`EVAL_CUTOFF_HZ`).
+    /// The baseline on the source low-passed at 6 Hz.
     Filtered,
 }
 
