@@ -201,7 +201,10 @@ impl OptimizerArgs {
         Ok(())
     }
 
-    pub(crate) fn options(&self) -> OptimizeOptions {
+    /// The optimizer's options for a guide of which `raw_share` (0 to 1, [`guide_positions`])
+    /// is the baseline on the source as it is: the pose weight blends `--pose-weight` and
+    /// `--noisy-pose-weight` as the guide blends the two baselines.
+    fn options(&self, raw_share: f64) -> OptimizeOptions {
         OptimizeOptions {
             solver: match self.solver {
                 SolverChoice::Lbfgs => Solver::Lbfgs { memory: 10 },
@@ -213,7 +216,7 @@ impl OptimizerArgs {
             },
             max_iterations: self.iterations,
             weights: ObjectiveWeights {
-                pose: self.pose_weight,
+                pose: raw_share * self.pose_weight + (1.0 - raw_share) * self.noisy_pose_weight,
                 contacts: self.contact_weight,
                 ..ObjectiveWeights::default()
             },
@@ -568,15 +571,12 @@ pub(crate) fn retarget_with_model(
     // the feet (ARCHITECTURE.md).
     let (start, raw_share) = &guide_positions(baseline, body, optimizer.guide)?;
     let guide = features(start);
-    let mut options = optimizer.options();
-    options.weights.pose =
-        raw_share * optimizer.pose_weight + (1.0 - raw_share) * optimizer.noisy_pose_weight;
     let mut result = retarget_clip(
         &trained.model,
         &trained.stats,
         Inputs::new(&source, &contacts).with_guide(&guide),
         ratios,
-        &options,
+        &optimizer.options(*raw_share),
         &tick,
     )?;
     bar.finish_and_clear();
@@ -733,14 +733,7 @@ mod tests {
         let body = Body::reference().scaled(&[0.8, 0.8, 1.3, 1.3, 1.0]);
         let walk = crate::synthetic::synthetic_walk(6.0);
         let clean = retarget_positions_onto(&walk, &body).unwrap();
-        let mean_distance = |a: &[Positions], b: &[Positions]| {
-            let sum: f64 = a
-                .iter()
-                .zip(b)
-                .flat_map(|(p, q)| p.iter().zip(q).map(|(x, y)| (x - y).norm()))
-                .sum();
-            sum / (a.len() * JOINT_COUNT) as f64
-        };
+        use mocap_dataset::measures::mean_joint_distance;
         // Clean capture: the baseline's own answer, untouched.
         let (guide, share) = guide_positions(&clean, &body, GuideChoice::Auto).unwrap();
         assert_eq!((guide, share), (clean.retargeted.positions.clone(), 1.0));
@@ -753,8 +746,8 @@ mod tests {
             let filtered = guide_positions(&noisy, &body, GuideChoice::Filtered).unwrap();
             assert_eq!((&guide, share), (&filtered.0, 0.0));
             let (guided, copied) = (
-                mean_distance(&guide, &clean.retargeted.positions),
-                mean_distance(&noisy.retargeted.positions, &clean.retargeted.positions),
+                mean_joint_distance(&guide, &clean.retargeted.positions),
+                mean_joint_distance(&noisy.retargeted.positions, &clean.retargeted.positions),
             );
             assert!(
                 guided < 0.5 * copied,

@@ -185,23 +185,6 @@ mod tests {
         assert!(peak < 0.02, "20 Hz left at {peak}");
     }
 
-    /// `n` draws of a standard normal (Box-Muller on SplitMix64), seeded.
-    fn gaussian(n: usize, mut seed: u64) -> Vec<f64> {
-        let mut uniform = || {
-            seed = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = seed;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-        };
-        (0..n)
-            .map(|_| {
-                let (u, v) = (1.0 - uniform(), uniform());
-                (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-            })
-            .collect()
-    }
-
     #[test]
     fn white_noise_is_measured_under_motion_and_motion_alone_is_not_noise() {
         // A sway of 5 cm at 1.3 Hz and a bounce of 1 cm at 4 Hz, as Hips move: no noise.
@@ -215,10 +198,10 @@ mod tests {
         let clean = white_noise_deviation(&motion, 60.0);
         assert!(clean < 0.01, "{clean}");
         for (seed, deviation) in [0.05, 0.3, 1.0].into_iter().enumerate() {
+            let mut rng = mocap_nn::Rng::new(seed as u64);
             let noisy: Vec<f64> = motion
                 .iter()
-                .zip(gaussian(motion.len(), seed as u64))
-                .map(|(m, g)| m + deviation * g)
+                .map(|m| m + deviation * rng.normal())
                 .collect();
             let estimate = white_noise_deviation(&noisy, 60.0);
             assert!(
