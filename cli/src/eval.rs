@@ -232,6 +232,7 @@ fn overall(clips: &[ClipEval]) -> Vec<(&'static str, Measures)> {
                     clean = Some(clean.unwrap_or(0.0) + w(m) * d);
                 }
                 total.jerk_cm_per_s3 += w(m) * m.jerk_cm_per_s3;
+                total.lift_off_acceleration_cm_per_s2 += w(m) * m.lift_off_acceleration_cm_per_s2;
             }
             total.frames = frames;
             total.position_error_cm = Some(position);
@@ -247,7 +248,7 @@ pub(crate) fn table(title: &str, rows: &[(&'static str, Measures)]) -> String {
         .iter()
         .any(|(_, m)| m.clean_position_error_cm.is_some());
     let mut out = format!(
-        "{title}\n  {:<12} {:>7} {:>16} {:>13} {:>9} {:>11} {:>13} {:>9} {:>12}{}\n",
+        "{title}\n  {:<12} {:>7} {:>16} {:>13} {:>9} {:>11} {:>13} {:>9} {:>12} {:>16}{}\n",
         "method",
         "frames",
         "bones mean/max %",
@@ -257,6 +258,7 @@ pub(crate) fn table(title: &str, rows: &[(&'static str, Measures)]) -> String {
         "vs baseline cm",
         "MSE/h²",
         "jerk cm/s³",
+        "lift-off cm/s²",
         if clean { "   vs clean cm" } else { "" }
     );
     for (method, m) in rows {
@@ -264,7 +266,7 @@ pub(crate) fn table(title: &str, rows: &[(&'static str, Measures)]) -> String {
             .clean_position_error_cm
             .map_or(String::new(), |d| format!(" {d:>13.2}"));
         out.push_str(&format!(
-            "  {:<12} {:>7} {:>7.3} / {:>6.2} {:>13.2} {:>9.4} {:>11.3} {:>13.2} {:>9.5} {:>12.0}{clean}\n",
+            "  {:<12} {:>7} {:>7.3} / {:>6.2} {:>13.2} {:>9.4} {:>11.3} {:>13.2} {:>9.5} {:>12.0} {:>16.0}{clean}\n",
             method,
             m.frames,
             m.bone_error_mean_percent,
@@ -274,7 +276,8 @@ pub(crate) fn table(title: &str, rows: &[(&'static str, Measures)]) -> String {
             m.trajectory_error_cm_per_frame,
             m.position_error_cm.unwrap_or(0.0),
             m.position_mse_over_height2.unwrap_or(0.0),
-            m.jerk_cm_per_s3
+            m.jerk_cm_per_s3,
+            m.lift_off_acceleration_cm_per_s2
         ));
     }
     out

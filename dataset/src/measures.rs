@@ -29,7 +29,17 @@ pub struct Measures {
     pub clean_position_error_cm: Option<f64>,
     /// Mean magnitude of the joints' third difference times fps³, cm/s³.
     pub jerk_cm_per_s3: f64,
+    /// How abruptly feet leave the floor: the mean, over the source's lift-offs (a foot point
+    /// in contact on one frame and not on the next), of that point's largest acceleration
+    /// from its last contact frame to [`LIFT_OFF_FRAMES`] after it, cm/s². A planting that
+    /// holds a foot the motion has begun to lift and then lets go of it shows here as a jump
+    /// to the motion's speed in one frame; the skating measure, over contact frames, misses it.
+    pub lift_off_acceleration_cm_per_s2: f64,
 }
+
+/// The frames after a lift-off over which [`Measures::lift_off_acceleration_cm_per_s2`] looks
+/// for the largest acceleration.
+pub const LIFT_OFF_FRAMES: usize = 4;
 
 /// The inputs every measure needs besides the motion.
 #[derive(Debug, Clone, Copy)]
@@ -141,7 +151,30 @@ pub fn measure(
         }
         m.jerk_cm_per_s3 = jerk / ((frames - 3) * JOINT_COUNT) as f64 * context.fps.powi(3);
     }
+    m.lift_off_acceleration_cm_per_s2 = lift_off_acceleration(positions, context);
     m
+}
+
+/// [`Measures::lift_off_acceleration_cm_per_s2`]: each lift-off at frame `t` (last contact)
+/// looks at the second differences centred on `t` to `t + LIFT_OFF_FRAMES`, those the clip
+/// holds.
+fn lift_off_acceleration(positions: &[Positions], context: &MeasureContext<'_>) -> f64 {
+    let frames = positions.len().min(context.contacts.len());
+    let (mut sum, mut count) = (0.0, 0usize);
+    for t in 1..frames.saturating_sub(1) {
+        for (k, &j) in CONTACT_JOINTS.iter().enumerate() {
+            let lifts = context.contacts[t][k] && !context.contacts[t + 1][k];
+            if !lifts {
+                continue;
+            }
+            let largest = (t..=(t + LIFT_OFF_FRAMES).min(frames - 2))
+                .map(|c| (positions[c + 1][j] - 2.0 * positions[c][j] + positions[c - 1][j]).norm())
+                .fold(0.0, f64::max);
+            sum += largest * context.fps * context.fps;
+            count += 1;
+        }
+    }
+    if count > 0 { sum / count as f64 } else { 0.0 }
 }
 
 /// Mean distance between the joints of two motions (cm), over their common frames.
@@ -212,5 +245,39 @@ mod tests {
             "{}",
             body_height(&body)
         );
+    }
+
+    #[test]
+    fn a_foot_that_leaves_the_floor_at_speed_at_once_shows_a_larger_lift_off_acceleration() {
+        // The left toe touches for 20 frames, then moves along x: either speeding up by
+        // 0.1 cm a frame each frame (360 cm/s²) or at 1 cm a frame from the first free frame
+        // (a jump to 60 cm/s in one frame: 3,600 cm/s²). The other points stay in contact.
+        let body = Body::reference();
+        let toe = CONTACT_JOINTS[1];
+        let contacts: Vec<[bool; 4]> = (0..40).map(|t| [true, t < 20, true, true]).collect();
+        let velocity = vec![Vector3::zeros(); 40];
+        let context = MeasureContext {
+            body: &body,
+            contacts: &contacts,
+            root_velocity: &velocity,
+            fps: 60.0,
+        };
+        let motion = |x: &dyn Fn(f64) -> f64| -> Vec<Positions> {
+            (0..40)
+                .map(|t| {
+                    let mut pose = body.tpose();
+                    pose[toe].x += x((t as f64 - 19.0).max(0.0));
+                    pose
+                })
+                .collect()
+        };
+        let smooth = measure(&motion(&|s| 0.05 * s * (s + 1.0)), &context, None);
+        let jump = measure(&motion(&|s| s), &context, None);
+        let a = |m: Measures| m.lift_off_acceleration_cm_per_s2;
+        assert!((a(smooth) - 360.0).abs() < 1e-6, "{}", a(smooth));
+        assert!((a(jump) - 3600.0).abs() < 1e-6, "{}", a(jump));
+        // A point whose contact ends without it moving does not accelerate.
+        let standing = measure(&motion(&|_| 0.0), &context, None);
+        assert!(a(standing).abs() < 1e-9, "{}", a(standing));
     }
 }
