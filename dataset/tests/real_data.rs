@@ -482,3 +482,60 @@ fn short_clips_are_padded_and_marked_and_whole_actions_held_out() {
     );
     std::fs::remove_dir_all(root).unwrap();
 }
+
+/// The lowest height any contact point reaches, sample by sample (the floor before session 15).
+fn lowest_contact_point(positions: &[Positions]) -> f64 {
+    positions
+        .iter()
+        .flat_map(|p| mocap_skeleton::CONTACT_JOINTS.map(|j| p[j].y))
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn a_jittered_clip_keeps_nearly_its_clean_floor() {
+    let Some(data) = mocap_data::mocap_data("a_jittered_clip_keeps_nearly_its_clean_floor") else {
+        return;
+    };
+    for (clip, _, _) in CLIPS {
+        let clean = clip_positions(&data.join(clip), 2000);
+        let (floor, lowest) = (
+            mocap_skeleton::floor_height(&clean),
+            lowest_contact_point(&clean),
+        );
+        // A clean clip's floor is where its feet stand (within a few millimetres: a toe's
+        // brief dip below its stance height is averaged with the frames around it).
+        assert!(
+            (floor - lowest).abs() < 0.25,
+            "{clip}: floor {floor} cm, lowest point {lowest} cm"
+        );
+        // 1 cm RMS of Gaussian noise on every joint position (as `eval --jitter 1`): the
+        // lowest sample dips 0.7 to 1.8 cm, the floor under half as far.
+        for seed in [1, 2] {
+            let mut rng = mocap_nn::Rng::new(seed);
+            let sigma = 1.0 / 3f64.sqrt();
+            let noisy: Vec<Positions> = clean
+                .iter()
+                .map(|p| {
+                    p.map(|q| {
+                        q + mocap_skeleton::nalgebra::Vector3::new(
+                            rng.normal(),
+                            rng.normal(),
+                            rng.normal(),
+                        ) * sigma
+                    })
+                })
+                .collect();
+            let dip = lowest - lowest_contact_point(&noisy);
+            let drop = floor - mocap_skeleton::floor_height(&noisy);
+            eprintln!("{clip} seed {seed}: lowest point {dip:.3} cm lower, floor {drop:.3} cm");
+            assert!(
+                dip > 0.5,
+                "{clip}: the noise's deepest dip is only {dip} cm"
+            );
+            assert!(
+                drop < 0.5 * dip,
+                "{clip}: floor {drop} cm lower, lowest point {dip}"
+            );
+        }
+    }
+}

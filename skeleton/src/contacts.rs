@@ -24,12 +24,35 @@ pub const CONTACT_STEP_CM: f64 = 1.262_126_2;
 /// units.
 pub const CONTACT_HEIGHT_CM: [f64; 2] = [3.0 * CMU_UNIT_CM, 2.0 * CMU_UNIT_CM];
 
-/// The floor of a clip: the lowest height any contact point reaches.
+/// Frames (at 60 fps, centred) over which each contact point's height is averaged before
+/// [`floor_height`] takes the lowest: 0.15 s, under a running stride's stance. With 1 cm of
+/// jitter on three real walks the floor fell 0.21 to 0.55 cm where the lowest sample fell
+/// 0.75 to 1.83 (15 frames: -0.16 to 0.33, but a run's stance is about that long); the clean
+/// floors rose 0 to 0.12 cm (5 frames: 0.18 to 0.78 with jitter, 0 to 0.09 clean).
+pub const FLOOR_SMOOTHING_FRAMES: usize = 9;
+
+/// The floor of a clip: the lowest height a contact point reaches, each point's height first
+/// averaged over [`FLOOR_SMOOTHING_FRAMES`] (fewer at the clip's ends). A foot standing holds
+/// its height for longer than that, so a clean clip's floor stays at its feet's; on noisy
+/// capture the lowest single sample was the noise's deepest dip, and the whole clip, grounded
+/// on it, floated by that much (1 cm of jitter: 1.6 to 2 cm; ARCHITECTURE.md, session 15).
 pub fn floor_height(frames: &[Positions]) -> f64 {
-    frames
-        .iter()
-        .flat_map(|p| CONTACT_JOINTS.iter().map(move |&j| p[j].y))
-        .fold(f64::INFINITY, f64::min)
+    let n = frames.len();
+    let half = FLOOR_SMOOTHING_FRAMES / 2;
+    let mut lowest = f64::INFINITY;
+    for &j in &CONTACT_JOINTS {
+        // Running sums of the point's heights: sums[t] = heights of frames 0..t.
+        let mut sums = Vec::with_capacity(n + 1);
+        sums.push(0.0);
+        for frame in frames {
+            sums.push(sums.last().copied().unwrap_or(0.0) + frame[j].y);
+        }
+        for t in 0..n {
+            let (from, to) = (t.saturating_sub(half), (t + half + 1).min(n));
+            lowest = lowest.min((sums[to] - sums[from]) / (to - from) as f64);
+        }
+    }
+    lowest
 }
 
 /// Contact flags per frame (positions in cm at 60 fps): a point is in contact when it moves

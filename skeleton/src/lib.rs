@@ -70,7 +70,8 @@ pub use canonical::{
 };
 pub use clip::MappedClip;
 pub use contacts::{
-    CONTACT_HEIGHT_CM, CONTACT_JOINTS, CONTACT_NAMES, CONTACT_STEP_CM, floor_height, foot_contacts,
+    CONTACT_HEIGHT_CM, CONTACT_JOINTS, CONTACT_NAMES, CONTACT_STEP_CM, FLOOR_SMOOTHING_FRAMES,
+    floor_height, foot_contacts,
 };
 pub use error::{MissingJoint, SkeletonError};
 pub use features::{
