@@ -47,8 +47,18 @@ pub const PLANT_PITCH_CM: f64 = 0.1;
 /// legs then out of reach.
 pub const PLANT_PITCH_FOLLOW_HZ: f64 = 4.0;
 
-/// How fast (cm a frame) a foot held at one point returns to the motion's pitch.
-const PLANT_PITCH_RELEASE_CM: f64 = 1.0;
+/// Frames over which a foot held at heel and toe returns to the motion's pitch once one point
+/// lifts (most often the heel, the toe held), eased by a smoothstep on how far, in pitch
+/// angle, it was held behind the motion's foot. Before session 15 the pitch returned at 1 cm
+/// of heel-to-toe extent a frame, which near flat is several centimetres of the heel's height:
+/// the heel of a foot held flatter than the motion's (the network's feet roll early, followed
+/// at a low cutoff) rose 2 to 4 cm in its first free frame. Measured on clips never trained
+/// on (the hour's model, arms 0.8 / legs 1.3; `lift-off` in `eval`, cm/s², output and
+/// baseline): 30 Bandai validation clips 4.00 k and 3.01 k -> 3.52 k and 2.76 k, 13 CMU clips
+/// 5.11 k and 6.22 k -> 4.58 k and 5.94 k, skating 2.58 and 2.80 -> 2.30 and 2.52 cm/s
+/// (Bandai), the distance to the baseline and the jerk no worse. Over 2 frames 3.51 k and
+/// 4.73 k (output, Bandai and CMU), 6: 3.83 k and 4.56 k, 8: 4.05 k and 4.57 k.
+const PLANT_PITCH_RELEASE_FRAMES: usize = 4;
 
 /// How fast (cm a frame, at the toe) a foot held turned past [`PLANT_YAW_SLACK`] follows the
 /// motion's turn.
@@ -107,11 +117,6 @@ fn turn(v: Vector2<f64>, yaw: f64) -> Vector2<f64> {
 /// The angle of `v` in the (x, z) plane, in the sense of [`turn`].
 fn angle(v: Vector2<f64>) -> f64 {
     v.y.atan2(v.x)
-}
-
-/// `x` moved towards 0 by at most `limit`.
-fn towards_zero(x: f64, limit: f64) -> f64 {
-    x - x.clamp(-limit, limit)
 }
 
 /// A foot's horizontal direction from heel to toe, its horizontal extent and its length.
@@ -174,12 +179,12 @@ impl FootShift {
     }
 
     /// The shift that puts the points `held` (heel, toe) of the foot at `was` (x, z). One point
-    /// held: this shift's turn is kept and its pitch returns to the motion's at
-    /// [`PLANT_PITCH_RELEASE_CM`] a frame. Both held: the foot is turned to line up with where
-    /// they were and keeps their distance, except that its extent follows `follow_across` (the
-    /// motion's, low-passed) by up to [`PLANT_PITCH_CM`] a frame at each end, so that a foot
-    /// the motion rolls while both points count as touching is not held pitched for the rest
-    /// of the contact.
+    /// held: this shift's turn and pitch are kept ([`Foot::held_shifts`] eases the pitch back
+    /// to the motion's). Both held: the foot is turned to line up with where they were and
+    /// keeps their distance, except that its extent follows `follow_across` (the motion's,
+    /// low-passed) by up to [`PLANT_PITCH_CM`] a frame at each end, so that a foot the motion
+    /// rolls while both points count as touching is not held pitched for the rest of the
+    /// contact.
     fn holding(
         &self,
         heel: &Vector3<f64>,
@@ -189,20 +194,16 @@ impl FootShift {
         follow_across: f64,
     ) -> FootShift {
         let (direction, across, length) = extent(heel, toe);
-        let released = FootShift {
-            longer: towards_zero(self.longer, PLANT_PITCH_RELEASE_CM),
-            ..*self
-        };
         match held {
             [true, false] => FootShift {
                 heel: was[0] - flat(heel),
-                ..released
+                ..*self
             },
             [false, true] => {
-                let foot = direction * released.across(heel, toe);
+                let foot = direction * self.across(heel, toe);
                 FootShift {
-                    heel: was[1] - flat(heel) - turn(foot, released.yaw),
-                    ..released
+                    heel: was[1] - flat(heel) - turn(foot, self.yaw),
+                    ..*self
                 }
             }
             [true, true] => {
@@ -301,18 +302,26 @@ impl Foot {
             .map(|t| extent(&self.heel[t], &self.toe[t]).1)
             .collect();
         let follow = crate::filter::low_pass_signal(&raw, pitch_follow_hz, 60.0);
+        // Once one point is held after both were: the first such frame, and how much steeper
+        // (radians) the motion's foot was pitched than the held one then.
+        let mut release: Option<(usize, f64)> = None;
         for t in run.clone() {
             if t > run.start {
                 let (now, before) = (self.touches[t], self.touches[t - 1]);
                 let held = [now[0] && before[0], now[1] && before[1]];
                 let was = shift.apply(&self.heel[t - 1], &self.toe[t - 1]);
-                shift = shift.holding(
-                    &self.heel[t],
-                    &self.toe[t],
-                    held,
-                    was,
-                    follow[t - run.start],
-                );
+                let (heel, toe) = (&self.heel[t], &self.toe[t]);
+                if held[0] != held[1] {
+                    let (start, behind) = *release.get_or_insert_with(|| {
+                        (t, pitch(heel, toe, 0.0) - pitch(heel, toe, shift.longer))
+                    });
+                    let share = (t + 1 - start) as f64 / (PLANT_PITCH_RELEASE_FRAMES + 1) as f64;
+                    let angle = pitch(heel, toe, 0.0) - behind * (1.0 - smoothstep(share));
+                    shift.longer = longer_for_pitch(heel, toe, angle);
+                } else if held[0] && held[1] {
+                    release = None;
+                }
+                shift = shift.holding(heel, toe, held, was, follow[t - run.start]);
             }
             let length = (flat(&self.toe[t]) - flat(&self.heel[t])).norm().max(1.0);
             if shift.yaw.abs() > PLANT_YAW_SLACK {
@@ -412,6 +421,28 @@ fn path_through_discs(
         into(a, *disc);
     }
     path
+}
+
+/// The angle (radians) under the horizontal of the line from heel to toe, the motion's foot
+/// lengthened horizontally by `longer` (a [`FootShift`]'s pitch; 0 for the motion's own).
+fn pitch(heel: &Vector3<f64>, toe: &Vector3<f64>, longer: f64) -> f64 {
+    let (_, across, length) = extent(heel, toe);
+    if length < 1e-9 {
+        return 0.0;
+    }
+    ((across + longer).clamp(0.0, length) / length).acos()
+}
+
+/// The [`FootShift::longer`] that pitches the motion's foot at `angle` ([`pitch`]).
+fn longer_for_pitch(heel: &Vector3<f64>, toe: &Vector3<f64>, angle: f64) -> f64 {
+    let (_, across, length) = extent(heel, toe);
+    length * angle.clamp(0.0, std::f64::consts::FRAC_PI_2).cos() - across
+}
+
+/// 0 at 0, 1 at 1 and beyond, with zero slope at both ends.
+fn smoothstep(x: f64) -> f64 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
 }
 
 /// Start and end (exclusive) of each run of `true`.
@@ -888,6 +919,48 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_heel_released_from_a_flat_hold_rises_smoothly() {
+        // Heel and toe touch for 40 frames; from frame 20 the motion rolls the foot onto its
+        // toe (the heel 0.8 cm higher every frame) while the source still counts the heel in
+        // contact until frame 30: the held foot stays nearly flat (its extent follows the
+        // motion's low-passed at the network output's 1 Hz, by PLANT_PITCH_CM a frame). From
+        // frame 31 only the toe is held, and the held heel must rise to the motion's without
+        // a jump: returning the extent 1 cm a frame had lifted it 2.6 cm in one frame here
+        // (this easing: at most 1.4).
+        let frames = 40;
+        let heel_up: Vec<f64> = (0..frames)
+            .map(|t: usize| 3.0 + 0.8 * t.saturating_sub(20) as f64)
+            .collect();
+        let feet: Vec<[Vector3<f64>; 2]> = heel_up
+            .iter()
+            .map(|&up| foot(Vector2::new(3.0, -4.0), 0.4, 20.0, 0.0, up))
+            .collect();
+        let motion = Foot {
+            heel: feet.iter().map(|f| f[0]).collect(),
+            toe: feet.iter().map(|f| f[1]).collect(),
+            hip: vec![Vector3::new(3.0, 90.0, 5.0); frames],
+            leg: 90.0,
+            touches: (0..frames).map(|t| [t <= 30, true]).collect(),
+        };
+        let shifts = motion.held_shifts(0..frames, 1.0);
+        let heel_height = |t: usize| shifts[t].heights(&feet[t][0], &feet[t][1])[0];
+        // Held behind the motion's heel when it is released.
+        assert!(heel_up[30] - heel_height(30) > 2.0, "{}", heel_height(30));
+        for t in 30..frames - 1 {
+            let rise = heel_height(t + 1) - heel_height(t);
+            assert!(
+                rise < 1.6,
+                "frame {t}: the heel rises {rise} cm (the motion's: 0.8)"
+            );
+        }
+        // It reaches the motion's pitch, and the toe stays held.
+        let last = frames - 1;
+        assert!((heel_height(last) - feet[last][0].y).abs() < 1e-9);
+        let toe = |t: usize| shifts[t].apply(&feet[t][0], &feet[t][1])[1];
+        assert!((toe(last) - toe(30)).norm() < 1e-9);
     }
 
     #[test]
