@@ -345,12 +345,17 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
     let text = if args.json {
         serde_json::to_string_pretty(&report)? + "\n"
     } else {
+        // With --mirror every written clip has its mirror image beside it.
+        let (written, mirrors) = if args.mirror {
+            (summary.clips / 2, " and their mirror images")
+        } else {
+            (summary.clips, "")
+        };
         let mut out = format!(
-            "{}: {} rows (windows x {} bodies) from {} of {} clips, {} rows for validation, in {seconds:.1} s\n",
+            "{}: {} rows (windows x {} bodies) from {written} of {} clips{mirrors}, {} rows for validation, in {seconds:.1} s\n",
             summary.folder.display(),
             summary.rows,
             config.ratios.len(),
-            summary.clips,
             clips.len(),
             summary.validation_rows
         );
