@@ -743,6 +743,18 @@ mod tests {
     /// Heel and toe, frame by frame.
     type HeelsAndToes<P> = Vec<[P; 2]>;
 
+    /// A foot of the motion moving as `feet` (heel, toe) and touching as `touches`, under a
+    /// hip that stays 90 cm up, its leg 90 cm long (always within reach).
+    fn foot_under_a_still_hip(feet: &HeelsAndToes<Vector3<f64>>, touches: Vec<[bool; 2]>) -> Foot {
+        Foot {
+            heel: feet.iter().map(|f| f[0]).collect(),
+            toe: feet.iter().map(|f| f[1]).collect(),
+            hip: vec![Vector3::new(3.0, 90.0, 5.0); feet.len()],
+            leg: 90.0,
+            touches,
+        }
+    }
+
     /// A foot in contact at heel and toe for all `heel_up.len()` frames, 20 cm long, its heel
     /// `heel_up[t]` above the floor: the places the planting (following the foot's roll at
     /// `pitch_follow_hz`) holds heel and toe at (x, z), and the motion's feet.
@@ -759,13 +771,7 @@ mod tests {
                 foot(Vector2::new(3.0 + nudge, -4.0), 0.4, 20.0, 0.0, up)
             })
             .collect();
-        let motion = Foot {
-            heel: feet.iter().map(|f| f[0]).collect(),
-            toe: feet.iter().map(|f| f[1]).collect(),
-            hip: vec![Vector3::new(3.0, 90.0, 5.0); frames],
-            leg: 90.0,
-            touches: vec![[true, true]; frames],
-        };
+        let motion = foot_under_a_still_hip(&feet, vec![[true, true]; frames]);
         let held = motion
             .held_shifts(0..frames, pitch_follow_hz)
             .iter()
@@ -938,13 +944,7 @@ mod tests {
             .iter()
             .map(|&up| foot(Vector2::new(3.0, -4.0), 0.4, 20.0, 0.0, up))
             .collect();
-        let motion = Foot {
-            heel: feet.iter().map(|f| f[0]).collect(),
-            toe: feet.iter().map(|f| f[1]).collect(),
-            hip: vec![Vector3::new(3.0, 90.0, 5.0); frames],
-            leg: 90.0,
-            touches: (0..frames).map(|t| [t <= 30, true]).collect(),
-        };
+        let motion = foot_under_a_still_hip(&feet, (0..frames).map(|t| [t <= 30, true]).collect());
         let shifts = motion.held_shifts(0..frames, 1.0);
         let heel_height = |t: usize| shifts[t].heights(&feet[t][0], &feet[t][1])[0];
         // Held behind the motion's heel when it is released.
