@@ -737,8 +737,8 @@ mod tests {
         // Clean capture: the baseline's own answer, untouched.
         let (guide, share) = guide_positions(&clean, &body, GuideChoice::Auto).unwrap();
         assert_eq!((guide, share), (clean.retargeted.positions.clone(), 1.0));
-        // 1 cm of capture noise: the baseline on the low-passed source, which stands far
-        // nearer the clean baseline than the noisy baseline does.
+        // 1 cm of capture noise: the baseline on the low-passed source, which stands nearer
+        // the clean baseline than the noisy baseline does.
         for seed in [1, 2] {
             let noisy =
                 retarget_positions_onto(&crate::eval::jittered(&walk, 1.0, seed), &body).unwrap();
@@ -749,8 +749,12 @@ mod tests {
                 mean_joint_distance(&guide, &clean.retargeted.positions),
                 mean_joint_distance(&noisy.retargeted.positions, &clean.retargeted.positions),
             );
+            // 0.72-0.76 against 1.18-1.36 cm. Until session 15 the floor was the lowest
+            // sample, which the noise sinks, and both floated: 0.94 against 2.12-2.34, so
+            // this asked for under half; the floor now averaged, the noisy baseline gained
+            // more than the guide did.
             assert!(
-                guided < 0.5 * copied,
+                guided < 0.7 * copied && guided < 0.8,
                 "seed {seed}: {guided} vs {copied} cm"
             );
             // `raw` keeps the noise.

@@ -71,7 +71,7 @@ fn check_table(table: &str) {
                 .filter(|v| *v != "/")
                 .map(|v| v.parse().unwrap_or_else(|_| panic!("{line}")))
                 .collect();
-            assert_eq!(values.len(), 9, "{line}");
+            assert_eq!(values.len(), 10, "{line}");
             assert!(values.iter().all(|v| v.is_finite()), "{line}");
         }
     }
