@@ -50,8 +50,8 @@ enum Command {
     /// Fit a clip to a body of other proportions (BVH in, BVH out): the IK baseline, or a
     /// trained network with the kinematic optimizer (`--model`).
     Retarget(retarget::RetargetArgs),
-    /// Measure retargeting quality (bone lengths, foot skating, floor, trajectory, jerk) for
-    /// the baseline and, with `--model`, the network: per clip and overall.
+    /// Measure retargeting quality (bone lengths, foot skating, floor, trajectory, jerk,
+    /// lift-off) for the baseline and, with `--model`, the network: per clip and overall.
     Eval(eval::EvalArgs),
     /// Draw clips side by side: an animated GIF, or an HTML page that plays them.
     Render(render::RenderArgs),
