@@ -131,23 +131,11 @@ pub(crate) struct Jitter {
     pub(crate) filter_hz: f64,
 }
 
-/// `positions` with every coordinate of every joint moved by Gaussian noise of deviation
-/// `cm / sqrt(3)`: displacements of RMS length `cm`. Seeded.
+/// `positions` jittered by `cm` of RMS noise ([`mocap_dataset::filter::jittered`]), drawn
+/// from our generator seeded with `seed`.
 pub(crate) fn jittered(positions: &[Positions], cm: f64, seed: u64) -> Vec<Positions> {
     let mut rng = Rng::new(seed);
-    let sigma = cm / 3f64.sqrt();
-    positions
-        .iter()
-        .map(|frame| {
-            frame.map(|p| {
-                p + mocap_skeleton::nalgebra::Vector3::new(
-                    rng.normal() * sigma,
-                    rng.normal() * sigma,
-                    rng.normal() * sigma,
-                )
-            })
-        })
-        .collect()
+    mocap_dataset::filter::jittered(positions, cm, || rng.normal())
 }
 
 /// What one clip's rows are measured from.

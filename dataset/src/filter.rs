@@ -2,7 +2,8 @@
 //! backward (zero phase, as `scipy.signal.filtfilt` runs it), the filter biomechanics applies
 //! to marker trajectories. The reference peer of a network that claims to clean noisy capture.
 //! [`white_noise_deviation`] says how much white noise a signal carries, from its power above
-//! a third of the frame rate, where captured human motion has next to none.
+//! a third of the frame rate, where captured human motion has next to none; [`jittered`]
+//! adds such noise to joint positions, as `eval --jitter` corrupts a source.
 
 use mocap_skeleton::Positions;
 
@@ -124,6 +125,29 @@ pub fn white_noise_deviation(signal: &[f64], fps: f64) -> f64 {
         .sum::<f64>()
         / middle.len() as f64;
     (power / white_share_above(butterworth(cutoff, fps))).sqrt()
+}
+
+/// `positions` with every coordinate of every joint moved by Gaussian noise of deviation
+/// `cm / sqrt(3)`: displacements of RMS length `cm`. `normal` draws standard normal values
+/// (a seeded generator), x, y, z of each joint in turn, frame by frame.
+pub fn jittered(
+    positions: &[Positions],
+    cm: f64,
+    mut normal: impl FnMut() -> f64,
+) -> Vec<Positions> {
+    let sigma = cm / 3f64.sqrt();
+    positions
+        .iter()
+        .map(|frame| {
+            frame.map(|p| {
+                p + mocap_skeleton::nalgebra::Vector3::new(
+                    normal() * sigma,
+                    normal() * sigma,
+                    normal() * sigma,
+                )
+            })
+        })
+        .collect()
 }
 
 /// The share of white noise's power that the biquad `coefficients` run both ways take away:

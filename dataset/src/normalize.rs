@@ -40,7 +40,7 @@ impl Normalized {
 
 /// Puts a clip (canonical joint positions at 60 fps, cm) on `reference`.
 ///
-/// The floor (lowest heel or toe of the clip) is moved to y = 0. The source body is measured
+/// The floor ([`floor_height`]) is moved to y = 0. The source body is measured
 /// from the clip; weighted Procrustes between its T-pose and the reference's gives `alpha`;
 /// every frame's positions are scaled by `alpha` about the origin (so feet stay on the floor
 /// and strides shrink with the body); IK poses the reference body onto them, all 21 joints

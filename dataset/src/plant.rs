@@ -312,11 +312,11 @@ impl Foot {
                 let was = shift.apply(&self.heel[t - 1], &self.toe[t - 1]);
                 let (heel, toe) = (&self.heel[t], &self.toe[t]);
                 if held[0] != held[1] {
-                    let (start, behind) = *release.get_or_insert_with(|| {
-                        (t, pitch(heel, toe, 0.0) - pitch(heel, toe, shift.longer))
-                    });
+                    let motion_pitch = pitch(heel, toe, 0.0);
+                    let (start, behind) = *release
+                        .get_or_insert_with(|| (t, motion_pitch - pitch(heel, toe, shift.longer)));
                     let share = (t + 1 - start) as f64 / (PLANT_PITCH_RELEASE_FRAMES + 1) as f64;
-                    let angle = pitch(heel, toe, 0.0) - behind * (1.0 - smoothstep(share));
+                    let angle = motion_pitch - behind * (1.0 - smoothstep(share));
                     shift.longer = longer_for_pitch(heel, toe, angle);
                 } else if held[0] && held[1] {
                     release = None;

@@ -512,19 +512,7 @@ fn a_jittered_clip_keeps_nearly_its_clean_floor() {
         // lowest sample dips 0.7 to 1.8 cm, the floor under half as far.
         for seed in [1, 2] {
             let mut rng = mocap_nn::Rng::new(seed);
-            let sigma = 1.0 / 3f64.sqrt();
-            let noisy: Vec<Positions> = clean
-                .iter()
-                .map(|p| {
-                    p.map(|q| {
-                        q + mocap_skeleton::nalgebra::Vector3::new(
-                            rng.normal(),
-                            rng.normal(),
-                            rng.normal(),
-                        ) * sigma
-                    })
-                })
-                .collect();
+            let noisy = mocap_dataset::filter::jittered(&clean, 1.0, || rng.normal());
             let dip = lowest - lowest_contact_point(&noisy);
             let drop = floor - mocap_skeleton::floor_height(&noisy);
             eprintln!("{clip} seed {seed}: lowest point {dip:.3} cm lower, floor {drop:.3} cm");
