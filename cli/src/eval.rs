@@ -15,7 +15,10 @@ use mocap_skeleton::{Body, Positions, Ratios, body_positions};
 use serde_json::json;
 
 use crate::clip::{Clip, choose_map};
-use crate::model::{ModelRetarget, NetworkArgs, OptimizerArgs, TrainedModel, retarget_with_model};
+use crate::model::{
+    ModelRetarget, NetworkArgs, OptimizerArgs, TrainedModel, retarget_guide_only,
+    retarget_with_model,
+};
 use crate::output::print_result;
 use crate::prepare::collect_clips;
 use crate::retarget::BodyArgs;
@@ -52,8 +55,8 @@ pub(crate) struct EvalArgs {
 }
 
 /// The methods compared, in the order of the table (`filtered` with `--jitter` only, the
-/// network's three with a model only).
-pub(crate) const METHODS: [(&str, &str); 6] = [
+/// network's four with a model only).
+pub(crate) const METHODS: [(&str, &str); 7] = [
     (
         "copy",
         "plain scaled copy: the normalized rotations on the body, the root scaled by the legs, no IK (each figure's reference)",
@@ -72,11 +75,15 @@ pub(crate) const METHODS: [(&str, &str); 6] = [
     ),
     (
         "network+opt",
-        "after the kinematic optimizer, positions rebuilt from its features",
+        "after the kinematic optimizer, positions rebuilt from its features (low-passed by --smooth-hz, on the output's path; its own posture)",
     ),
     (
         "output",
-        "network + optimizer, the target body fitted by IK (its feet planted, unless --no-plant-feet; its root on the baseline's path, the filtered baseline's on a noisy source, unless --root network): what `retarget --model` writes",
+        "network + optimizer, its slow posture (under --posture-hz) the guide's, the target body fitted by IK (its feet planted, unless --no-plant-feet; its root on the guide's path unless --root network); the guide is the baseline, the filtered baseline on a noisy source: what `retarget --model` writes",
+    ),
+    (
+        "guide-only",
+        "the output's steps with the network left out: its guide placed, fitted and planted as the output is; what the network adds is the difference from `output`",
     ),
 ];
 
@@ -113,11 +120,15 @@ pub(crate) fn evaluate_clip(
     let result = trained
         .map(|trained| retarget_with_model(trained, source, &body, optimizer, false))
         .transpose()?;
+    let guide_only = trained
+        .map(|_| retarget_guide_only(source, &body, optimizer))
+        .transpose()?;
     let rows = measure_stages(&Stages {
         clean: &clean,
         source,
         filtered: filtered.as_ref(),
         network: result.as_ref(),
+        guide_only: guide_only.as_deref(),
         ratios,
     });
     Ok(ClipEval { name: what(), rows })
@@ -148,6 +159,8 @@ pub(crate) struct Stages<'a> {
     pub(crate) filtered: Option<&'a Baseline>,
     /// The network's result on `source`.
     pub(crate) network: Option<&'a ModelRetarget>,
+    /// The output's steps without the network on `source` ([`retarget_guide_only`]).
+    pub(crate) guide_only: Option<&'a [Positions]>,
     pub(crate) ratios: &'a Ratios,
 }
 
@@ -188,6 +201,9 @@ pub(crate) fn measure_stages(stages: &Stages<'_>) -> Vec<(&'static str, Measures
         rows.push((METHODS[3].0, row(&result.first_positions)));
         rows.push((METHODS[4].0, row(&result.optimized_positions)));
         rows.push((METHODS[5].0, row(&result.positions)));
+    }
+    if let Some(positions) = stages.guide_only {
+        rows.push((METHODS[6].0, row(positions)));
     }
     rows
 }
