@@ -920,7 +920,7 @@ mod tests {
                             );
                         }
                         // The root's velocities (and the unused first values) are the network's.
-                        _ => assert_eq!(out[t][c], network[t][c]),
+                        _ => assert!(out[t][c].to_bits() == network[t][c].to_bits()),
                     }
                 }
             }
