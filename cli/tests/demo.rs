@@ -19,7 +19,14 @@ const BODIES: [(&str, [f64; 3]); 3] = [
 ];
 
 /// The eval table's rows, in order, as the README's `eval` entry names the stages.
-const ROWS: [&str; 5] = ["copy", "baseline", "network", "network+opt", "output"];
+const ROWS: [&str; 6] = [
+    "copy",
+    "baseline",
+    "network",
+    "network+opt",
+    "output",
+    "guide-only",
+];
 
 /// Every path under `dir` that `text` names (the demo's step lines end each with one).
 fn named_files(text: &str, dir: &Path) -> Vec<PathBuf> {
@@ -290,6 +297,28 @@ fn optimizer_options_do_what_their_help_says(walk: &Path, model: &Path, dir: &Pa
         (mean, d.iter().copied().fold(0.0, f64::max))
     };
     let (own_apart, source_apart) = (apart(&own), apart(&follows));
+    // By default the output's posture under 2 Hz is the baseline's: its joints stand nearer
+    // the baseline's than with the network's whole pose (`--posture-hz 0`). Measured: 0.84
+    // against 5.9 cm (on real clips never trained on, 0.3 and 0.18 times: README).
+    let joints = |path: &Path| {
+        mocap_skeleton::MappedClip::read(path, None)
+            .unwrap()
+            .positions_60fps()
+    };
+    let from_baseline = |path: &Path| {
+        let (a, b) = (joints(path), joints(&baseline_out));
+        let pairs = a.iter().zip(&b).flat_map(|(p, q)| p.iter().zip(q));
+        let count = pairs.clone().count() as f64;
+        pairs.map(|(p, q)| (p - q).norm()).sum::<f64>() / count
+    };
+    run(&[]);
+    let posed = from_baseline(&out);
+    run(&["--posture-hz", "0"]);
+    let whole = from_baseline(&out);
+    assert!(
+        posed < 0.5 * whole,
+        "joints from the baseline's: {posed} cm by default, {whole} with --posture-hz 0"
+    );
     // The path is the reference point's; the hips sway about it as the network's pose has
     // them, a few cm.
     assert!(
