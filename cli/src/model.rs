@@ -122,13 +122,18 @@ pub(crate) struct OptimizerArgs {
     /// takes the output's jerk from 170 k to 25 k cm/s³ (the baseline's: 62 k).
     #[arg(long, default_value_t = SMOOTH_HZ, value_name = "HZ")]
     pub(crate) smooth_hz: f64,
-    /// Below this frequency (Hz) the output's pose is its guide's, the baseline's answer (the
-    /// filtered baseline's on a noisy source), above it the network's (not in the paper: 0
-    /// leaves the whole pose to the network). The network's answer stands furthest from the
+    /// Below this frequency (Hz) the output's pose is its guide's, the baseline's answer, above
+    /// it the network's (not in the paper: 0 leaves the whole pose to the network; a noisy
+    /// source's is `--noisy-posture-hz`). The network's answer stands furthest from the
     /// baseline in its slow posture, most on rigs unlike its training data: on CMU clips 9.1
-    /// cm with the whole pose, 1.6 with this default (ARCHITECTURE.md).
+    /// cm with the whole pose, 1.5 with this default (ARCHITECTURE.md).
     #[arg(long, default_value_t = POSTURE_HZ, value_name = "HZ")]
     pub(crate) posture_hz: f64,
+    /// The same cutoff where the guide is the filtered baseline (a noisy source, `--guide`;
+    /// not in the paper): by default the filter's own, so that the network gives only the
+    /// motion the filter takes away (ARCHITECTURE.md).
+    #[arg(long, default_value_t = NOISY_POSTURE_HZ, value_name = "HZ")]
+    pub(crate) noisy_posture_hz: f64,
 }
 
 /// The default `--pose-weight`, with [`CONTACT_WEIGHT`] chosen in session 12 on clips never
@@ -172,6 +177,15 @@ pub(crate) const SMOOTH_HZ: f64 = 8.0;
 /// motion above it: the steps' and swings' fast shape, what its denoising acts on.
 pub(crate) const POSTURE_HZ: f64 = 2.0;
 
+/// The default `--noisy-posture-hz`: the filtered baseline's cutoff. With 1 cm of jitter the
+/// output's distance to the clean baseline fell with every cutoff tried, to the filter's
+/// (session 16, first body: Bandai validation 1.45, 1.21, 0.95, 0.85 cm at 1, 2, 4, 6 Hz, CMU
+/// 2.79, 1.76, 1.05, 0.85; the filtered baseline 0.69 and 0.64): under the filter's cutoff
+/// the filtered source is nearer the clean motion than the network's answer is, and above
+/// it the filter leaves nothing. The network then gives only what moves faster than the
+/// filter passes, and that, measured, changes little (`eval`'s `guide-only` row).
+pub(crate) const NOISY_POSTURE_HZ: f64 = EVAL_CUTOFF_HZ;
+
 /// Whose path the network's output root travels (`--root`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub(crate) enum RootPath {
@@ -208,6 +222,7 @@ impl OptimizerArgs {
         for (flag, cutoff) in [
             ("--smooth-hz", self.smooth_hz),
             ("--posture-hz", self.posture_hz),
+            ("--noisy-posture-hz", self.noisy_posture_hz),
         ] {
             if !(0.0..30.0).contains(&cutoff) {
                 bail!(
@@ -216,6 +231,19 @@ impl OptimizerArgs {
             }
         }
         Ok(())
+    }
+
+    /// The posture's cutoff (Hz, 0 for none) for a guide of which `raw_share` (0 to 1) is the
+    /// baseline on the source as it is: `--posture-hz` and `--noisy-posture-hz` blended as the
+    /// guide blends the two baselines (0, the network's own posture, where either is 0).
+    fn posture_hz(&self, raw_share: f64) -> f64 {
+        let (clean, noisy) = (self.posture_hz, self.noisy_posture_hz);
+        match raw_share {
+            share if share >= 1.0 => clean,
+            share if share <= 0.0 => noisy,
+            _ if clean == 0.0 || noisy == 0.0 => 0.0,
+            share => share * clean + (1.0 - share) * noisy,
+        }
     }
 
     /// The optimizer's options for a guide of which `raw_share` (0 to 1, [`guide_positions`])
@@ -695,8 +723,9 @@ pub(crate) fn retarget_with_model(
     if optimizer.smooth_hz > 0.0 {
         result.optimized = joints_low_passed(&result.optimized, optimizer.smooth_hz);
     }
-    let posed = if optimizer.posture_hz > 0.0 {
-        with_posture_of(&result.optimized, &guide.features, optimizer.posture_hz)
+    let posture_hz = optimizer.posture_hz(guide.raw_share);
+    let posed = if posture_hz > 0.0 {
+        with_posture_of(&result.optimized, &guide.features, posture_hz)
     } else {
         result.optimized.clone()
     };
@@ -944,6 +973,36 @@ mod tests {
             }
             assert_eq!(with_posture_of(&guide, &guide, POSTURE_HZ), guide);
         }
+    }
+
+    #[test]
+    fn the_posture_cutoff_is_the_clean_guides_or_the_filtered_ones_and_blends_between() {
+        #[derive(clap::Parser)]
+        struct Flags {
+            #[command(flatten)]
+            optimizer: OptimizerArgs,
+        }
+        let parse = |args: &[&str]| {
+            let all = [&["mocap"][..], args].concat();
+            <Flags as clap::Parser>::try_parse_from(all)
+                .unwrap()
+                .optimizer
+        };
+        let same = |a: f64, b: f64| assert!((a - b).abs() < 1e-12, "{a} Hz, not {b}");
+        let defaults = parse(&[]);
+        same(defaults.posture_hz(1.0), POSTURE_HZ);
+        same(defaults.posture_hz(0.0), NOISY_POSTURE_HZ);
+        let half = 0.5 * (POSTURE_HZ + NOISY_POSTURE_HZ);
+        same(defaults.posture_hz(0.5), half);
+        // 0 is the network's own posture: on a clean source, on a noisy one, and between.
+        let own = parse(&["--posture-hz", "0"]);
+        same(own.posture_hz(1.0), 0.0);
+        same(own.posture_hz(0.5), 0.0);
+        same(own.posture_hz(0.0), NOISY_POSTURE_HZ);
+        let own_noisy = parse(&["--noisy-posture-hz", "0"]);
+        same(own_noisy.posture_hz(0.0), 0.0);
+        same(own_noisy.posture_hz(1.0), POSTURE_HZ);
+        assert!(parse(&["--noisy-posture-hz", "30"]).check().is_err());
     }
 
     #[test]
