@@ -708,8 +708,8 @@ pub(crate) fn retarget_with_model(
     );
     let tick = || bar.inc(1);
     let contacts = held_contacts(baseline);
-    // The baseline's answer guides the optimizer: its pose for the pose term, its path for
-    // the feet (ARCHITECTURE.md).
+    // The baseline's answer guides the optimizer (its pose for the pose term, its path for
+    // the feet) and gives the output its path and slow posture (ARCHITECTURE.md).
     let guide = Guide::new(baseline, body, optimizer.guide)?;
     let mut result = retarget_clip(
         &trained.model,
@@ -994,7 +994,8 @@ mod tests {
         same(defaults.posture_hz(0.0), NOISY_POSTURE_HZ);
         let half = 0.5 * (POSTURE_HZ + NOISY_POSTURE_HZ);
         same(defaults.posture_hz(0.5), half);
-        // 0 is the network's own posture: on a clean source, on a noisy one, and between.
+        // 0 is the network's own posture where that flag's guide is: `--posture-hz 0` on a
+        // clean source and between (a noisy one keeps `--noisy-posture-hz`), and back.
         let own = parse(&["--posture-hz", "0"]);
         same(own.posture_hz(1.0), 0.0);
         same(own.posture_hz(0.5), 0.0);
