@@ -5,6 +5,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::{Context, bail};
+use mocap_dataset::filter::low_pass;
 use mocap_dataset::{
     FootSummary, copy_onto, name_hash, retarget_baseline_onto, retarget_positions_onto,
 };
@@ -55,6 +56,12 @@ pub(crate) struct RetargetArgs {
     /// Seed of --jitter (each clip's noise also depends on its path).
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Low-pass the source first (Hz at 60 fps; after --jitter): a 2nd-order Butterworth run
+    /// forward and back, as `eval`'s filtered baseline does at 6 Hz. On noisy capture that
+    /// baseline stood nearest the clean motion of every method measured, the network's
+    /// included (README); 0 leaves the source as it is.
+    #[arg(long, value_name = "HZ", default_value_t = 0.0)]
+    low_pass: f64,
     /// Replace the output if it exists.
     #[arg(long)]
     force: bool,
@@ -138,6 +145,12 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
     if !(args.jitter >= 0.0 && args.jitter.is_finite()) {
         bail!("--jitter must be a size in cm, 0 or more");
     }
+    if !(0.0..30.0).contains(&args.low_pass) {
+        bail!(
+            "--low-pass must be 0 (off) or a cutoff under 30 Hz (half of 60 fps); got {}",
+            args.low_pass
+        );
+    }
     choose_map(&args.map)?;
     let start = Instant::now();
     let rig = args
@@ -152,14 +165,16 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
     let ratios = body.ratios_to(&Body::reference());
     let trained = args.network.load()?;
     let clip = Clip::load(&args.clip, &args.map)?;
-    let baseline = if args.jitter > 0.0 {
-        let path = args.clip.display().to_string();
-        let noisy = jittered(
-            &clip.mapped.positions_60fps(),
-            args.jitter,
-            args.seed ^ name_hash(&path),
-        );
-        retarget_positions_onto(&noisy, &body)
+    let baseline = if args.jitter > 0.0 || args.low_pass > 0.0 {
+        let mut positions = clip.mapped.positions_60fps();
+        if args.jitter > 0.0 {
+            let path = args.clip.display().to_string();
+            positions = jittered(&positions, args.jitter, args.seed ^ name_hash(&path));
+        }
+        if args.low_pass > 0.0 {
+            positions = low_pass(&positions, args.low_pass, 60.0);
+        }
+        retarget_positions_onto(&positions, &body)
     } else {
         retarget_baseline_onto(&clip.mapped.motion, &clip.mapped.map, &body)
     }
@@ -212,14 +227,16 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
             (result.motion, result.positions, method, summary)
         }
     };
-    let method = if args.jitter > 0.0 {
-        format!(
-            "{method}, on the source jittered by {} cm RMS (seed {}; capture noise added)",
+    let mut method = method;
+    if args.jitter > 0.0 {
+        method += &format!(
+            ", on the source jittered by {} cm RMS (seed {}; capture noise added)",
             args.jitter, args.seed
-        )
-    } else {
-        method
-    };
+        );
+    }
+    if args.low_pass > 0.0 {
+        method += &format!(", the source low-passed at {} Hz", args.low_pass);
+    }
     // The source's own rate and frame count.
     let frames = clip.mapped.motion.frame_count();
     let (bvh, written_points, fit) = match &rig {
@@ -251,6 +268,7 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
         "out": args.out.display().to_string(),
         "method": method,
         "jitter_cm": args.jitter,
+        "low_pass_hz": args.low_pass,
         "map": clip.mapped.map.name,
         "ratios": BoneGroup::ALL.iter().map(|g| (g.name().to_string(), json!(ratios[*g as usize]))).collect::<serde_json::Map<_, _>>(),
         "frames": bvh.frame_count(),

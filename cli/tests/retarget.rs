@@ -201,17 +201,35 @@ fn a_jittered_source_is_seeded_and_keeps_the_body() {
             .unwrap()
             .world_positions()
     };
-    let (noisy, quiet) = (positions(&a), positions(&clean));
-    assert_eq!(noisy.len(), quiet.len());
-    let (sum, count) = noisy
-        .iter()
-        .zip(&quiet)
-        .flat_map(|(f, g)| f.iter().zip(g).map(|(p, q)| (p - q).norm()))
-        .fold((0.0, 0usize), |(s, n), d| (s + d, n + 1));
-    let mean = sum / count as f64;
+    let quiet = positions(&clean);
+    assert_eq!(positions(&a).len(), quiet.len());
+    // The mean distance of a written file's joints from the clean output's.
+    let from_clean = |path: &Path| {
+        let (sum, count) = positions(path)
+            .iter()
+            .zip(&quiet)
+            .flat_map(|(f, g)| f.iter().zip(g).map(|(p, q)| (p - q).norm()))
+            .fold((0.0, 0usize), |(s, n), d| (s + d, n + 1));
+        sum / count as f64
+    };
+    let mean = from_clean(&a);
     assert!(
         (0.2..3.0).contains(&mean),
         "1 cm of jitter moved the output's joints {mean} cm on average"
+    );
+    // `--low-pass 6` (eval's filtered baseline) takes the same noise off: the output stands
+    // nearer the clean one than the jittered one does (measured: 0.56 against 1.30 cm; eval
+    // on 13 CMU clips, arms 0.8 / legs 1.3: 0.64 against 1.26).
+    let (filtered, report) = run(
+        "filtered.bvh",
+        &["--jitter", "1", "--seed", "3", "--low-pass", "6"],
+    );
+    assert_eq!(report["low_pass_hz"], 6.0, "{report}");
+    check_output(&source, &filtered, &[1.0, 1.0, 1.3, 1.3, 1.0]);
+    let smoothed = from_clean(&filtered);
+    assert!(
+        smoothed < 0.7 * mean,
+        "low-passed: {smoothed} cm from the clean output, jittered: {mean}"
     );
     let refused = retarget(&[
         source.to_str().unwrap(),
@@ -223,5 +241,16 @@ fn a_jittered_source_is_seeded_and_keeps_the_body() {
     ]);
     assert!(!refused.status.success());
     assert!(String::from_utf8_lossy(&refused.stderr).contains("--jitter must be"));
+    let refused = retarget(&[
+        source.to_str().unwrap(),
+        "--out",
+        dir.join("bad.bvh").to_str().unwrap(),
+        "--legs",
+        "1.3",
+        "--low-pass",
+        "30",
+    ]);
+    assert!(!refused.status.success());
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("--low-pass must be"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
