@@ -231,26 +231,25 @@ fn a_jittered_source_is_seeded_and_keeps_the_body() {
         smoothed < 0.7 * mean,
         "low-passed: {smoothed} cm from the clean output, jittered: {mean}"
     );
-    let refused = retarget(&[
-        source.to_str().unwrap(),
-        "--out",
-        dir.join("bad.bvh").to_str().unwrap(),
-        "--legs",
-        "1.3",
-        "--jitter=-1",
-    ]);
-    assert!(!refused.status.success());
-    assert!(String::from_utf8_lossy(&refused.stderr).contains("--jitter must be"));
-    let refused = retarget(&[
-        source.to_str().unwrap(),
-        "--out",
-        dir.join("bad.bvh").to_str().unwrap(),
-        "--legs",
-        "1.3",
-        "--low-pass",
-        "30",
-    ]);
-    assert!(!refused.status.success());
-    assert!(String::from_utf8_lossy(&refused.stderr).contains("--low-pass must be"));
+    // A value the flag cannot take is refused, and the error names the flag.
+    let bad = dir.join("bad.bvh");
+    for (flag, message) in [
+        ("--jitter=-1", "--jitter must be"),
+        ("--low-pass=30", "--low-pass must be"),
+    ] {
+        let refused = retarget(&[
+            source.to_str().unwrap(),
+            "--out",
+            bad.to_str().unwrap(),
+            "--legs",
+            "1.3",
+            flag,
+        ]);
+        assert!(!refused.status.success(), "{flag}");
+        assert!(
+            String::from_utf8_lossy(&refused.stderr).contains(message),
+            "{flag}"
+        );
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }
