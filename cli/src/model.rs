@@ -975,19 +975,51 @@ mod tests {
         }
     }
 
-    #[test]
-    fn the_posture_cutoff_is_the_clean_guides_or_the_filtered_ones_and_blends_between() {
+    /// The optimizer's flags as the command line parses `args`.
+    fn parse(args: &[&str]) -> OptimizerArgs {
         #[derive(clap::Parser)]
         struct Flags {
             #[command(flatten)]
             optimizer: OptimizerArgs,
         }
-        let parse = |args: &[&str]| {
-            let all = [&["mocap"][..], args].concat();
-            <Flags as clap::Parser>::try_parse_from(all)
-                .unwrap()
-                .optimizer
+        let all = [&["mocap"][..], args].concat();
+        <Flags as clap::Parser>::try_parse_from(all)
+            .unwrap()
+            .optimizer
+    }
+
+    #[test]
+    fn guide_only_is_the_baseline_refitted_and_planted_on_its_own_path() {
+        use mocap_dataset::measures::{MeasureContext, measure, root_velocity};
+        let body = Body::reference().scaled(&[0.8, 0.8, 1.3, 1.3, 1.0]);
+        let walk = crate::synthetic::synthetic_walk(4.0);
+        let baseline = retarget_positions_onto(&walk, &body).unwrap();
+        let positions = retarget_guide_only(&baseline, &body, &parse(&[])).unwrap();
+        let velocity = root_velocity(&baseline.normalized.positions, 1.3);
+        let context = MeasureContext {
+            body: &body,
+            contacts: &baseline.contacts,
+            root_velocity: &velocity,
+            fps: 60.0,
         };
+        let own = measure(&positions, &context, Some(&baseline.retargeted.positions));
+        let reference = measure(&baseline.retargeted.positions, &context, None);
+        // Every bone the body's, the path the baseline's, the joints where the baseline's are
+        // but for the planting's own differences, the feet no less still. Measured: bones
+        // 1e-12 %, the path 3e-6 cm a frame, 0.004 cm from the baseline's joints, skating
+        // 0.0001 cm/s against the baseline's 0.13 (the output's roll at 1 Hz holds the
+        // walk's feet stiller than the baseline's 4).
+        assert!(own.bone_error_max_percent < 1e-6, "{own:?}");
+        assert!(own.trajectory_error_cm_per_frame < 1e-4, "{own:?}");
+        assert!(own.position_error_cm.unwrap() < 0.05, "{own:?}");
+        assert!(
+            own.foot_skating_cm_per_s <= reference.foot_skating_cm_per_s,
+            "{own:?} against {reference:?}"
+        );
+    }
+
+    #[test]
+    fn the_posture_cutoff_is_the_clean_guides_or_the_filtered_ones_and_blends_between() {
         let same = |a: f64, b: f64| assert!((a - b).abs() < 1e-12, "{a} Hz, not {b}");
         let defaults = parse(&[]);
         same(defaults.posture_hz(1.0), POSTURE_HZ);
