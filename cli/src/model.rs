@@ -1007,8 +1007,8 @@ mod tests {
         // Every bone the body's, the path the baseline's, the joints where the baseline's are
         // but for the planting's own differences, the feet no less still. Measured: bones
         // 1e-12 %, the path 3e-6 cm a frame, 0.004 cm from the baseline's joints, skating
-        // 0.0001 cm/s against the baseline's 0.13 (the output's roll at 1 Hz holds the
-        // walk's feet stiller than the baseline's 4).
+        // 0.0001 cm/s against the baseline's 0.13 (its feet planted again, with the output's
+        // contacts and roll).
         assert!(own.bone_error_max_percent < 1e-6, "{own:?}");
         assert!(own.trajectory_error_cm_per_frame < 1e-4, "{own:?}");
         assert!(own.position_error_cm.unwrap() < 0.05, "{own:?}");
