@@ -323,7 +323,7 @@ pub(crate) struct ModelRetarget {
 /// end keep their own), and every joint moved by the low-passed ([`HIPS_PATH_CUTOFF_HZ`])
 /// difference between `path`'s Hips and theirs, across the floor and, by
 /// [`RISE_WITH_HIPS`], up and down: the pose of one motion on the path of another, the Hips
-/// following the other's but for its fastest wavering. Where `path`'s Hips carry no more
+/// following the other's but for its fastest wavering. Where the source carries no more
 /// noise than clean capture does ([`FAST_HIPS_NOISE_CM`]), the difference across the floor is
 /// taken whole, fastest part too: the Hips then travel exactly the path's.
 ///
@@ -337,10 +337,16 @@ pub(crate) struct ModelRetarget {
 /// the floor alone, the joints stood as far from the baseline's as before (5.94 cm; with
 /// jitter 6.08 cm from the clean baseline's, 6.03 before); the rise ([`RISE_WITH_HIPS`])
 /// brought them nearer.
-fn with_path_of(frames: &[FeatureFrame], path: &[FeatureFrame]) -> Vec<FeatureFrame> {
+///
+/// `fast_share` (0 to 1) is how much of the difference's fastest part is taken: the source's
+/// cleanness by [`source_fast_share`], 1 for a clean capture.
+fn with_path_of(
+    frames: &[FeatureFrame],
+    path: &[FeatureFrame],
+    fast_share: f64,
+) -> Vec<FeatureFrame> {
     let hips = 3 * (1 + joint::HIPS);
     let shared = frames.len().min(path.len());
-    let fast_share = fast_hips_share(hips_noise(&path[..shared]));
     // The Hips' move per frame, x, y and z in the reference point's facing frame: the
     // difference's slow part, and across the floor its fast part by `fast_share`.
     let [dx, dy, dz] = [0, 1, 2].map(|axis| {
@@ -388,8 +394,8 @@ fn hips_noise(frames: &[FeatureFrame]) -> f64 {
 }
 
 /// The baseline's answer that guides the optimizer (`--guide`): with `auto`, the baseline on
-/// the source as it is where the white noise on its Hips ([`hips_noise`]) is what clean
-/// capture carries, the baseline on the source low-passed at `EVAL_CUTOFF_HZ` where it is
+/// the source as it is where the white noise on the source's Hips ([`source_fast_share`]) is
+/// what clean capture carries, the baseline on the source low-passed at `EVAL_CUTOFF_HZ` where it is
 /// what noisy capture carries, and between [`FAST_HIPS_NOISE_CM`]'s two values a blend by
 /// [`fast_hips_share`]: the same rule that decides how much of the Hips' fast motion the
 /// output takes. The guide's path is the one the output's root travels ([`with_path_of`]),
@@ -409,7 +415,7 @@ fn guide_positions(
     let raw_share = match choice {
         GuideChoice::Raw => 1.0,
         GuideChoice::Filtered => 0.0,
-        GuideChoice::Auto => fast_hips_share(hips_noise(&features(raw))),
+        GuideChoice::Auto => source_fast_share(baseline),
     };
     if raw_share >= 1.0 {
         return Ok((raw.clone(), 1.0));
@@ -426,6 +432,22 @@ fn guide_positions(
     Ok((blend, raw_share))
 }
 
+/// How clean the source of `baseline` is, 0 to 1 ([`fast_hips_share`]), by the white noise
+/// on its Hips ([`hips_noise`]) as normalized, on the reference body: a property of the
+/// capture, the same whatever body it is retargeted to. (Measured on the target body, as
+/// until session 16, the root's scaling by the legs' ratio scaled the noise with it: a clean
+/// Bandai run read 0.091 cm on legs 1.3 and 0.056 on legs 0.8, and on the long legs its
+/// guide was 78 % the filtered baseline.)
+fn source_fast_share(baseline: &Baseline) -> f64 {
+    fast_hips_share(source_hips_noise(baseline))
+}
+
+/// The white noise (cm) on the Hips of the source of `baseline` as normalized onto the
+/// reference body ([`hips_noise`]).
+fn source_hips_noise(baseline: &Baseline) -> f64 {
+    hips_noise(&features(&baseline.normalized.positions))
+}
+
 /// How much (0 to 1) of the path's fastest Hips motion across the floor (above
 /// [`HIPS_PATH_CUTOFF_HZ`]) [`with_path_of`] takes, given the white noise estimated on them
 /// (`noise`, cm, `white_noise_deviation`): all of it below [`FAST_HIPS_NOISE_CM`]'s first
@@ -435,20 +457,20 @@ fn fast_hips_share(noise: f64) -> f64 {
     ((none - noise) / (none - all)).clamp(0.0, 1.0)
 }
 
-/// The noise (cm, on the baseline's Hips in the features' frame) below which [`with_path_of`]
-/// takes the path's fastest Hips motion across the floor whole, and above which it takes none
-/// of it: a clean source's root is followed as the baseline follows it (the root motion a game
-/// drives its character with), a noisy one's is low-passed. Measured in session 13 (arms 0.8 /
-/// legs 1.3; the clips never trained on of ARCHITECTURE.md): clean sources' Hips carry 0.001
-/// to 0.057 cm (30 Bandai validation clips), 0.000 to 0.097 (13 CMU), 0.036 to 0.092 (24
-/// held-out runs); with 0.1 cm of jitter 0.054 to 0.26, with 0.3 cm 0.16 to 0.87. The output's
-/// root velocity off the clean source's (cm a frame; Bandai / CMU / runs over the three
-/// bodies), before (the low-pass alone) -> after: clean 0.024-0.039 -> 0.005 / 0.049-0.078 ->
-/// 0.011-0.027 / 0.091-0.145 -> 0.034-0.066, at more jerk (Bandai 24-27 k -> 31-39 k cm/s³,
-/// the baseline's 57-62 k; CMU 38-45 k -> 47-56 k, the baseline's 68-85 k); 0.3 cm and 1 cm of
-/// jitter unchanged; 0.1 cm 0.044-0.079 -> 0.064-0.100. Thresholds of 0.1 and 0.15 took more
-/// of 0.1 cm of jitter (0.069-0.131) and some of 0.3 cm's (CMU 0.056 -> 0.134).
-const FAST_HIPS_NOISE_CM: [f64; 2] = [0.06, 0.1];
+/// The noise (cm, on the normalized source's Hips in the features' frame: the reference
+/// body's, [`source_fast_share`]) below which [`with_path_of`] takes the path's fastest Hips
+/// motion across the floor whole and the guide is the baseline on the source as it is, and
+/// above which it takes none of it and the guide is the filtered baseline: a clean source's
+/// root is followed as the baseline follows it (the root motion a game drives its character
+/// with), a noisy one's is low-passed. Measured in session 16 on the clips never trained on
+/// of ARCHITECTURE.md: clean sources carry 0.001 to 0.044 cm (30 Bandai validation clips),
+/// 0.000 to 0.075 (13 CMU), 0.028 to 0.071 (24 held-out runs); with 0.1 cm of jitter 0.041
+/// to 0.203, with 0.3 cm 0.124 to 0.667. These thresholds take every clean clip whole and
+/// none of 0.3 cm of jitter; 0.1 cm of jitter, as small as clean capture's own, falls
+/// either side. Session 13 chose 0.06 and 0.1 cm on the baseline retargeted to legs 1.3
+/// (0.046 and 0.077 on the reference body), where they took part of the active runs for
+/// noisy (ARCHITECTURE.md).
+const FAST_HIPS_NOISE_CM: [f64; 2] = [0.08, 0.12];
 
 /// How much of the Hips' rise or fall [`with_path_of`] gives each canonical joint: all above
 /// the legs, half at the knees, none at the feet, which stay where the network put them (the
@@ -654,7 +676,10 @@ fn fitted_and_planted(
 /// baseline` ([`with_path_of`]), on their own with `--root network`.
 fn placed_on_path(frames: &[FeatureFrame], guide: &Guide, root: RootPath) -> Vec<Positions> {
     match root {
-        RootPath::Baseline => place(&with_path_of(frames, &guide.features), &guide.positions),
+        RootPath::Baseline => place(
+            &with_path_of(frames, &guide.features, guide.clean_share),
+            &guide.positions,
+        ),
         RootPath::Network => place(frames, &guide.positions),
     }
 }
@@ -665,6 +690,8 @@ struct Guide {
     positions: Vec<Positions>,
     features: Vec<FeatureFrame>,
     raw_share: f64,
+    /// How clean the source is ([`source_fast_share`]), whichever guide was chosen.
+    clean_share: f64,
 }
 
 impl Guide {
@@ -674,6 +701,7 @@ impl Guide {
             features: features(&positions),
             positions,
             raw_share,
+            clean_share: source_fast_share(baseline),
         })
     }
 }
@@ -790,7 +818,7 @@ mod tests {
             })
             .collect();
         let (pose_frames, path) = (features(&sway), features(&curve));
-        let moved = with_path_of(&pose_frames, &path);
+        let moved = with_path_of(&pose_frames, &path, 1.0);
         let hips = 3 * (1 + joint::HIPS);
         for (t, ((m, p), own)) in moved.iter().zip(&path).zip(&pose_frames).enumerate() {
             for k in [VELOCITY_X, VELOCITY_Z, YAW_VELOCITY] {
@@ -823,7 +851,7 @@ mod tests {
         for (t, frame) in wiggling.iter_mut().enumerate() {
             frame[hips] += 0.3 * (std::f64::consts::TAU * 12.0 * t as f64 / 60.0).sin();
         }
-        let wiggled = with_path_of(&pose_frames, &wiggling);
+        let wiggled = with_path_of(&pose_frames, &wiggling, 1.0);
         for (t, (m, p)) in wiggled.iter().zip(&wiggling).enumerate().skip(10).take(220) {
             assert!(
                 (m[hips] - p[hips]).abs() < 1e-9,
@@ -841,7 +869,10 @@ mod tests {
             frame[hips] += 0.5 * rng.normal();
             frame[hips + 2] += 0.5 * rng.normal();
         }
-        let denoised = with_path_of(&pose_frames, &noisy);
+        // The noise rule calls it noisy, and the difference's fast part is not taken.
+        let share = fast_hips_share(hips_noise(&noisy));
+        assert!(share.abs() < 1e-12, "{} cm of noise", hips_noise(&noisy));
+        let denoised = with_path_of(&pose_frames, &noisy, share);
         for k in [hips, hips + 2] {
             let off: Vec<f64> = denoised
                 .iter()
@@ -857,7 +888,9 @@ mod tests {
         for (t, frame) in shaking.iter_mut().enumerate() {
             frame[hips] += if t % 2 == 0 { 1.0 } else { -1.0 };
         }
-        let shaken = with_path_of(&pose_frames, &shaking);
+        let share = fast_hips_share(hips_noise(&shaking));
+        assert!(share.abs() < 1e-12, "{} cm of noise", hips_noise(&shaking));
+        let shaken = with_path_of(&pose_frames, &shaking, share);
         for (t, (a, b)) in shaken.iter().zip(&moved).enumerate().skip(10).take(220) {
             assert!(
                 (a[hips] - b[hips]).abs() < 0.05,
@@ -1036,6 +1069,43 @@ mod tests {
         same(own_noisy.posture_hz(0.0), 0.0);
         same(own_noisy.posture_hz(1.0), POSTURE_HZ);
         assert!(parse(&["--noisy-posture-hz", "30"]).check().is_err());
+    }
+
+    #[test]
+    fn whether_a_source_is_noisy_does_not_hang_on_the_body_it_goes_to() {
+        // The synthetic walk, clean and with 0.1 and 0.3 cm of jitter, onto long legs, short
+        // legs and a long spine: one noise figure for all three (measured on the target body,
+        // as until session 16, it went with the legs' ratio: 1.625 times on legs 1.3 what it
+        // was on legs 0.8), and clean is clean, 0.3 cm noisy.
+        let walk = crate::synthetic::synthetic_walk(6.0);
+        let bodies = [
+            [0.8, 0.8, 1.3, 1.3, 1.0],
+            [1.3, 1.3, 0.8, 0.8, 1.0],
+            [1.0, 1.0, 1.0, 1.0, 1.5],
+        ];
+        for (cm, share) in [(0.0, Some(1.0)), (0.1, None), (0.3, Some(0.0))] {
+            let source = crate::eval::jittered(&walk, cm, 7);
+            let baselines: Vec<Baseline> = bodies
+                .iter()
+                .map(|ratios| {
+                    retarget_positions_onto(&source, &Body::reference().scaled(ratios)).unwrap()
+                })
+                .collect();
+            let noise: Vec<f64> = baselines.iter().map(source_hips_noise).collect();
+            assert!(
+                noise.iter().all(|n| (n - noise[0]).abs() < 1e-9),
+                "{cm} cm of jitter: {noise:?}"
+            );
+            if let Some(share) = share {
+                for baseline in &baselines {
+                    let own = source_fast_share(baseline);
+                    assert!(
+                        (own - share).abs() < 1e-12,
+                        "{cm} cm: {noise:?}, share {own}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]
