@@ -23,7 +23,7 @@ use mocap_skeleton::{Body, JOINT_COUNT, JointMap, Ratios, symmetric_ratios};
 use serde_json::json;
 
 use crate::eval::{METHODS, Stages, jittered, measure_stages, table};
-use crate::model::{OptimizerArgs, TrainedModel, retarget_guide_only, retarget_with_model};
+use crate::model::{OptimizerArgs, TrainedModel, retarget_with_model};
 use crate::output::{print_result, write_output};
 use crate::render::{Drawing, render_files};
 use crate::synthetic::synthetic_walk;
@@ -193,7 +193,7 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
         )?;
         let body = Body::reference().scaled(&ratios);
         let result = retarget_with_model(&trained, &baseline, &body, &args.optimizer, true)?;
-        let guide_only = retarget_guide_only(&baseline, &body, &args.optimizer)?;
+        let guide_only = result.guide_only(&body, &args.optimizer);
         let model_path = out.join(format!("{name}.bvh"));
         write_output(
             &model_path,
@@ -237,7 +237,7 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
     let filtered =
         retarget_positions_onto(&low_pass(&noisy_positions, EVAL_CUTOFF_HZ, 60.0), &body)?;
     let result = retarget_with_model(&trained, &noisy, &body, &args.optimizer, true)?;
-    let guide_only = retarget_guide_only(&noisy, &body, &args.optimizer)?;
+    let guide_only = result.guide_only(&body, &args.optimizer);
     let (noisy_base_path, noisy_model_path) = (
         out.join(format!("{name}-jittered-baseline.bvh")),
         out.join(format!("{name}-jittered.bvh")),

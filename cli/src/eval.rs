@@ -15,10 +15,7 @@ use mocap_skeleton::{Body, Positions, Ratios, body_positions};
 use serde_json::json;
 
 use crate::clip::{Clip, choose_map};
-use crate::model::{
-    ModelRetarget, NetworkArgs, OptimizerArgs, TrainedModel, retarget_guide_only,
-    retarget_with_model,
-};
+use crate::model::{ModelRetarget, NetworkArgs, OptimizerArgs, TrainedModel, retarget_with_model};
 use crate::output::print_result;
 use crate::prepare::collect_clips;
 use crate::retarget::BodyArgs;
@@ -120,9 +117,7 @@ pub(crate) fn evaluate_clip(
     let result = trained
         .map(|trained| retarget_with_model(trained, source, &body, optimizer, false))
         .transpose()?;
-    let guide_only = trained
-        .map(|_| retarget_guide_only(source, &body, optimizer))
-        .transpose()?;
+    let guide_only = result.as_ref().map(|r| r.guide_only(&body, optimizer));
     let rows = measure_stages(&Stages {
         clean: &clean,
         source,
@@ -159,7 +154,7 @@ pub(crate) struct Stages<'a> {
     pub(crate) filtered: Option<&'a Baseline>,
     /// The network's result on `source`.
     pub(crate) network: Option<&'a ModelRetarget>,
-    /// The output's steps without the network on `source` ([`retarget_guide_only`]).
+    /// The output's steps without the network on `source` ([`ModelRetarget::guide_only`]).
     pub(crate) guide_only: Option<&'a [Positions]>,
     pub(crate) ratios: &'a Ratios,
 }

@@ -317,6 +317,18 @@ pub(crate) struct ModelRetarget {
     pub(crate) windows: ClipResult,
     /// The IK fit of every frame.
     pub(crate) fit: Vec<IkReport>,
+    /// The baseline's answer that guided it, and the feet it held: what
+    /// [`ModelRetarget::guide_only`] runs the same steps on.
+    guide: Guide,
+    contacts: Vec<[bool; 4]>,
+}
+
+impl ModelRetarget {
+    /// The output's steps with the network left out, on this result's guide and contacts
+    /// ([`guide_only_positions`]), `optimizer` the flags the result was made with.
+    pub(crate) fn guide_only(&self, body: &Body, optimizer: &OptimizerArgs) -> Vec<Positions> {
+        guide_only_positions(&self.guide, &self.contacts, body, optimizer)
+    }
 }
 
 /// `frames` with the root's velocity and turning of `path` (frame by frame; frames past its
@@ -405,17 +417,19 @@ fn hips_noise(frames: &[FeatureFrame]) -> f64 {
 /// 2.68 cm from the clean baseline, all of it from the root's path (with the path from the
 /// raw baseline instead, 3.12 on the first body again).
 ///
+/// `clean_share` is the source's cleanness ([`source_fast_share`]), which `auto` follows.
 /// Returns the guide and how much of it (0 to 1) is the baseline on the source as it is.
 fn guide_positions(
     baseline: &Baseline,
     body: &Body,
     choice: GuideChoice,
+    clean_share: f64,
 ) -> anyhow::Result<(Vec<Positions>, f64)> {
     let raw = &baseline.retargeted.positions;
     let raw_share = match choice {
         GuideChoice::Raw => 1.0,
         GuideChoice::Filtered => 0.0,
-        GuideChoice::Auto => source_fast_share(baseline),
+        GuideChoice::Auto => clean_share,
     };
     if raw_share >= 1.0 {
         return Ok((raw.clone(), 1.0));
@@ -686,6 +700,7 @@ fn placed_on_path(frames: &[FeatureFrame], guide: &Guide, root: RootPath) -> Vec
 
 /// The baseline's answer that guides the optimizer ([`guide_positions`]): its positions,
 /// their features, and how much of it is the baseline on the source as it is.
+#[derive(Debug)]
 struct Guide {
     positions: Vec<Positions>,
     features: Vec<FeatureFrame>,
@@ -696,12 +711,13 @@ struct Guide {
 
 impl Guide {
     fn new(baseline: &Baseline, body: &Body, choice: GuideChoice) -> anyhow::Result<Guide> {
-        let (positions, raw_share) = guide_positions(baseline, body, choice)?;
+        let clean_share = source_fast_share(baseline);
+        let (positions, raw_share) = guide_positions(baseline, body, choice, clean_share)?;
         Ok(Guide {
             features: features(&positions),
             positions,
             raw_share,
-            clean_share: source_fast_share(baseline),
+            clean_share,
         })
     }
 }
@@ -765,22 +781,23 @@ pub(crate) fn retarget_with_model(
         optimized_positions: placed_on_path(&result.optimized, &guide, optimizer.root),
         windows: result,
         fit,
+        guide,
+        contacts,
     })
 }
 
 /// The output's steps with the network left out: the guide itself placed on its own path,
-/// fitted and planted as the output is ([`fitted_and_planted`]). What the network adds to the
-/// output is the difference between the two (`eval`'s `guide-only` row).
-pub(crate) fn retarget_guide_only(
-    baseline: &Baseline,
+/// fitted and planted as the output is ([`fitted_and_planted`]) with the same `contacts`.
+/// What the network adds to the output is the difference between the two (`eval`'s
+/// `guide-only` row).
+fn guide_only_positions(
+    guide: &Guide,
+    contacts: &[[bool; 4]],
     body: &Body,
     optimizer: &OptimizerArgs,
-) -> anyhow::Result<Vec<Positions>> {
-    optimizer.check()?;
-    let guide = Guide::new(baseline, body, optimizer.guide)?;
-    let contacts = held_contacts(baseline);
-    let (motion, _) = fitted_and_planted(&guide.features, &guide, body, &contacts, optimizer);
-    Ok(body_positions(&motion))
+) -> Vec<Positions> {
+    let (motion, _) = fitted_and_planted(&guide.features, guide, body, contacts, optimizer);
+    body_positions(&motion)
 }
 
 #[cfg(test)]
@@ -908,15 +925,24 @@ mod tests {
         let clean = retarget_positions_onto(&walk, &body).unwrap();
         use mocap_dataset::measures::mean_joint_distance;
         // Clean capture: the baseline's own answer, untouched.
-        let (guide, share) = guide_positions(&clean, &body, GuideChoice::Auto).unwrap();
+        let (guide, share) =
+            guide_positions(&clean, &body, GuideChoice::Auto, source_fast_share(&clean)).unwrap();
         assert_eq!((guide, share), (clean.retargeted.positions.clone(), 1.0));
         // 1 cm of capture noise: the baseline on the low-passed source, which stands nearer
         // the clean baseline than the noisy baseline does.
         for seed in [1, 2] {
             let noisy =
                 retarget_positions_onto(&crate::eval::jittered(&walk, 1.0, seed), &body).unwrap();
-            let (guide, share) = guide_positions(&noisy, &body, GuideChoice::Auto).unwrap();
-            let filtered = guide_positions(&noisy, &body, GuideChoice::Filtered).unwrap();
+            let (guide, share) =
+                guide_positions(&noisy, &body, GuideChoice::Auto, source_fast_share(&noisy))
+                    .unwrap();
+            let filtered = guide_positions(
+                &noisy,
+                &body,
+                GuideChoice::Filtered,
+                source_fast_share(&noisy),
+            )
+            .unwrap();
             assert_eq!((&guide, share), (&filtered.0, 0.0));
             let (guided, copied) = (
                 mean_joint_distance(&guide, &clean.retargeted.positions),
@@ -931,7 +957,8 @@ mod tests {
                 "seed {seed}: {guided} vs {copied} cm"
             );
             // `raw` keeps the noise.
-            let raw = guide_positions(&noisy, &body, GuideChoice::Raw).unwrap();
+            let raw = guide_positions(&noisy, &body, GuideChoice::Raw, source_fast_share(&noisy))
+                .unwrap();
             assert_eq!(raw, (noisy.retargeted.positions.clone(), 1.0));
         }
     }
@@ -1027,7 +1054,9 @@ mod tests {
         let body = Body::reference().scaled(&[0.8, 0.8, 1.3, 1.3, 1.0]);
         let walk = crate::synthetic::synthetic_walk(4.0);
         let baseline = retarget_positions_onto(&walk, &body).unwrap();
-        let positions = retarget_guide_only(&baseline, &body, &parse(&[])).unwrap();
+        let optimizer = parse(&[]);
+        let guide = Guide::new(&baseline, &body, optimizer.guide).unwrap();
+        let positions = guide_only_positions(&guide, &held_contacts(&baseline), &body, &optimizer);
         let velocity = root_velocity(&baseline.normalized.positions, 1.3);
         let context = MeasureContext {
             body: &body,
