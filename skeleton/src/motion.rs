@@ -19,6 +19,11 @@ pub struct Motion {
     rotations: Vec<UnitQuaternion<f64>>,
 }
 
+/// The largest turn (radians) of any joint between two frames that [`Motion::resample_frames`]
+/// interpolates: two thirds of a half turn, 2,880 degrees a second at 24 fps, faster than
+/// any limb of a captured body turns; past it the frames are a cut.
+pub const CUT_TURN_RADIANS: f64 = 2.0 * std::f64::consts::PI / 3.0;
+
 /// Frame rates within 0.1% of a whole number are that number: `Frame Time: 0.0333333` is
 /// 30 fps, not 30.00003 (which would drop a frame when resampled).
 fn snap_fps(fps: f64) -> f64 {
@@ -221,6 +226,13 @@ impl Motion {
     /// `count` frames at `fps`, frame k at time k / fps; times past the last frame hold it.
     /// For writing a result back at a clip's own rate and frame count, which a round trip
     /// through 60 fps can shorten by a frame (an even count at 120 fps).
+    ///
+    /// Between two frames where some joint turns by more than [`CUT_TURN_RADIANS`] the
+    /// motion is cut (takes joined in one file, a reset to a rest pose): nothing passes
+    /// between them, so a time between takes the nearer frame (the earlier at the midpoint)
+    /// instead of a pose halfway through a turn that never happened. Interpolated across
+    /// such a cut, a CMU clip's last take ended with its feet 12 cm under the floor at
+    /// 120 fps.
     pub fn resample_frames(&self, fps: f64, count: usize) -> Motion {
         assert!(fps > 0.0 && fps.is_finite(), "fps must be positive");
         let n = self.skeleton.len();
@@ -231,13 +243,28 @@ impl Motion {
                 ..self.clone()
             };
         }
+        // Whether the step from each frame to the next is a cut.
+        let cut: Vec<bool> = (1..frames)
+            .map(|f| {
+                let (a, b) = (
+                    &self.rotations[(f - 1) * n..f * n],
+                    &self.rotations[f * n..],
+                );
+                a.iter()
+                    .zip(b)
+                    .any(|(p, q)| p.angle_to(q) > CUT_TURN_RADIANS)
+            })
+            .collect();
         let mut translations = Vec::with_capacity(count * n);
         let mut rotations = Vec::with_capacity(count * n);
         for k in 0..count {
             let source = (k as f64 * self.fps / fps).min((frames - 1) as f64);
             let before = (source.floor() as usize).min(frames - 1);
             let after = (before + 1).min(frames - 1);
-            let t = source - before as f64;
+            let mut t = source - before as f64;
+            if cut.get(before).copied().unwrap_or(false) {
+                t = if t <= 0.5 { 0.0 } else { 1.0 };
+            }
             for j in 0..n {
                 let (a, b) = (j + before * n, j + after * n);
                 translations.push(self.translations[a].lerp(&self.translations[b], t));
