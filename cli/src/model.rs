@@ -415,7 +415,9 @@ fn hips_noise(frames: &[FeatureFrame]) -> f64 {
 /// noisy guide put the noise back into the answer. Measured in session 14 (the hour's model,
 /// 1 cm of jitter, 30 Bandai validation clips, three bodies): 3.12, 2.91, 2.92 -> 2.75, 2.75,
 /// 2.68 cm from the clean baseline, all of it from the root's path (with the path from the
-/// raw baseline instead, 3.12 on the first body again).
+/// raw baseline instead, 3.12 on the first body again). Until session 17 the filtered guide
+/// was the normalized clip low-passed and retargeted again, not the source low-passed, and
+/// stood further from the clean motion than `eval`'s filtered baseline.
 ///
 /// `clean_share` is the source's cleanness ([`source_fast_share`]), which `auto` follows.
 /// Returns the guide and how much of it (0 to 1) is the baseline on the source as it is.
@@ -434,7 +436,9 @@ fn guide_positions(
     if raw_share >= 1.0 {
         return Ok((raw.clone(), 1.0));
     }
-    let low_passed = low_pass(&baseline.normalized.positions, EVAL_CUTOFF_HZ, 60.0);
+    // The source itself low-passed, as `eval`'s filtered baseline is: low-passing the
+    // normalized clip instead kept the noise the normalizing fit had turned into the pose.
+    let low_passed = low_pass(&baseline.source, EVAL_CUTOFF_HZ, 60.0);
     let filtered = retarget_positions_onto(&low_passed, body)?
         .retargeted
         .positions;
@@ -931,8 +935,8 @@ mod tests {
         // 1 cm of capture noise: the baseline on the low-passed source, which stands nearer
         // the clean baseline than the noisy baseline does.
         for seed in [1, 2] {
-            let noisy =
-                retarget_positions_onto(&crate::eval::jittered(&walk, 1.0, seed), &body).unwrap();
+            let jittered = crate::eval::jittered(&walk, 1.0, seed);
+            let noisy = retarget_positions_onto(&jittered, &body).unwrap();
             let (guide, share) =
                 guide_positions(&noisy, &body, GuideChoice::Auto, source_fast_share(&noisy))
                     .unwrap();
@@ -944,11 +948,17 @@ mod tests {
             )
             .unwrap();
             assert_eq!((&guide, share), (&filtered.0, 0.0));
+            // It is `eval`'s filtered baseline, the source itself low-passed: the same
+            // positions to the last bit.
+            let eval_filtered =
+                retarget_positions_onto(&low_pass(&jittered, EVAL_CUTOFF_HZ, 60.0), &body).unwrap();
+            assert_eq!(guide, eval_filtered.retargeted.positions);
             let (guided, copied) = (
                 mean_joint_distance(&guide, &clean.retargeted.positions),
                 mean_joint_distance(&noisy.retargeted.positions, &clean.retargeted.positions),
             );
-            // 0.72-0.76 against 1.18-1.36 cm. Until session 15 the floor was the lowest
+            // 0.67-0.75 against 1.18-1.36 cm (0.72-0.76 before session 17, when the guide
+            // was the normalized clip low-passed). Until session 15 the floor was the lowest
             // sample, which the noise sinks, and both floated: 0.94 against 2.12-2.34, so
             // this asked for under half; the floor now averaged, the noisy baseline gained
             // more than the guide did.

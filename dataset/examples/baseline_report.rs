@@ -9,11 +9,9 @@
 
 use std::time::Instant;
 
-use mocap_dataset::{augment, leg_ik, normalize};
+use mocap_dataset::{NORMALIZE_WEIGHTS, augment, leg_ik, normalize};
 use mocap_ik::fitting_ik;
-use mocap_skeleton::{
-    Body, CONTACT_JOINTS, JOINT_COUNT, MappedClip, foot_contacts, symmetric_ratios,
-};
+use mocap_skeleton::{Body, CONTACT_JOINTS, MappedClip, foot_contacts, symmetric_ratios};
 
 fn main() {
     let mut clips: Vec<String> = std::env::args().skip(1).collect();
@@ -30,7 +28,7 @@ fn main() {
         let mapped = MappedClip::read(clip, None).unwrap_or_else(|e| panic!("{clip}: {e}"));
         let positions = mapped.positions_60fps();
         let start = Instant::now();
-        let normalized = normalize(&positions, &reference, &[1.0; JOINT_COUNT], fitting_ik())
+        let normalized = normalize(&positions, &reference, &NORMALIZE_WEIGHTS, fitting_ik())
             .expect("normalizes");
         let normalize_time = start.elapsed().as_secs_f64();
         let (mean, max) = normalized.target_errors();

@@ -3,12 +3,10 @@
 
 use mocap_ik::{IkConfig, IkReport, fitting_ik};
 use mocap_skeleton::nalgebra::Vector3;
-use mocap_skeleton::{
-    Body, BoneGroup, JOINT_COUNT, JointMap, Motion, Positions, Ratios, foot_contacts,
-};
+use mocap_skeleton::{Body, BoneGroup, JointMap, Motion, Positions, Ratios, foot_contacts};
 
 use crate::DatasetError;
-use crate::normalize::{Normalized, normalize};
+use crate::normalize::{NORMALIZE_WEIGHTS, Normalized, normalize};
 use crate::plant::{leg_ik, plant_feet};
 
 /// A motion on a body of other proportions.
@@ -105,6 +103,9 @@ pub fn augment_onto(
 /// Everything the baseline retargeter computed for one clip.
 #[derive(Clone, Debug)]
 pub struct Baseline {
+    /// The source's canonical joint positions at 60 fps (cm) that were normalized: what a
+    /// filter of the source starts from (the filtered guide of `retarget --model`).
+    pub source: Vec<Positions>,
     /// The clip on the reference body.
     pub normalized: Normalized,
     /// Foot contacts of the normalized clip, per frame.
@@ -152,7 +153,7 @@ pub fn retarget_positions_onto(
         return Err(DatasetError::BadBone { joint, length });
     }
     let reference = Body::reference();
-    let normalized = normalize(positions, &reference, &[1.0; JOINT_COUNT], fitting_ik())?;
+    let normalized = normalize(positions, &reference, &NORMALIZE_WEIGHTS, fitting_ik())?;
     let contacts = foot_contacts(&normalized.positions);
     let retargeted = augment_onto(
         &normalized.motion,
@@ -162,6 +163,7 @@ pub fn retarget_positions_onto(
         leg_ik(),
     );
     Ok(Baseline {
+        source: positions.to_vec(),
         normalized,
         contacts,
         retargeted,

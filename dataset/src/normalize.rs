@@ -6,6 +6,33 @@ use mocap_skeleton::{Body, JOINT_COUNT, Motion, Positions, body_positions, floor
 
 use crate::DatasetError;
 
+/// The weight of each canonical joint in normalization's Procrustes scale and IK fit
+/// (SPEC.md's w_j): the Hips [`NORMALIZE_HIPS_WEIGHT`], every other joint 1. What the
+/// baseline retargeter (`retarget_positions_onto`) and `prepare` normalize with.
+pub const NORMALIZE_WEIGHTS: [f64; JOINT_COUNT] = {
+    let mut weights = [1.0; JOINT_COUNT];
+    weights[mocap_skeleton::joint::HIPS] = NORMALIZE_HIPS_WEIGHT;
+    weights
+};
+
+/// The Hips' weight in [`NORMALIZE_WEIGHTS`] (not in the paper, whose weights SPEC.md
+/// leaves open). With every joint weighted alike, where the reference body cannot take the
+/// source's proportions the fit has a direction it hardly feels: the root slid forward or
+/// back with the spine pitched against it. The fit parked the reference's Hips 5.6 cm from
+/// the source's on Bandai clips, and under capture noise the root wandered along that
+/// direction: with 1 cm of jitter, even low-passed at 6 Hz, the root stood 1.42 cm RMS off
+/// the clean fit's along the clips' forward axis against 0.22 across it. Measured in
+/// session 17 (30 Bandai validation clips and 13 CMU clips, the first body of
+/// ARCHITECTURE.md, 1 cm of jitter; distance to the clean baseline, noisy baseline /
+/// filtered baseline, cm): weight 1: Bandai 1.37 / 0.69, CMU 1.26 / 0.64; 3: 1.24 / 0.62,
+/// 1.27 / 0.64; 5: 1.25 / 0.62, 1.28 / 0.65; 10: 1.27 / 0.62, 1.30 / 0.65; 30: 1.30 / 0.62,
+/// 1.32 / 0.66. The filtered baseline's root velocity on Bandai went from 0.35 to 0.16 cm a
+/// frame off the clean source's, its jerk from 29 k to 21 k cm/s³. On the clean clips the
+/// fitted Hips stand 4.3 cm from the alpha-scaled source's instead of 5.6 (CMU 0.38 -> 0.25),
+/// the mean over all joints 2.32 -> 2.38 cm (CMU 0.67 -> 0.69), and the normalized clips
+/// moved 0.55 cm (CMU 0.05).
+pub const NORMALIZE_HIPS_WEIGHT: f64 = 3.0;
+
 /// A clip on the reference body.
 #[derive(Clone, Debug)]
 pub struct Normalized {

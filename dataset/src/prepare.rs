@@ -11,7 +11,7 @@ use serde_json::json;
 use crate::npy::{Dtype, NpyWriter, write_f32};
 use mocap_ik::fitting_ik;
 
-use crate::{DatasetError, Moments, augment, leg_ik, normalize};
+use crate::{DatasetError, Moments, NORMALIZE_WEIGHTS, augment, leg_ik, normalize};
 
 /// How clips become training data. Every choice is a field; [`DatasetConfig::paper`] is the
 /// paper's.
@@ -68,7 +68,7 @@ impl DatasetConfig {
             validation_fraction: 0.1,
             hold_out: Vec::new(),
             seed: 0,
-            weights: [1.0; JOINT_COUNT],
+            weights: NORMALIZE_WEIGHTS,
         }
     }
 }

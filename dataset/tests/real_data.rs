@@ -7,7 +7,7 @@
 #[path = "../../tests/src/mocap_data.rs"]
 mod mocap_data;
 
-use mocap_dataset::{augment, leg_ik, normalize};
+use mocap_dataset::{NORMALIZE_WEIGHTS, augment, leg_ik, normalize};
 use mocap_ik::fitting_ik;
 use mocap_skeleton::{
     Body, JOINT_COUNT, JointMap, MappedClip, Motion, PARENTS, Positions, Ratios, body_positions,
@@ -52,7 +52,7 @@ fn normalized_clips_have_the_reference_body_near_the_scaled_source() {
     for (clip, mean_bound, max_bound) in CLIPS {
         let positions = clip_positions(&data.join(clip), 400);
         let normalized =
-            normalize(&positions, &reference, &[1.0; JOINT_COUNT], fitting_ik()).unwrap();
+            normalize(&positions, &reference, &NORMALIZE_WEIGHTS, fitting_ik()).unwrap();
         assert_body_lengths(&normalized.positions, &reference, clip);
         let (mean, max) = normalized.target_errors();
         eprintln!(
@@ -88,7 +88,7 @@ fn augmented_bodies_keep_their_bones_and_identity_keeps_the_upper_body() {
     };
     let reference = Body::reference();
     let positions = clip_positions(&data.join("cmu21/content/walk.bvh"), 400);
-    let normalized = normalize(&positions, &reference, &[1.0; JOINT_COUNT], fitting_ik()).unwrap();
+    let normalized = normalize(&positions, &reference, &NORMALIZE_WEIGHTS, fitting_ik()).unwrap();
     let contacts = foot_contacts(&normalized.positions);
     for ratios in [
         symmetric_ratios(0.8, 1.8, 0.8),
@@ -221,7 +221,7 @@ fn contact_feet_stay_planted_on_every_training_body() {
     ] {
         let positions = clip_positions(&data.join(clip), usize::MAX);
         let normalized =
-            normalize(&positions, &reference, &[1.0; JOINT_COUNT], fitting_ik()).unwrap();
+            normalize(&positions, &reference, &NORMALIZE_WEIGHTS, fitting_ik()).unwrap();
         let contacts = foot_contacts(&normalized.positions);
         let bodies = mocap_dataset::training_ratios();
         assert_feet_planted(&normalized.motion, &contacts, clip, &bodies);
@@ -525,5 +525,68 @@ fn a_jittered_clip_keeps_nearly_its_clean_floor() {
                 "{clip}: floor {drop} cm lower, lowest point {dip}"
             );
         }
+    }
+}
+
+/// The root's distance (cm, RMS over frames) between two normalized clips, along each of x,
+/// y and z.
+fn root_wander(a: &[Positions], b: &[Positions]) -> [f64; 3] {
+    let n = a.len().min(b.len()) as f64;
+    [0, 1, 2].map(|axis| {
+        let sum: f64 = a
+            .iter()
+            .zip(b)
+            .map(|(p, q)| (p[0][axis] - q[0][axis]).powi(2))
+            .sum();
+        (sum / n).sqrt()
+    })
+}
+
+#[test]
+fn under_capture_noise_the_normalized_root_stays_where_the_clean_fit_puts_it() {
+    let Some(data) = mocap_data::mocap_data(
+        "under_capture_noise_the_normalized_root_stays_where_the_clean_fit_puts_it",
+    ) else {
+        return;
+    };
+    use mocap_dataset::filter::{EVAL_CUTOFF_HZ, jittered, low_pass};
+    // Bandai clips, whose proportions the reference body cannot take exactly: the fit then
+    // has a direction it hardly feels (the root forward or back, the spine pitched against
+    // it), along which noise pushes the root of an evenly weighted fit.
+    let reference = Body::reference();
+    let even = [1.0; JOINT_COUNT];
+    for (clip, seed) in [
+        ("walk_happy_002", 0),
+        ("walk_happy_002", 1),
+        ("run_normal_040", 0),
+    ] {
+        let positions = clip_positions(&data.join(format!("fixtures/bandai22_{clip}.bvh")), 400);
+        let mut rng = mocap_nn::Rng::new(seed);
+        let noisy = low_pass(
+            &jittered(&positions, 1.0, || rng.normal()),
+            EVAL_CUTOFF_HZ,
+            60.0,
+        );
+        let wander = |weights: &[f64; JOINT_COUNT]| {
+            let clean = normalize(&positions, &reference, weights, fitting_ik()).unwrap();
+            let noisy = normalize(&noisy, &reference, weights, fitting_ik()).unwrap();
+            root_wander(&noisy.positions, &clean.positions)
+        };
+        let (weighted, evenly) = (wander(&NORMALIZE_WEIGHTS), wander(&even));
+        eprintln!(
+            "{clip} seed {seed}: root wander {weighted:.3?} cm, evenly weighted {evenly:.3?}"
+        );
+        // Measured: the forward axis (z) 0.44-0.62 cm against 0.66-0.83 evenly weighted,
+        // across 0.16-0.18 against 0.19-0.21; the height 0.36-0.53 either way. On 30 Bandai validation clips (standing
+        // actions most of them; 1 cm of jitter low-passed, arms 0.8 / legs 1.3) the forward
+        // wander was 1.42 cm evenly weighted.
+        assert!(
+            weighted.iter().all(|&w| w < 0.7),
+            "{clip} seed {seed}: {weighted:?}"
+        );
+        assert!(
+            weighted[2] < 0.8 * evenly[2],
+            "{clip} seed {seed}: {weighted:?} against {evenly:?} evenly weighted"
+        );
     }
 }
