@@ -35,7 +35,8 @@ pub struct DatasetConfig {
     pub hold_out: Vec<String>,
     /// Seeds the split.
     pub seed: u64,
-    /// Procrustes and normalization IK weight of each canonical joint.
+    /// Procrustes and normalization IK weight of each canonical joint (`NORMALIZE_WEIGHTS`,
+    /// the baseline retargeter's, by default).
     pub weights: [f64; JOINT_COUNT],
 }
 
