@@ -172,6 +172,7 @@ impl Report {
         let mut out = String::new();
         let _ = writeln!(out, "{}", clip_name(clip));
         out.push_str(&frames_line(bvh, motion));
+        out.push_str(&jumps_line(motion));
         let _ = writeln!(out, "  units      {} cm per file unit", clip.mapped.unit);
         let skeleton = motion.skeleton();
         out.push_str(&hierarchy_text(bvh, skeleton));
@@ -253,6 +254,7 @@ impl Report {
             "frames": bvh.frame_count(),
             "fps": clip.mapped.motion.fps(),
             "duration_s": clip.mapped.motion.duration(),
+            "jumps": jumps_json(&clip.mapped.motion),
             "channels": bvh.channel_count(),
             "unit_cm": clip.mapped.unit,
             "joints": joints,
@@ -327,6 +329,45 @@ fn frames_line(bvh: &Bvh, motion: &Motion) -> String {
     )
 }
 
+/// The clip's jumps ([`Motion::jumps`]) as a line of the text report, each frame with the
+/// joints that jump there; nothing where there are none. Frames are numbered from 0, as in
+/// `--positions`.
+fn jumps_line(motion: &Motion) -> String {
+    let jumps = motion.jumps();
+    if jumps.is_empty() {
+        return String::new();
+    }
+    let names = motion.skeleton().names();
+    let shown: Vec<String> = jumps
+        .iter()
+        .take(8)
+        .map(|(frame, joints)| {
+            let joints: Vec<&str> = joints.iter().map(|&j| names[j].as_str()).collect();
+            format!("{frame} ({})", joints.join(", "))
+        })
+        .collect();
+    let more = if jumps.len() > 8 { ", ..." } else { "" };
+    format!(
+        "  jumps      {} at frame {}{more}: a joint turns over {:.0} degrees from the frame before (a cut between takes, or a joint flipping in the capture); resampling holds the nearer frame across each\n",
+        jumps.len(),
+        shown.join(", "),
+        mocap_skeleton::JUMP_TURN_RADIANS.to_degrees()
+    )
+}
+
+/// The jumps ([`Motion::jumps`]) for the JSON report: frame (from 0) and joint names.
+fn jumps_json(motion: &Motion) -> serde_json::Value {
+    let names = motion.skeleton().names();
+    motion
+        .jumps()
+        .into_iter()
+        .map(|(frame, joints)| {
+            let joints: Vec<&str> = joints.iter().map(|&j| names[j].as_str()).collect();
+            json!({ "frame": frame, "joints": joints })
+        })
+        .collect()
+}
+
 /// The joint tree, indented by depth, with each joint's channels.
 fn hierarchy_text(bvh: &Bvh, skeleton: &Skeleton) -> String {
     let mut out = String::from("  hierarchy\n");
@@ -379,6 +420,7 @@ impl Unmapped<'_> {
         let mut out = String::new();
         let _ = writeln!(out, "{}", self.path.display());
         out.push_str(&frames_line(bvh, motion));
+        out.push_str(&jumps_line(motion));
         match self.draft.unit {
             Some(cm) => {
                 let _ = writeln!(
@@ -437,6 +479,7 @@ impl Unmapped<'_> {
             "frames": self.bvh.frame_count(),
             "fps": self.motion.fps(),
             "duration_s": self.motion.duration(),
+            "jumps": jumps_json(self.motion),
             "channels": self.bvh.channel_count(),
             "unit_cm": self.draft.unit,
             "joints": joints_json(self.bvh),

@@ -504,3 +504,44 @@ fn a_reader_that_stops_early_is_no_failure() {
     assert!(out.status.success(), "{stderr}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A clip whose root turns by a quarter turn over a frame and then by 150 degrees in the
+/// next (a cut, as between takes) shows that jump, and only that one, with its joint.
+#[test]
+fn inspect_names_the_frames_where_a_joint_jumps() {
+    let dir = scratch_dir("jumps");
+    let channels = 6 + 3 * 21;
+    let frame = |yaw: f64| {
+        let mut values = vec!["0".to_string(); channels];
+        values[5] = yaw.to_string();
+        values.join(" ") + "\n"
+    };
+    let path = dir.join("jumps.bvh");
+    let body = [0.0, 60.0, -150.0, -150.0].map(frame).concat();
+    std::fs::write(&path, MIXAMO_LIKE.replace("Frames: 2", "Frames: 4") + &body).unwrap();
+    let out = cli(&["inspect", path.to_str().unwrap(), "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        report["jumps"],
+        serde_json::json!([{ "frame": 2, "joints": ["mixamorig:Hips"] }])
+    );
+    let out = cli(&["inspect", path.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("jumps      1 at frame 2 (mixamorig:Hips): a joint turns over 120 degrees"),
+        "{text}"
+    );
+    // The same rig standing still has none, and says nothing of them.
+    let still = mixamo_file_of(&dir, 4);
+    let out = cli(&["inspect", still.to_str().unwrap(), "--json"]);
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["jumps"], serde_json::json!([]));
+    let out = cli(&["inspect", still.to_str().unwrap()]);
+    assert!(!String::from_utf8_lossy(&out.stdout).contains("  jumps  "));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

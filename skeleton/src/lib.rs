@@ -81,7 +81,7 @@ pub use features::{
 };
 pub use guess::{MapDraft, Pose};
 pub use joint_map::{JointMap, MappedPoint, ResolvedMap, SourcePoint, Unit, estimate_unit};
-pub use motion::{CUT_TURN_RADIANS, Motion};
+pub use motion::{JUMP_TURN_RADIANS, Motion};
 pub use skeleton::Skeleton;
 
 /// nalgebra, whose types appear in this crate's signatures.

@@ -21,8 +21,10 @@ pub struct Motion {
 
 /// The largest turn (radians) of any joint between two frames that [`Motion::resample_frames`]
 /// interpolates: two thirds of a half turn, 2,880 degrees a second at 24 fps, faster than
-/// any limb of a captured body turns; past it the frames are a cut.
-pub const CUT_TURN_RADIANS: f64 = 2.0 * std::f64::consts::PI / 3.0;
+/// any limb of a captured body turns. Past it the frames are a jump ([`Motion::jumps`]): a
+/// cut between takes joined in one file, or a joint flipping in the capture (CMU's clips
+/// flip a toe by a half turn and twist a forearm by 120 to 170 degrees in a frame).
+pub const JUMP_TURN_RADIANS: f64 = 2.0 * std::f64::consts::PI / 3.0;
 
 /// Frame rates within 0.1% of a whole number are that number: `Frame Time: 0.0333333` is
 /// 30 fps, not 30.00003 (which would drop a frame when resampled).
@@ -223,16 +225,33 @@ impl Motion {
         self.resample_frames(fps, count)
     }
 
+    /// The jumps of the motion, in order: each frame f where some joint stands turned by
+    /// more than [`JUMP_TURN_RADIANS`] from frame f - 1, with those joints (skeleton
+    /// indices). No captured body turns that far in a frame: a jump is a cut between takes,
+    /// a reset to a rest pose, or a joint flipping in the capture.
+    pub fn jumps(&self) -> Vec<(usize, Vec<usize>)> {
+        let n = self.skeleton.len();
+        (1..self.frame_count())
+            .filter_map(|f| {
+                let before = &self.rotations[(f - 1) * n..f * n];
+                let after = &self.rotations[f * n..(f + 1) * n];
+                let joints: Vec<usize> = (0..n)
+                    .filter(|&j| before[j].angle_to(&after[j]) > JUMP_TURN_RADIANS)
+                    .collect();
+                (!joints.is_empty()).then_some((f, joints))
+            })
+            .collect()
+    }
+
     /// `count` frames at `fps`, frame k at time k / fps; times past the last frame hold it.
     /// For writing a result back at a clip's own rate and frame count, which a round trip
     /// through 60 fps can shorten by a frame (an even count at 120 fps).
     ///
-    /// Between two frames where some joint turns by more than [`CUT_TURN_RADIANS`] the
-    /// motion is cut (takes joined in one file, a reset to a rest pose): nothing passes
-    /// between them, so a time between takes the nearer frame (the earlier at the midpoint)
-    /// instead of a pose halfway through a turn that never happened. Interpolated across
-    /// such a cut, a CMU clip's last take ended with its feet 12 cm under the floor at
-    /// 120 fps.
+    /// Across a jump ([`Motion::jumps`]: some joint turned by more than
+    /// [`JUMP_TURN_RADIANS`] between two frames) nothing is interpolated: a time between
+    /// takes the nearer frame (the earlier at the midpoint), not a pose halfway through a
+    /// turn that never happened. Interpolated across a cut, a CMU clip's last take ended with
+    /// its feet 12 cm under the floor at 120 fps.
     pub fn resample_frames(&self, fps: f64, count: usize) -> Motion {
         assert!(fps > 0.0 && fps.is_finite(), "fps must be positive");
         let n = self.skeleton.len();
@@ -243,18 +262,7 @@ impl Motion {
                 ..self.clone()
             };
         }
-        // Whether the step from each frame to the next is a cut.
-        let cut: Vec<bool> = (1..frames)
-            .map(|f| {
-                let (a, b) = (
-                    &self.rotations[(f - 1) * n..f * n],
-                    &self.rotations[f * n..],
-                );
-                a.iter()
-                    .zip(b)
-                    .any(|(p, q)| p.angle_to(q) > CUT_TURN_RADIANS)
-            })
-            .collect();
+        let jumps: Vec<usize> = self.jumps().into_iter().map(|(f, _)| f).collect();
         let mut translations = Vec::with_capacity(count * n);
         let mut rotations = Vec::with_capacity(count * n);
         for k in 0..count {
@@ -262,7 +270,7 @@ impl Motion {
             let before = (source.floor() as usize).min(frames - 1);
             let after = (before + 1).min(frames - 1);
             let mut t = source - before as f64;
-            if cut.get(before).copied().unwrap_or(false) {
+            if jumps.binary_search(&(before + 1)).is_ok() {
                 t = if t <= 0.5 { 0.0 } else { 1.0 };
             }
             for j in 0..n {

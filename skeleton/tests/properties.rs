@@ -176,16 +176,16 @@ proptest! {
     }
 
     #[test]
-    fn resampling_turns_halfway_between_frames_but_never_across_a_cut(
+    fn resampling_turns_halfway_between_frames_but_never_across_a_jump(
         (skeleton, joint) in strategies::skeleton(8).prop_flat_map(|s| {
             let n = s.len();
             (Just(s), 0..n)
         }),
         axis in (-1.0..1.0f64, -1.0..1.0f64, 0.1..1.0f64),
-        turn in 0.01..CUT_TURN_RADIANS - 0.01,
-        cut in CUT_TURN_RADIANS + 0.01..std::f64::consts::PI - 0.01,
+        turn in 0.01..JUMP_TURN_RADIANS - 0.01,
+        jump in JUMP_TURN_RADIANS + 0.01..std::f64::consts::PI - 0.01,
     ) {
-        // Three frames: `joint` turns by `turn`, then by `cut` about one axis.
+        // Three frames: `joint` turns by `turn`, then jumps by `jump`, about one axis.
         let axis = mocap_skeleton::nalgebra::Unit::new_normalize(Vector3::new(axis.0, axis.1, axis.2));
         let n = skeleton.len();
         let pose = |angle: f64| {
@@ -193,14 +193,16 @@ proptest! {
             pose[joint] = UnitQuaternion::from_axis_angle(&axis, angle);
             pose
         };
-        let motion = motion_of(&skeleton, &[pose(0.0), pose(turn), pose(turn + cut)], Vector3::x());
+        let motion = motion_of(&skeleton, &[pose(0.0), pose(turn), pose(turn + jump)], Vector3::x());
         let up = motion.resample(120.0);
         prop_assert_eq!(up.frame_count(), 5);
         let angle = |f: usize, g: usize| up.rotations(f)[joint].angle_to(&motion.rotations(g)[joint]);
         // Halfway through a turn: half of it from either side.
         prop_assert!((angle(1, 0) - 0.5 * turn).abs() < 1e-9, "{} of {turn}", angle(1, 0));
-        // Across a cut: the earlier frame as it is, its root where it was.
-        prop_assert!(angle(3, 1) < 1e-12, "{} from the frame before the cut", angle(3, 1));
+        // Across the jump: the earlier frame as it is, its root where it was; and the jump
+        // is found where it is.
+        prop_assert_eq!(motion.jumps(), vec![(2, vec![joint])]);
+        prop_assert!(angle(3, 1) < 1e-12, "{} from the frame before the jump", angle(3, 1));
         prop_assert!((up.translations(3)[0] - motion.translations(1)[0]).norm() < 1e-12);
     }
 
