@@ -130,8 +130,9 @@ pub(crate) struct OptimizerArgs {
     #[arg(long, default_value_t = POSTURE_HZ, value_name = "HZ")]
     pub(crate) posture_hz: f64,
     /// The same cutoff where the guide is the filtered baseline (a noisy source, `--guide`;
-    /// not in the paper): by default the filter's own, so that the network gives only the
-    /// motion the filter takes away (ARCHITECTURE.md).
+    /// not in the paper). By default twice the filter's: on noisy capture the network's
+    /// answer, above the filter's cutoff too, stood further from the clean motion than the
+    /// filtered guide's, so the output's pose is the guide's nearly whole (ARCHITECTURE.md).
     #[arg(long, default_value_t = NOISY_POSTURE_HZ, value_name = "HZ")]
     pub(crate) noisy_posture_hz: f64,
 }
@@ -177,14 +178,20 @@ pub(crate) const SMOOTH_HZ: f64 = 8.0;
 /// motion above it: the steps' and swings' fast shape, what its denoising acts on.
 pub(crate) const POSTURE_HZ: f64 = 2.0;
 
-/// The default `--noisy-posture-hz`: the filtered baseline's cutoff. With 1 cm of jitter the
-/// output's distance to the clean baseline fell with every cutoff tried, to the filter's
-/// (session 16, first body: Bandai validation 1.45, 1.21, 0.95, 0.85 cm at 1, 2, 4, 6 Hz, CMU
-/// 2.79, 1.76, 1.05, 0.85; the filtered baseline 0.69 and 0.64): under the filter's cutoff
-/// the filtered source is nearer the clean motion than the network's answer is, and above
-/// it the filter leaves nothing. The network then gives only what moves faster than the
-/// filter passes, and that, measured, changes little (`eval`'s `guide-only` row).
-pub(crate) const NOISY_POSTURE_HZ: f64 = EVAL_CUTOFF_HZ;
+/// The default `--noisy-posture-hz`, twice the filtered baseline's cutoff: on a noisy source
+/// the output's pose is, in effect, its filtered guide's, low-passed once more at 12 Hz; of
+/// the network's answer, already low-passed at [`SMOOTH_HZ`], little passes above it. The
+/// network's part does not earn more. With 1 cm of jitter, from the clean baseline (session
+/// 17, first body, Bandai validation / runs / CMU, cm): 6 Hz 0.69 / 1.09 / 0.85, 8 Hz 0.68 /
+/// 0.98 / 0.78, 12 Hz 0.67 / 0.92 / 0.75, 29 Hz 0.68 / 0.92 / 0.74 (`guide-only` 0.68 /
+/// 0.92 / 0.74); skating 2.24 / 7.71 / 3.72 cm/s at 6 Hz, 2.18 / 7.46 / 3.52 at 12, 2.29 /
+/// 8.08 / 3.69 at 29; jerk 21 / 59 / 38 k cm/s³ at 6 Hz, 20 / 48 / 30 at 12; the path 0.145 /
+/// 0.246 / 0.140 cm a frame off the clean source's at 6 Hz, 0.159 / 0.254 / 0.147 at 12 (the
+/// filter's 0.163 / 0.262 / 0.149). Session 16 had chosen 6 Hz, the filter's cutoff, from
+/// lower cutoffs, every one further from the clean motion (1.45, 1.21, 0.95, 0.85 cm at 1, 2,
+/// 4, 6 Hz on Bandai), expecting the network to restore what the filter takes away; measured,
+/// its answer above 6 Hz stands further from the clean motion than nothing does.
+pub(crate) const NOISY_POSTURE_HZ: f64 = 12.0;
 
 /// Whose path the network's output root travels (`--root`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
