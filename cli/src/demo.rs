@@ -217,6 +217,7 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
                 filtered: None,
                 network: Some(&result),
                 guide_only: Some(&guide_only),
+                refined: None,
                 ratios: &ratios,
             }),
         ));
@@ -269,6 +270,7 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
             filtered: Some(&filtered),
             network: Some(&result),
             guide_only: Some(&guide_only),
+            refined: None,
             ratios: &ratios,
         }),
     ));
@@ -297,7 +299,12 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
     for (title, evaluation) in &evaluations {
         text.push_str(&table(title, evaluation));
     }
-    for (method, what) in METHODS {
+    let shown = |method: &str| {
+        evaluations
+            .iter()
+            .any(|(_, rows)| rows.iter().any(|(m, _)| *m == method))
+    };
+    for (method, what) in METHODS.iter().filter(|(m, _)| shown(m)) {
         text.push_str(&format!("  {method}: {what}\n"));
     }
     text.push_str(&format!(

@@ -15,7 +15,9 @@ use mocap_skeleton::{Body, Positions, Ratios, body_positions};
 use serde_json::json;
 
 use crate::clip::{Clip, choose_map};
-use crate::model::{ModelRetarget, NetworkArgs, OptimizerArgs, TrainedModel, retarget_with_model};
+use crate::model::{
+    ModelRetarget, NetworkArgs, OptimizerArgs, TrainedModel, refined_baseline, retarget_with_model,
+};
 use crate::output::print_result;
 use crate::prepare::collect_clips;
 use crate::retarget::BodyArgs;
@@ -46,14 +48,18 @@ pub(crate) struct EvalArgs {
     /// Seed of the jitter (each clip's noise also depends on its path).
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Also measure the baseline refined by the output's steps with no network at this
+    /// cutoff (Hz), as `retarget --refine-hz` writes it: the `refined` row. 0 leaves it out.
+    #[arg(long, default_value_t = 0.0, value_name = "HZ")]
+    refine_hz: f64,
     /// Print the results as JSON.
     #[arg(long)]
     json: bool,
 }
 
 /// The methods compared, in the order of the table (`filtered` with `--jitter` only, the
-/// network's four with a model only).
-pub(crate) const METHODS: [(&str, &str); 7] = [
+/// network's four with a model only, `refined` with `--refine-hz` only).
+pub(crate) const METHODS: [(&str, &str); 8] = [
     (
         "copy",
         "plain scaled copy: the normalized rotations on the body, the root scaled by the legs, no IK (each figure's reference)",
@@ -82,6 +88,10 @@ pub(crate) const METHODS: [(&str, &str); 7] = [
         "guide-only",
         "the output's steps with the network left out: its guide placed, fitted and planted as the output is; what the network adds is the difference from `output`",
     ),
+    (
+        "refined",
+        "the baseline refined by the output's steps with no network (--refine-hz): its joints low-passed about its path, the body fitted, the feet planted again; on a noisy source the filtered baseline refined: what `retarget --refine-hz` writes",
+    ),
 ];
 
 pub(crate) struct ClipEval {
@@ -98,6 +108,7 @@ pub(crate) fn evaluate_clip(
     trained: Option<&TrainedModel>,
     optimizer: &OptimizerArgs,
     jitter: &Jitter,
+    refine_hz: f64,
 ) -> anyhow::Result<ClipEval> {
     let clip = Clip::load(path, map)?;
     let body = Body::reference().scaled(ratios);
@@ -118,12 +129,17 @@ pub(crate) fn evaluate_clip(
         .map(|trained| retarget_with_model(trained, source, &body, optimizer, false))
         .transpose()?;
     let guide_only = result.as_ref().map(|r| r.guide_only(&body, optimizer));
+    let refined = (refine_hz > 0.0)
+        .then(|| refined_baseline(source, &body, optimizer, refine_hz))
+        .transpose()?
+        .map(|motion| body_positions(&motion));
     let rows = measure_stages(&Stages {
         clean: &clean,
         source,
         filtered: filtered.as_ref(),
         network: result.as_ref(),
         guide_only: guide_only.as_deref(),
+        refined: refined.as_deref(),
         ratios,
     });
     Ok(ClipEval { name: what(), rows })
@@ -156,6 +172,8 @@ pub(crate) struct Stages<'a> {
     pub(crate) network: Option<&'a ModelRetarget>,
     /// The output's steps without the network on `source` ([`ModelRetarget::guide_only`]).
     pub(crate) guide_only: Option<&'a [Positions]>,
+    /// The baseline on `source` refined ([`refined_baseline`]).
+    pub(crate) refined: Option<&'a [Positions]>,
     pub(crate) ratios: &'a Ratios,
 }
 
@@ -199,6 +217,9 @@ pub(crate) fn measure_stages(stages: &Stages<'_>) -> Vec<(&'static str, Measures
     }
     if let Some(positions) = stages.guide_only {
         rows.push((METHODS[6].0, row(positions)));
+    }
+    if let Some(positions) = stages.refined {
+        rows.push((METHODS[7].0, row(positions)));
     }
     rows
 }
@@ -290,6 +311,9 @@ pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
     if !(args.filter_hz > 0.0 && args.filter_hz < 30.0) {
         bail!("--filter-hz must be between 0 and 30 (half of 60 fps)");
     }
+    if !(0.0..30.0).contains(&args.refine_hz) {
+        bail!("--refine-hz must be 0 (off) or a cutoff under 30 Hz (half of 60 fps)");
+    }
     choose_map(&args.map)?;
     let trained = args.network.load()?;
     let paths = collect_clips(&args.inputs)?;
@@ -322,6 +346,7 @@ pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
                 seed: args.seed,
                 filter_hz: args.filter_hz,
             },
+            args.refine_hz,
         ) {
             Ok(clip) => clips.push(clip),
             Err(error) => failures.push((path.display().to_string(), format!("{error:#}"))),

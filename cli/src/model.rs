@@ -797,6 +797,35 @@ pub(crate) fn retarget_with_model(
     })
 }
 
+/// The baseline refined by the output's steps with no network (`retarget --refine-hz`): its
+/// answer (the filtered baseline's on a noisy source, as `--guide` decides), each joint's
+/// place about the reference point low-passed at `refine_hz`, placed on its own path (whole
+/// on a clean source), the body fitted and the feet planted again as the output's are.
+/// Measured in session 17 at 12 Hz (clips never trained on, arms 0.8 / legs 1.3; Bandai
+/// validation / Bandai runs / CMU): 0.18 / 0.25 / 0.28 cm from the baseline's joints, skating
+/// 1.70 / 5.29 / 3.14 cm/s against the baseline's 2.52 / 8.02 / 4.70, jerk 29 / 84 / 49 k
+/// cm/s³ against 59 / 238 / 80, lift-off 2.68 / 4.88 / 4.67 k cm/s² against 2.75 / 5.64 /
+/// 5.93, the path within 0.001 cm a frame of the source's. The network's output with its
+/// posture under 12 Hz the guide's stood level with it (0.19 / 0.26 / 0.29 cm, skating 1.69 /
+/// 5.25 / 3.14); with the default 2 Hz, 0.72 / 2.35 / 1.62 cm, skating 2.07 / 6.41 / 3.82.
+/// The baseline on the source low-passed at 12 Hz instead (`--low-pass 12`) is smoother
+/// still (jerk 16 / 53 / 33 k) but its feet skate more than the baseline's (2.89 / 11.08 /
+/// 4.79) and its path strays (0.034 / 0.122 / 0.050 cm a frame).
+///
+/// # Panics
+/// When `refine_hz` is not between 0 and 30 Hz (half of 60 fps).
+pub(crate) fn refined_baseline(
+    baseline: &Baseline,
+    body: &Body,
+    optimizer: &OptimizerArgs,
+    refine_hz: f64,
+) -> anyhow::Result<Motion> {
+    let guide = Guide::new(baseline, body, optimizer.guide)?;
+    let smoothed = joints_low_passed(&guide.features, refine_hz);
+    let contacts = held_contacts(baseline);
+    Ok(fitted_and_planted(&smoothed, &guide, body, &contacts, optimizer).0)
+}
+
 /// The output's steps with the network left out: the guide itself placed on its own path,
 /// fitted and planted as the output is ([`fitted_and_planted`]) with the same `contacts`.
 /// What the network adds to the output is the difference between the two (`eval`'s

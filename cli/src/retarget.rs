@@ -14,7 +14,7 @@ use serde_json::json;
 
 use crate::clip::{Clip, choose_map};
 use crate::eval::jittered;
-use crate::model::{NetworkArgs, retarget_with_model};
+use crate::model::{NetworkArgs, refined_baseline, retarget_with_model};
 use crate::onto::{OntoRig, RestPose, UpAxis};
 use crate::output::{print_result, write_output};
 
@@ -62,6 +62,21 @@ pub(crate) struct RetargetArgs {
     /// included (README); 0 leaves the source as it is.
     #[arg(long, value_name = "HZ", default_value_t = 0.0)]
     low_pass: f64,
+    /// Without --model: refine the baseline by the network's output's steps, with no
+    /// network (not in the paper): each joint's place about the root's path low-passed at
+    /// this cutoff (Hz at 60 fps), the path kept, the body fitted, the feet planted again
+    /// with the output's contacts and roll. At 12 Hz, on clips never trained on, its feet
+    /// skated two thirds of the baseline's and its jerk was 0.35 to 0.6 of it, 0.2 to 0.3 cm
+    /// from the baseline's joints: by every measure of `eval` but that distance better than
+    /// the network's output (README). On a noisy source it refines the filtered baseline.
+    /// 0 leaves it out.
+    #[arg(
+        long,
+        value_name = "HZ",
+        default_value_t = 0.0,
+        conflicts_with = "model"
+    )]
+    refine_hz: f64,
     /// Replace the output if it exists.
     #[arg(long)]
     force: bool,
@@ -151,6 +166,12 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
             args.low_pass
         );
     }
+    if !(0.0..30.0).contains(&args.refine_hz) {
+        bail!(
+            "--refine-hz must be 0 (off) or a cutoff under 30 Hz (half of 60 fps); got {}",
+            args.refine_hz
+        );
+    }
     choose_map(&args.map)?;
     let start = Instant::now();
     let rig = args
@@ -181,6 +202,19 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
     .with_context(|| format!("retargeting {}", args.clip.display()))?;
     let fps = clip.mapped.motion.fps();
     let (motion, positions, method, optimizer) = match &trained {
+        None if args.refine_hz > 0.0 => {
+            let motion =
+                refined_baseline(&baseline, &body, &args.network.optimizer, args.refine_hz)?;
+            (
+                motion.clone(),
+                body_positions(&motion),
+                format!(
+                    "IK baseline refined (no model): its joints low-passed at {} Hz about its path, the body fitted, the feet planted again",
+                    args.refine_hz
+                ),
+                serde_json::Value::Null,
+            )
+        }
         None => (
             baseline.retargeted.motion.clone(),
             baseline.retargeted.positions.clone(),
@@ -256,8 +290,10 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
 
     // Measured on what was written: on the rig, its mapped points.
     let mut feet = FootSummary::measure(&written_points, &baseline.contacts);
-    // The baseline's output is the planted motion itself; a network's is fitted anew.
-    if trained.is_none() {
+    // The baseline's output is the planted motion itself; a network's, or the refined
+    // baseline, is fitted anew.
+    let planted_baseline = trained.is_none() && args.refine_hz == 0.0;
+    if planted_baseline {
         feet.add_sinks(&baseline.retargeted.hip_sinks);
     }
     let copy = copy_onto(&baseline.normalized.motion, &Body::reference(), &body);
@@ -281,8 +317,9 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
         "plain_copy_contact_steps_over_0.5_cm": copied.steps_over_half_cm,
         "plain_copy_worst_contact_step_cm": copied.worst_step,
         "deepest_under_floor_cm": feet.deepest,
-        "frames_hips_lowered": trained.is_none().then_some(feet.sunk_frames),
-        "deepest_hip_sink_cm": trained.is_none().then_some(feet.deepest_sink),
+        "refine_hz": args.refine_hz,
+        "frames_hips_lowered": planted_baseline.then_some(feet.sunk_frames),
+        "deepest_hip_sink_cm": planted_baseline.then_some(feet.deepest_sink),
         "optimizer": optimizer,
         "onto": onto.map(|((rig, fit), path)| fit.to_json(rig, path)),
         "seconds": seconds,
@@ -303,7 +340,7 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
             copied.steps_over_half_cm,
             copied.worst_step,
             feet.deepest,
-            if trained.is_none() {
+            if planted_baseline {
                 format!(
                     "; hips lowered to reach on {} of {} frames at 60 fps, {:.2} cm at most",
                     feet.sunk_frames, feet.frames, feet.deepest_sink

@@ -77,3 +77,39 @@ fn the_copy_is_the_reference_and_jitter_is_measured_against_the_clean_source() {
     let again = get(&other, "baseline", "clean_position_error_cm");
     assert!((again - off).abs() > 1e-9, "another seed gives other noise");
 }
+
+/// `--refine-hz` adds the `refined` row, the baseline refined with no network: the body's
+/// bones, the baseline's path, its joints near the baseline's, its feet stiller and its
+/// motion smoother; with `--jitter`, nearer the clean motion than the noisy baseline.
+#[test]
+fn the_refined_row_keeps_the_baselines_body_and_path_and_is_smoother() {
+    let Some(data) =
+        mocap_data::mocap_data("the_refined_row_keeps_the_baselines_body_and_path_and_is_smoother")
+    else {
+        return;
+    };
+    let clip = data.join("cmu21/content/dance.bvh");
+    let clip = clip.to_str().unwrap();
+    let plain = eval(clip, &[]);
+    assert!(plain["overall"].get("refined").is_none(), "{plain}");
+    let report = eval(clip, &["--refine-hz", "12"]);
+    let refined = |m: &str| get(&report, "refined", m);
+    let baseline = |m: &str| get(&report, "baseline", m);
+    // Measured: bones 6e-13 %, the path 0.0003 cm a frame off, 0.42 cm from the baseline's
+    // joints, skating 1.83 against 3.22 cm/s, jerk 73 k against 127 k cm/s³; with 1 cm of
+    // jitter 1.03 cm from the clean baseline against the noisy one's 1.57 (the filter 0.89).
+    assert!(refined("bone_error_max_percent") < 1e-6, "{report}");
+    assert!(refined("trajectory_error_cm_per_frame") < 0.01, "{report}");
+    assert!(refined("position_error_cm") < 0.6, "{report}");
+    assert!(
+        refined("foot_skating_cm_per_s") < baseline("foot_skating_cm_per_s"),
+        "{report}"
+    );
+    assert!(
+        refined("jerk_cm_per_s3") < 0.8 * baseline("jerk_cm_per_s3"),
+        "{report}"
+    );
+    let jittered = eval(clip, &["--refine-hz", "12", "--jitter", "1"]);
+    let clean = |m: &str| get(&jittered, m, "clean_position_error_cm");
+    assert!(clean("refined") < 0.7 * clean("baseline"), "{jittered}");
+}

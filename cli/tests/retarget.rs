@@ -253,3 +253,119 @@ fn a_jittered_source_is_seeded_and_keeps_the_body() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The mean magnitude of the third difference of every joint's path (cm a frame³): jerk up
+/// to the frame rate's cube, enough to compare two files of one rate.
+fn jerk_per_frame(positions: &[Vec<mocap_skeleton::nalgebra::Vector3<f64>>]) -> f64 {
+    let (sum, count) = positions
+        .windows(4)
+        .flat_map(|w| {
+            (0..w[0].len()).map(move |j| (w[3][j] - 3.0 * w[2][j] + 3.0 * w[1][j] - w[0][j]).norm())
+        })
+        .fold((0.0, 0usize), |(s, n), d| (s + d, n + 1));
+    sum / count.max(1) as f64
+}
+
+#[test]
+fn the_refined_baseline_keeps_the_body_and_the_feet_and_moves_smoother() {
+    let Some(data) = mocap_data::mocap_data(
+        "the_refined_baseline_keeps_the_body_and_the_feet_and_moves_smoother",
+    ) else {
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("mocap-cli-refine-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let ratios = [0.8, 0.8, 1.3, 1.3, 1.0];
+    let flags = ["--arms", "0.8", "--legs", "1.3"];
+    for clip in [
+        "cmu21/content/walk.bvh",
+        "cmu21/content/dance.bvh",
+        "fixtures/bandai22_walk_happy_002.bvh",
+    ] {
+        let source = data.join(clip);
+        let (base, refined) = (dir.join("base.bvh"), dir.join("refined.bvh"));
+        retarget_report(&source, &base, &flags);
+        let report = retarget_report(
+            &source,
+            &refined,
+            &[&flags[..], &["--refine-hz", "12"]].concat(),
+        );
+        assert_eq!(report["refine_hz"], 12.0, "{report}");
+        assert!(
+            report["method"].as_str().unwrap().contains("refined"),
+            "{report}"
+        );
+        check_output(&source, &refined, &ratios);
+        let positions = |path: &Path| {
+            let bvh = mocap_io::Bvh::read_file(path).unwrap();
+            mocap_skeleton::Motion::from_bvh(&bvh, 1.0)
+                .unwrap()
+                .world_positions()
+        };
+        let (a, b) = (positions(&base), positions(&refined));
+        let (sum, count) = a
+            .iter()
+            .zip(&b)
+            .flat_map(|(f, g)| f.iter().zip(g).map(|(p, q)| (p - q).norm()))
+            .fold((0.0, 0usize), |(s, n), d| (s + d, n + 1));
+        let apart = sum / count as f64;
+        let (jerk_base, jerk_refined) = (jerk_per_frame(&a), jerk_per_frame(&b));
+        let mapped = MappedClip::read(&source, None).unwrap();
+        let baseline =
+            mocap_dataset::retarget_baseline(&mapped.motion, &mapped.map, &ratios).unwrap();
+        let (feet_base, feet_refined) = (
+            FeetInFile::measure_file(&base, &baseline.contacts),
+            FeetInFile::measure_file(&refined, &baseline.contacts),
+        );
+        eprintln!(
+            "{clip}: {apart:.3} cm from the baseline's joints, jerk {jerk_refined:.4} against {jerk_base:.4}; feet {feet_refined:?} against {feet_base:?}"
+        );
+        // Measured: 0.38-0.59 cm apart; jerk 0.86 (walk) and 0.61 (dance) of the baseline's
+        // at 60 fps, 0.98 at the Bandai clip's 30 fps, where 12 Hz is near the file's
+        // highest frequency; no contact step over 0.5 cm, nothing under the floor.
+        assert!(apart < 1.0, "{clip}: {apart} cm from the baseline's joints");
+        assert!(
+            jerk_refined < jerk_base,
+            "{clip}: jerk {jerk_refined} against {jerk_base}"
+        );
+        if mapped.motion.fps() >= 60.0 {
+            assert!(
+                jerk_refined < 0.9 * jerk_base,
+                "{clip}: {jerk_refined} against {jerk_base}"
+            );
+        }
+        assert!(feet_refined.deepest < 0.1, "{clip}: {feet_refined:?}");
+        assert!(
+            feet_refined.over_half_cm <= feet_base.over_half_cm,
+            "{clip}: {feet_refined:?} against the baseline's {feet_base:?}"
+        );
+    }
+    // A cutoff the flag cannot take is refused, and so is a network beside it.
+    let source = data.join("cmu21/content/walk.bvh");
+    let bad = dir.join("bad.bvh");
+    for (flags, message) in [
+        (&["--refine-hz=30"][..], "--refine-hz must be"),
+        (
+            &["--refine-hz", "12", "--model", "any.safetensors"][..],
+            "cannot be used with",
+        ),
+    ] {
+        let args = [
+            &[
+                source.to_str().unwrap(),
+                "--out",
+                bad.to_str().unwrap(),
+                "--legs",
+                "1.3",
+            ][..],
+            flags,
+        ]
+        .concat();
+        let refused = retarget(&args);
+        assert!(!refused.status.success(), "{flags:?}");
+        let error = String::from_utf8_lossy(&refused.stderr);
+        assert!(error.contains(message), "{flags:?}: {error}");
+        assert!(!bad.exists(), "{flags:?} wrote a file");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
