@@ -39,6 +39,27 @@ fn retarget_report(source: &Path, out: &Path, flags: &[&str]) -> serde_json::Val
     serde_json::from_slice(&result.stdout).unwrap()
 }
 
+/// `retarget source --out bad --legs 1.3` and `flags` must fail, say `message` and write
+/// nothing.
+fn assert_refused(source: &Path, bad: &Path, flags: &[&str], message: &str) {
+    let args = [
+        &[
+            source.to_str().unwrap(),
+            "--out",
+            bad.to_str().unwrap(),
+            "--legs",
+            "1.3",
+        ][..],
+        flags,
+    ]
+    .concat();
+    let refused = retarget(&args);
+    assert!(!refused.status.success(), "{flags:?}");
+    let error = String::from_utf8_lossy(&refused.stderr);
+    assert!(error.contains(message), "{flags:?}: {error}");
+    assert!(!bad.exists(), "{flags:?} wrote a file");
+}
+
 #[test]
 fn retargeted_clips_have_the_target_body_and_planted_feet() {
     let Some(data) =
@@ -237,19 +258,7 @@ fn a_jittered_source_is_seeded_and_keeps_the_body() {
         ("--jitter=-1", "--jitter must be"),
         ("--low-pass=30", "--low-pass must be"),
     ] {
-        let refused = retarget(&[
-            source.to_str().unwrap(),
-            "--out",
-            bad.to_str().unwrap(),
-            "--legs",
-            "1.3",
-            flag,
-        ]);
-        assert!(!refused.status.success(), "{flag}");
-        assert!(
-            String::from_utf8_lossy(&refused.stderr).contains(message),
-            "{flag}"
-        );
+        assert_refused(&source, &bad, &[flag], message);
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -350,22 +359,7 @@ fn the_refined_baseline_keeps_the_body_and_the_feet_and_moves_smoother() {
             "cannot be used with",
         ),
     ] {
-        let args = [
-            &[
-                source.to_str().unwrap(),
-                "--out",
-                bad.to_str().unwrap(),
-                "--legs",
-                "1.3",
-            ][..],
-            flags,
-        ]
-        .concat();
-        let refused = retarget(&args);
-        assert!(!refused.status.success(), "{flags:?}");
-        let error = String::from_utf8_lossy(&refused.stderr);
-        assert!(error.contains(message), "{flags:?}: {error}");
-        assert!(!bad.exists(), "{flags:?} wrote a file");
+        assert_refused(&source, &bad, flags, message);
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
