@@ -67,8 +67,9 @@ pub(crate) struct RetargetArgs {
     /// this cutoff (Hz at 60 fps), the path kept, the body fitted, the feet planted again
     /// with the output's contacts and roll. At 12 Hz, on clips never trained on, its feet
     /// skated two thirds of the baseline's and its jerk was 0.35 to 0.6 of it, 0.2 to 0.3 cm
-    /// from the baseline's joints: by every measure of `eval` but that distance better than
-    /// the network's output (README). On a noisy source it refines the filtered baseline.
+    /// from the baseline's joints: better than the baseline on feet, jerk and lift-off, and
+    /// than the network's output on every measure (README). On a noisy source it refines the
+    /// filtered baseline.
     /// 0 leaves it out.
     #[arg(
         long,
