@@ -797,6 +797,10 @@ pub(crate) fn retarget_with_model(
     })
 }
 
+/// The cutoff `demo` refines the baseline at, and the README's: of 6, 12 and 20 Hz the one
+/// whose feet skated least and left the floor least abruptly ([`refined_baseline`]).
+pub(crate) const REFINE_HZ: f64 = 12.0;
+
 /// The baseline refined by the output's steps with no network (`retarget --refine-hz`): its
 /// answer (the filtered baseline's on a noisy source, as `--guide` decides), each joint's
 /// place about the reference point low-passed at `refine_hz`, placed on its own path (whole

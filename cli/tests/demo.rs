@@ -19,13 +19,14 @@ const BODIES: [(&str, [f64; 3]); 3] = [
 ];
 
 /// The eval table's rows, in order, as the README's `eval` entry names the stages.
-const ROWS: [&str; 6] = [
+const ROWS: [&str; 7] = [
     "copy",
     "baseline",
     "network",
     "network+opt",
     "output",
     "guide-only",
+    "refined",
 ];
 
 /// Every path under `dir` that `text` names (the demo's step lines end each with one).
