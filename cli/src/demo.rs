@@ -19,11 +19,11 @@ use mocap_ik::{fit_body, fitting_ik};
 use mocap_nn::{
     AdamConfig, Checkpoint, Corruption, LossWeights, Model, Trainer, WindowSource, evaluate,
 };
-use mocap_skeleton::{Body, JOINT_COUNT, JointMap, Ratios, body_positions, symmetric_ratios};
+use mocap_skeleton::{Body, JOINT_COUNT, JointMap, Ratios, symmetric_ratios};
 use serde_json::json;
 
 use crate::eval::{METHODS, Stages, jittered, measure_stages, table};
-use crate::model::{OptimizerArgs, REFINE_HZ, TrainedModel, refined_baseline, retarget_with_model};
+use crate::model::{OptimizerArgs, REFINE_HZ, TrainedModel, retarget_with_model};
 use crate::output::{print_result, write_output};
 use crate::render::{Drawing, render_files};
 use crate::synthetic::synthetic_walk;
@@ -194,12 +194,7 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
         let body = Body::reference().scaled(&ratios);
         let result = retarget_with_model(&trained, &baseline, &body, &args.optimizer, true)?;
         let guide_only = result.guide_only(&body, &args.optimizer);
-        let refined = body_positions(&refined_baseline(
-            &baseline,
-            &body,
-            &args.optimizer,
-            REFINE_HZ,
-        )?);
+        let refined = result.refined(&body, &args.optimizer, REFINE_HZ);
         let model_path = out.join(format!("{name}.bvh"));
         write_output(
             &model_path,
@@ -245,12 +240,7 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
         retarget_positions_onto(&low_pass(&noisy_positions, EVAL_CUTOFF_HZ, 60.0), &body)?;
     let result = retarget_with_model(&trained, &noisy, &body, &args.optimizer, true)?;
     let guide_only = result.guide_only(&body, &args.optimizer);
-    let refined = body_positions(&refined_baseline(
-        &noisy,
-        &body,
-        &args.optimizer,
-        REFINE_HZ,
-    )?);
+    let refined = result.refined(&body, &args.optimizer, REFINE_HZ);
     let (noisy_base_path, noisy_model_path) = (
         out.join(format!("{name}-jittered-baseline.bvh")),
         out.join(format!("{name}-jittered.bvh")),

@@ -16,7 +16,8 @@ use serde_json::json;
 
 use crate::clip::{Clip, choose_map};
 use crate::model::{
-    ModelRetarget, NetworkArgs, OptimizerArgs, TrainedModel, refined_baseline, retarget_with_model,
+    ModelRetarget, NetworkArgs, OptimizerArgs, TrainedModel, check_cutoff, refined_baseline,
+    retarget_with_model,
 };
 use crate::output::print_result;
 use crate::prepare::collect_clips;
@@ -129,10 +130,13 @@ pub(crate) fn evaluate_clip(
         .map(|trained| retarget_with_model(trained, source, &body, optimizer, false))
         .transpose()?;
     let guide_only = result.as_ref().map(|r| r.guide_only(&body, optimizer));
-    let refined = (refine_hz > 0.0)
-        .then(|| refined_baseline(source, &body, optimizer, refine_hz))
-        .transpose()?
-        .map(|motion| body_positions(&motion));
+    let refined = match (&result, refine_hz > 0.0) {
+        (_, false) => None,
+        (Some(result), true) => Some(result.refined(&body, optimizer, refine_hz)),
+        (None, true) => Some(body_positions(&refined_baseline(
+            source, &body, optimizer, refine_hz,
+        )?)),
+    };
     let rows = measure_stages(&Stages {
         clean: &clean,
         source,
@@ -311,9 +315,7 @@ pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
     if !(args.filter_hz > 0.0 && args.filter_hz < 30.0) {
         bail!("--filter-hz must be between 0 and 30 (half of 60 fps)");
     }
-    if !(0.0..30.0).contains(&args.refine_hz) {
-        bail!("--refine-hz must be 0 (off) or a cutoff under 30 Hz (half of 60 fps)");
-    }
+    check_cutoff("--refine-hz", args.refine_hz)?;
     choose_map(&args.map)?;
     let trained = args.network.load()?;
     let paths = collect_clips(&args.inputs)?;

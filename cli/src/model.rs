@@ -137,6 +137,15 @@ pub(crate) struct OptimizerArgs {
     pub(crate) noisy_posture_hz: f64,
 }
 
+/// A low-pass flag's value: 0 (off) or a cutoff under 30 Hz, half of 60 fps, the rate every
+/// filter of the pipeline runs at.
+pub(crate) fn check_cutoff(flag: &str, hz: f64) -> anyhow::Result<()> {
+    if !(0.0..30.0).contains(&hz) {
+        bail!("{flag} must be 0 (off) or a cutoff under 30 Hz (half of 60 fps); got {hz}");
+    }
+    Ok(())
+}
+
 /// The default `--pose-weight`, with [`CONTACT_WEIGHT`] chosen in session 12 on clips never
 /// trained on (30 Bandai validation clips, 13 CMU clips, 24 held-out Bandai runs; session
 /// 10's hour model; arms 0.8 / legs 1.3, arms 1.3 / legs 0.8, spine 1.5; with the feet held
@@ -231,11 +240,7 @@ impl OptimizerArgs {
             ("--posture-hz", self.posture_hz),
             ("--noisy-posture-hz", self.noisy_posture_hz),
         ] {
-            if !(0.0..30.0).contains(&cutoff) {
-                bail!(
-                    "{flag} must be 0 (off) or a cutoff under 30 Hz (half of 60 fps); got {cutoff}"
-                );
-            }
+            check_cutoff(flag, cutoff)?;
         }
         Ok(())
     }
@@ -335,6 +340,24 @@ impl ModelRetarget {
     /// ([`guide_only_positions`]), `optimizer` the flags the result was made with.
     pub(crate) fn guide_only(&self, body: &Body, optimizer: &OptimizerArgs) -> Vec<Positions> {
         guide_only_positions(&self.guide, &self.contacts, body, optimizer)
+    }
+
+    /// [`refined_baseline`] on this result's guide and contacts: the same positions, without
+    /// building the guide again (for a noisy source, a second retarget of the low-passed
+    /// clip).
+    pub(crate) fn refined(
+        &self,
+        body: &Body,
+        optimizer: &OptimizerArgs,
+        refine_hz: f64,
+    ) -> Vec<Positions> {
+        body_positions(&guide_refitted(
+            &self.guide,
+            &self.contacts,
+            body,
+            optimizer,
+            refine_hz,
+        ))
     }
 }
 
@@ -825,9 +848,30 @@ pub(crate) fn refined_baseline(
     refine_hz: f64,
 ) -> anyhow::Result<Motion> {
     let guide = Guide::new(baseline, body, optimizer.guide)?;
-    let smoothed = joints_low_passed(&guide.features, refine_hz);
     let contacts = held_contacts(baseline);
-    Ok(fitted_and_planted(&smoothed, &guide, body, &contacts, optimizer).0)
+    Ok(guide_refitted(
+        &guide, &contacts, body, optimizer, refine_hz,
+    ))
+}
+
+/// The guide's own answer through the output's steps ([`fitted_and_planted`]) with `contacts`,
+/// each joint's place about the reference point low-passed at `smooth_hz` first (0: as it
+/// is): `guide-only` and the refined baseline.
+fn guide_refitted(
+    guide: &Guide,
+    contacts: &[[bool; 4]],
+    body: &Body,
+    optimizer: &OptimizerArgs,
+    smooth_hz: f64,
+) -> Motion {
+    let smoothed;
+    let frames = if smooth_hz > 0.0 {
+        smoothed = joints_low_passed(&guide.features, smooth_hz);
+        &smoothed
+    } else {
+        &guide.features
+    };
+    fitted_and_planted(frames, guide, body, contacts, optimizer).0
 }
 
 /// The output's steps with the network left out: the guide itself placed on its own path,
@@ -840,8 +884,7 @@ fn guide_only_positions(
     body: &Body,
     optimizer: &OptimizerArgs,
 ) -> Vec<Positions> {
-    let (motion, _) = fitted_and_planted(&guide.features, guide, body, contacts, optimizer);
-    body_positions(&motion)
+    body_positions(&guide_refitted(guide, contacts, body, optimizer, 0.0))
 }
 
 #[cfg(test)]

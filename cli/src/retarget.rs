@@ -14,7 +14,7 @@ use serde_json::json;
 
 use crate::clip::{Clip, choose_map};
 use crate::eval::jittered;
-use crate::model::{NetworkArgs, refined_baseline, retarget_with_model};
+use crate::model::{NetworkArgs, check_cutoff, refined_baseline, retarget_with_model};
 use crate::onto::{OntoRig, RestPose, UpAxis};
 use crate::output::{print_result, write_output};
 
@@ -161,18 +161,8 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
     if !(args.jitter >= 0.0 && args.jitter.is_finite()) {
         bail!("--jitter must be a size in cm, 0 or more");
     }
-    if !(0.0..30.0).contains(&args.low_pass) {
-        bail!(
-            "--low-pass must be 0 (off) or a cutoff under 30 Hz (half of 60 fps); got {}",
-            args.low_pass
-        );
-    }
-    if !(0.0..30.0).contains(&args.refine_hz) {
-        bail!(
-            "--refine-hz must be 0 (off) or a cutoff under 30 Hz (half of 60 fps); got {}",
-            args.refine_hz
-        );
-    }
+    check_cutoff("--low-pass", args.low_pass)?;
+    check_cutoff("--refine-hz", args.refine_hz)?;
     choose_map(&args.map)?;
     let start = Instant::now();
     let rig = args
