@@ -16,8 +16,8 @@ use serde_json::json;
 
 use crate::clip::{Clip, choose_map};
 use crate::model::{
-    ModelRetarget, NetworkArgs, OptimizerArgs, TrainedModel, check_cutoff, refined_baseline,
-    retarget_with_model,
+    ModelRetarget, NetworkArgs, OptimizerArgs, TrainedModel, check_cutoff, cleaned_baseline,
+    refined_baseline, retarget_with_model,
 };
 use crate::output::print_result;
 use crate::prepare::collect_clips;
@@ -58,9 +58,10 @@ pub(crate) struct EvalArgs {
     json: bool,
 }
 
-/// The methods compared, in the order of the table (`filtered` with `--jitter` only, the
-/// network's four with a model only, `refined` with `--refine-hz` only).
-pub(crate) const METHODS: [(&str, &str); 8] = [
+/// The methods compared, in the order of the table (`filtered` with `--jitter` only,
+/// `denoised` with `--denoiser` only, the network's four with a model only, `refined` with
+/// `--refine-hz` only).
+pub(crate) const METHODS: [(&str, &str); 9] = [
     (
         "copy",
         "plain scaled copy: the normalized rotations on the body, the root scaled by the legs, no IK (each figure's reference)",
@@ -72,6 +73,10 @@ pub(crate) const METHODS: [(&str, &str); 8] = [
     (
         "filtered",
         "IK baseline on the source low-passed first (2nd-order Butterworth run forward and back, --filter-hz, 6 Hz by default): the standard answer to noisy capture",
+    ),
+    (
+        "denoised",
+        "IK baseline on the normalized source cleaned by the learned denoiser first (--denoiser; `train-denoiser`): the filter's place in the pipeline, learned",
     ),
     (
         "network",
@@ -126,6 +131,11 @@ pub(crate) fn evaluate_clip(
         (None, None)
     };
     let source = noisy.as_ref().unwrap_or(&clean);
+    let denoised = optimizer
+        .loaded_denoiser
+        .as_deref()
+        .map(|denoiser| cleaned_baseline(source, &body, Some(denoiser)).with_context(what))
+        .transpose()?;
     let result = trained
         .map(|trained| retarget_with_model(trained, source, &body, optimizer, false))
         .transpose()?;
@@ -141,6 +151,7 @@ pub(crate) fn evaluate_clip(
         clean: &clean,
         source,
         filtered: filtered.as_ref(),
+        denoised: denoised.as_ref(),
         network: result.as_ref(),
         guide_only: guide_only.as_deref(),
         refined: refined.as_deref(),
@@ -172,6 +183,8 @@ pub(crate) struct Stages<'a> {
     pub(crate) source: &'a Baseline,
     /// The baseline on the jittered source low-passed.
     pub(crate) filtered: Option<&'a Baseline>,
+    /// The baseline on the source (clean or jittered) cleaned by the learned denoiser.
+    pub(crate) denoised: Option<&'a Baseline>,
     /// The network's result on `source`.
     pub(crate) network: Option<&'a ModelRetarget>,
     /// The output's steps without the network on `source` ([`ModelRetarget::guide_only`]).
@@ -214,16 +227,19 @@ pub(crate) fn measure_stages(stages: &Stages<'_>) -> Vec<(&'static str, Measures
     if let Some(filtered) = stages.filtered {
         rows.push((METHODS[2].0, row(&filtered.retargeted.positions)));
     }
+    if let Some(denoised) = stages.denoised {
+        rows.push((METHODS[3].0, row(&denoised.retargeted.positions)));
+    }
     if let Some(result) = stages.network {
-        rows.push((METHODS[3].0, row(&result.first_positions)));
-        rows.push((METHODS[4].0, row(&result.optimized_positions)));
-        rows.push((METHODS[5].0, row(&result.positions)));
+        rows.push((METHODS[4].0, row(&result.first_positions)));
+        rows.push((METHODS[5].0, row(&result.optimized_positions)));
+        rows.push((METHODS[6].0, row(&result.positions)));
     }
     if let Some(positions) = stages.guide_only {
-        rows.push((METHODS[6].0, row(positions)));
+        rows.push((METHODS[7].0, row(positions)));
     }
     if let Some(positions) = stages.refined {
-        rows.push((METHODS[7].0, row(positions)));
+        rows.push((METHODS[8].0, row(positions)));
     }
     rows
 }
@@ -318,6 +334,8 @@ pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
     check_cutoff("--refine-hz", args.refine_hz)?;
     choose_map(&args.map)?;
     let trained = args.network.load()?;
+    let mut optimizer = args.network.optimizer.clone();
+    optimizer.load_denoiser()?;
     let paths = collect_clips(&args.inputs)?;
     if paths.is_empty() {
         bail!("no .bvh files in {:?}", args.inputs);
@@ -342,7 +360,7 @@ pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
             &args.map,
             &ratios,
             trained.as_ref(),
-            &args.network.optimizer,
+            &optimizer,
             &Jitter {
                 cm: args.jitter,
                 seed: args.seed,
@@ -380,6 +398,7 @@ pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
             "ratios": ratios,
             "model": args.network.model.as_ref().map(|p| p.display().to_string()),
             "jitter_cm": args.jitter,
+            "denoiser": optimizer.denoiser.as_ref().map(|p| p.display().to_string()),
             "seed": args.seed,
             "methods": described,
             "measured_on": "canonical joint positions at 60 fps, cm; contacts of the normalized source; trajectory against the source's root velocity scaled by the mean leg ratio; position error against the baseline's output",

@@ -8,6 +8,7 @@
 mod canvas;
 mod clip;
 mod demo;
+mod denoise;
 mod eval;
 mod inspect;
 mod model;
@@ -57,6 +58,9 @@ enum Command {
     Render(render::RenderArgs),
     /// Train the paper's network on a dataset from `prepare`; a checkpoint after every epoch.
     Train(train::TrainArgs),
+    /// Train a denoiser of capture on a dataset's normalized sources (for `--denoiser`): a
+    /// learned answer to noisy capture, where `eval`'s `filtered` row is a low-pass.
+    TrainDenoiser(denoise::TrainDenoiserArgs),
 }
 
 fn run() -> anyhow::Result<ExitCode> {
@@ -67,6 +71,7 @@ fn run() -> anyhow::Result<ExitCode> {
         Command::Prepare(args) => prepare::run(&args),
         Command::Retarget(args) => retarget::run(&args),
         Command::Train(args) => train::run(&args),
+        Command::TrainDenoiser(args) => denoise::run(&args),
         Command::Eval(args) => eval::run(&args),
         Command::Render(args) => render::run(&args),
     }

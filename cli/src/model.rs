@@ -4,6 +4,8 @@
 use std::path::Path;
 
 use anyhow::{Context, bail};
+
+use crate::denoise::{denoise_positions, load_denoiser};
 use indicatif::{ProgressBar, ProgressStyle};
 use mocap_dataset::filter::{EVAL_CUTOFF_HZ, low_pass};
 use mocap_dataset::{Baseline, leg_ik, plant_feet_rolling_at, retarget_positions_onto};
@@ -12,7 +14,7 @@ use mocap_latent_opt::{
     ClipResult, Inputs, LatentInit, ObjectiveWeights, OptimizeOptions, Solver, TrajectoryReference,
     retarget_clip,
 };
-use mocap_nn::{Checkpoint, FeatureStats, Model};
+use mocap_nn::{Checkpoint, Denoiser, FeatureStats, Model};
 use mocap_skeleton::nalgebra::{Rotation3, Vector3};
 use mocap_skeleton::{
     Body, FEATURE_COUNT, FeatureFrame, JOINT_COUNT, Motion, Positions, VELOCITY_X, VELOCITY_Z,
@@ -135,6 +137,15 @@ pub(crate) struct OptimizerArgs {
     /// filtered guide's, so the output's pose is the guide's nearly whole (ARCHITECTURE.md).
     #[arg(long, default_value_t = NOISY_POSTURE_HZ, value_name = "HZ")]
     pub(crate) noisy_posture_hz: f64,
+    /// A denoiser (`train-denoiser`; not in the paper): where the source is noisy (as
+    /// `--guide` decides) the guide is the baseline on the normalized source cleaned by it,
+    /// instead of on the source low-passed. `retarget` without a model cleans every source
+    /// with it; `eval` adds the `denoised` row.
+    #[arg(long, value_name = "DENOISER")]
+    pub(crate) denoiser: Option<std::path::PathBuf>,
+    /// The denoiser `--denoiser` names, once [`OptimizerArgs::load_denoiser`] has read it.
+    #[arg(skip)]
+    pub(crate) loaded_denoiser: Option<std::sync::Arc<Denoiser<f32>>>,
 }
 
 /// A low-pass flag's value: 0 (off) or a cutoff under 30 Hz, half of 60 fps, the rate every
@@ -224,6 +235,14 @@ pub(crate) enum GuideChoice {
 }
 
 impl OptimizerArgs {
+    /// Reads the denoiser `--denoiser` names, if any (once, before the clips).
+    pub(crate) fn load_denoiser(&mut self) -> anyhow::Result<()> {
+        if let Some(path) = &self.denoiser {
+            self.loaded_denoiser = Some(std::sync::Arc::new(load_denoiser(path)?));
+        }
+        Ok(())
+    }
+
     /// An error naming the flag whose value cannot be used.
     fn check(&self) -> anyhow::Result<()> {
         for (flag, weight) in [
@@ -456,6 +475,7 @@ fn guide_positions(
     body: &Body,
     choice: GuideChoice,
     clean_share: f64,
+    denoiser: Option<&Denoiser<f32>>,
 ) -> anyhow::Result<(Vec<Positions>, f64)> {
     let raw = &baseline.retargeted.positions;
     let raw_share = match choice {
@@ -466,10 +486,7 @@ fn guide_positions(
     if raw_share >= 1.0 {
         return Ok((raw.clone(), 1.0));
     }
-    // The source itself low-passed, as `eval`'s filtered baseline is: low-passing the
-    // normalized clip instead kept the noise the normalizing fit had turned into the pose.
-    let low_passed = low_pass(&baseline.source, EVAL_CUTOFF_HZ, 60.0);
-    let filtered = retarget_positions_onto(&low_passed, body)?
+    let filtered = cleaned_baseline(baseline, body, denoiser)?
         .retargeted
         .positions;
     let blend = raw
@@ -478,6 +495,22 @@ fn guide_positions(
         .map(|(r, f)| std::array::from_fn(|j| f[j] + raw_share * (r[j] - f[j])))
         .collect();
     Ok((blend, raw_share))
+}
+
+/// The baseline on the source of `baseline` cleaned: by `denoiser` where one is given (the
+/// normalized source, the frame it was trained in: `eval`'s `denoised` row), else low-passed
+/// at `EVAL_CUTOFF_HZ` (the source itself, as `eval`'s filtered baseline is: low-passing the
+/// normalized clip instead kept the noise the normalizing fit had turned into the pose).
+pub(crate) fn cleaned_baseline(
+    baseline: &Baseline,
+    body: &Body,
+    denoiser: Option<&Denoiser<f32>>,
+) -> anyhow::Result<Baseline> {
+    let cleaned = match denoiser {
+        Some(denoiser) => denoise_positions(&baseline.normalized.positions, denoiser)?,
+        None => low_pass(&baseline.source, EVAL_CUTOFF_HZ, 60.0),
+    };
+    Ok(retarget_positions_onto(&cleaned, body)?)
 }
 
 /// How clean the source of `baseline` is, 0 to 1 ([`fast_hips_share`]), by the white noise
@@ -744,9 +777,15 @@ struct Guide {
 }
 
 impl Guide {
-    fn new(baseline: &Baseline, body: &Body, choice: GuideChoice) -> anyhow::Result<Guide> {
+    fn new(baseline: &Baseline, body: &Body, optimizer: &OptimizerArgs) -> anyhow::Result<Guide> {
         let clean_share = source_fast_share(baseline);
-        let (positions, raw_share) = guide_positions(baseline, body, choice, clean_share)?;
+        let (positions, raw_share) = guide_positions(
+            baseline,
+            body,
+            optimizer.guide,
+            clean_share,
+            optimizer.loaded_denoiser.as_deref(),
+        )?;
         Ok(Guide {
             features: features(&positions),
             positions,
@@ -788,7 +827,7 @@ pub(crate) fn retarget_with_model(
     let contacts = held_contacts(baseline);
     // The baseline's answer guides the optimizer (its pose for the pose term, its path for
     // the feet) and gives the output its path and slow posture (ARCHITECTURE.md).
-    let guide = Guide::new(baseline, body, optimizer.guide)?;
+    let guide = Guide::new(baseline, body, optimizer)?;
     let mut result = retarget_clip(
         &trained.model,
         &trained.stats,
@@ -847,7 +886,7 @@ pub(crate) fn refined_baseline(
     optimizer: &OptimizerArgs,
     refine_hz: f64,
 ) -> anyhow::Result<Motion> {
-    let guide = Guide::new(baseline, body, optimizer.guide)?;
+    let guide = Guide::new(baseline, body, optimizer)?;
     let contacts = held_contacts(baseline);
     Ok(guide_refitted(
         &guide, &contacts, body, optimizer, refine_hz,
@@ -1012,22 +1051,34 @@ mod tests {
         let clean = retarget_positions_onto(&walk, &body).unwrap();
         use mocap_dataset::measures::mean_joint_distance;
         // Clean capture: the baseline's own answer, untouched.
-        let (guide, share) =
-            guide_positions(&clean, &body, GuideChoice::Auto, source_fast_share(&clean)).unwrap();
+        let (guide, share) = guide_positions(
+            &clean,
+            &body,
+            GuideChoice::Auto,
+            source_fast_share(&clean),
+            None,
+        )
+        .unwrap();
         assert_eq!((guide, share), (clean.retargeted.positions.clone(), 1.0));
         // 1 cm of capture noise: the baseline on the low-passed source, which stands nearer
         // the clean baseline than the noisy baseline does.
         for seed in [1, 2] {
             let jittered = crate::eval::jittered(&walk, 1.0, seed);
             let noisy = retarget_positions_onto(&jittered, &body).unwrap();
-            let (guide, share) =
-                guide_positions(&noisy, &body, GuideChoice::Auto, source_fast_share(&noisy))
-                    .unwrap();
+            let (guide, share) = guide_positions(
+                &noisy,
+                &body,
+                GuideChoice::Auto,
+                source_fast_share(&noisy),
+                None,
+            )
+            .unwrap();
             let filtered = guide_positions(
                 &noisy,
                 &body,
                 GuideChoice::Filtered,
                 source_fast_share(&noisy),
+                None,
             )
             .unwrap();
             assert_eq!((&guide, share), (&filtered.0, 0.0));
@@ -1050,8 +1101,14 @@ mod tests {
                 "seed {seed}: {guided} vs {copied} cm"
             );
             // `raw` keeps the noise.
-            let raw = guide_positions(&noisy, &body, GuideChoice::Raw, source_fast_share(&noisy))
-                .unwrap();
+            let raw = guide_positions(
+                &noisy,
+                &body,
+                GuideChoice::Raw,
+                source_fast_share(&noisy),
+                None,
+            )
+            .unwrap();
             assert_eq!(raw, (noisy.retargeted.positions.clone(), 1.0));
         }
     }
@@ -1148,7 +1205,7 @@ mod tests {
         let walk = crate::synthetic::synthetic_walk(4.0);
         let baseline = retarget_positions_onto(&walk, &body).unwrap();
         let optimizer = parse(&[]);
-        let guide = Guide::new(&baseline, &body, optimizer.guide).unwrap();
+        let guide = Guide::new(&baseline, &body, &optimizer).unwrap();
         let positions = guide_only_positions(&guide, &held_contacts(&baseline), &body, &optimizer);
         let velocity = root_velocity(&baseline.normalized.positions, 1.3);
         let context = MeasureContext {

@@ -14,7 +14,9 @@ use serde_json::json;
 
 use crate::clip::{Clip, choose_map};
 use crate::eval::jittered;
-use crate::model::{NetworkArgs, check_cutoff, refined_baseline, retarget_with_model};
+use crate::model::{
+    NetworkArgs, check_cutoff, cleaned_baseline, refined_baseline, retarget_with_model,
+};
 use crate::onto::{OntoRig, RestPose, UpAxis};
 use crate::output::{print_result, write_output};
 
@@ -176,6 +178,8 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
     };
     let ratios = body.ratios_to(&Body::reference());
     let trained = args.network.load()?;
+    let mut optimizer = args.network.optimizer.clone();
+    optimizer.load_denoiser()?;
     let clip = Clip::load(&args.clip, &args.map)?;
     let baseline = if args.jitter > 0.0 || args.low_pass > 0.0 {
         let mut positions = clip.mapped.positions_60fps();
@@ -194,8 +198,7 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
     let fps = clip.mapped.motion.fps();
     let (motion, positions, method, optimizer) = match &trained {
         None if args.refine_hz > 0.0 => {
-            let motion =
-                refined_baseline(&baseline, &body, &args.network.optimizer, args.refine_hz)?;
+            let motion = refined_baseline(&baseline, &body, &optimizer, args.refine_hz)?;
             (
                 motion.clone(),
                 body_positions(&motion),
@@ -206,6 +209,16 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
                 serde_json::Value::Null,
             )
         }
+        None if optimizer.loaded_denoiser.is_some() => {
+            let cleaned = cleaned_baseline(&baseline, &body, optimizer.loaded_denoiser.as_deref())?;
+            (
+                cleaned.retargeted.motion,
+                cleaned.retargeted.positions,
+                "IK baseline (no model) on the normalized source cleaned by the denoiser"
+                    .to_string(),
+                serde_json::Value::Null,
+            )
+        }
         None => (
             baseline.retargeted.motion.clone(),
             baseline.retargeted.positions.clone(),
@@ -213,13 +226,7 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
             serde_json::Value::Null,
         ),
         Some(trained) => {
-            let result = retarget_with_model(
-                trained,
-                &baseline,
-                &body,
-                &args.network.optimizer,
-                !args.json,
-            )?;
+            let result = retarget_with_model(trained, &baseline, &body, &optimizer, !args.json)?;
             let reports = &result.windows.reports;
             // Over the windows: the report's objective terms are each a window's mean.
             let mean = |f: fn(&mocap_latent_opt::Report) -> f64| {
@@ -246,8 +253,8 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
             let method = format!(
                 "network {} + kinematic optimizer ({} iterations per window, {:?})",
                 args.network.model.as_ref().expect("a model").display(),
-                args.network.optimizer.iterations,
-                args.network.optimizer.solver
+                optimizer.iterations,
+                optimizer.solver
             );
             (result.motion, result.positions, method, summary)
         }

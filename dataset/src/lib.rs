@@ -51,7 +51,9 @@ pub use augment::{
 };
 pub use error::DatasetError;
 pub use moments::Moments;
-pub use normalize::{NORMALIZE_HIPS_WEIGHT, NORMALIZE_WEIGHTS, Normalized, normalize};
+pub use normalize::{
+    NORMALIZE_HIPS_WEIGHT, NORMALIZE_WEIGHTS, Normalized, floor_and_scale, normalize,
+};
 pub use plant::{
     CONTACT_BLEND_FRAMES, PLANT_CREEP_CM, PLANT_DROP_CM, PLANT_PITCH_CM, PLANT_PITCH_FOLLOW_HZ,
     leg_ik, plant_feet, plant_feet_rolling_at,

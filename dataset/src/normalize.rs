@@ -65,21 +65,24 @@ impl Normalized {
     }
 }
 
-/// Puts a clip (canonical joint positions at 60 fps, cm) on `reference`.
-///
-/// The floor ([`floor_height`]) is moved to y = 0. The source body is measured
-/// from the clip; weighted Procrustes between its T-pose and the reference's gives `alpha`;
-/// every frame's positions are scaled by `alpha` about the origin (so feet stay on the floor
-/// and strides shrink with the body); IK poses the reference body onto them, all 21 joints
-/// with `weights`, each frame warm-started from the last. Frame 0 starts from the T-pose
-/// turned to the clip's first facing direction. The fitted clip's lowest heel or toe is put
-/// back on the floor.
-pub fn normalize(
+/// How [`normalize`] puts a clip on `reference` before its IK: the clip's floor height
+/// ([`floor_height`]), so that `(x, y - floor, z) * alpha` are the IK's targets, and
+/// `alpha`, the weighted Procrustes scale from the source body's T-pose to the reference's.
+pub fn floor_and_scale(
     positions: &[Positions],
     reference: &Body,
     weights: &[f64; JOINT_COUNT],
-    ik: IkConfig,
-) -> Result<Normalized, DatasetError> {
+) -> Result<(f64, f64), DatasetError> {
+    let (floor, _, _, alpha) = ground_and_scale(positions, reference, weights)?;
+    Ok((floor, alpha))
+}
+
+/// The floor, the clip on it, the source body measured on it and alpha.
+fn ground_and_scale(
+    positions: &[Positions],
+    reference: &Body,
+    weights: &[f64; JOINT_COUNT],
+) -> Result<(f64, Vec<Positions>, Body, f64), DatasetError> {
     if positions.is_empty() {
         return Err(DatasetError::TooShort {
             frames: 0,
@@ -101,7 +104,25 @@ pub fn normalize(
     let source_body = Body::measure_median(&grounded);
     let scaled = mocap_procrustes::paper_scale(&source_body.tpose(), &reference.tpose(), weights)
         .map_err(DatasetError::Procrustes)?;
-    let alpha = scaled.alpha;
+    Ok((floor, grounded, source_body, scaled.alpha))
+}
+
+/// Puts a clip (canonical joint positions at 60 fps, cm) on `reference`.
+///
+/// The floor ([`floor_height`]) is moved to y = 0. The source body is measured
+/// from the clip; weighted Procrustes between its T-pose and the reference's gives `alpha`;
+/// every frame's positions are scaled by `alpha` about the origin (so feet stay on the floor
+/// and strides shrink with the body); IK poses the reference body onto them, all 21 joints
+/// with `weights`, each frame warm-started from the last. Frame 0 starts from the T-pose
+/// turned to the clip's first facing direction. The fitted clip's lowest heel or toe is put
+/// back on the floor.
+pub fn normalize(
+    positions: &[Positions],
+    reference: &Body,
+    weights: &[f64; JOINT_COUNT],
+    ik: IkConfig,
+) -> Result<Normalized, DatasetError> {
+    let (_, grounded, source_body, alpha) = ground_and_scale(positions, reference, weights)?;
     let targets: Vec<Positions> = grounded.iter().map(|p| p.map(|q| q * alpha)).collect();
     let (mut motion, reports) = fit_body(reference, &targets, weights, ik);
     // Where the reference body cannot take the source's proportions, IK leaves the feet a

@@ -42,6 +42,7 @@
 mod adam;
 mod checkpoint;
 mod conv;
+mod denoiser;
 mod matmul;
 mod model;
 mod rng;
@@ -52,6 +53,7 @@ mod train;
 
 pub use adam::{Adam, AdamConfig};
 pub use checkpoint::{Checkpoint, FeatureStats};
+pub use denoiser::{Denoiser, DenoiserConfig, DenoiserTraining, mean_joint_distance};
 pub use model::{
     Layer, LayerKind, LossWeights, Model, ModelConfig, ModelVars, Parameters, training_loss,
     training_loss_over_frames,

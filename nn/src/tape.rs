@@ -76,6 +76,11 @@ enum Op<T> {
     Relu(Var),
     Elu(Var),
     Reshape(Var),
+    /// Frames `start..` of `(batch, frames, channels)`, as many as the value has.
+    Frames {
+        x: Var,
+        start: usize,
+    },
     /// Along the last axis of two matrices.
     Concat(Var, Var),
     Add(Var, Var),
@@ -484,6 +489,21 @@ impl<'p, T: Scalar> Tape<'p, T> {
         self.derived(value, Op::Reshape(x), &[x])
     }
 
+    /// Frames `start .. start + count` of `x (batch, frames, channels)`: a network padded in
+    /// time cropped back to its window.
+    pub fn frames(&mut self, x: Var, start: usize, count: usize) -> Var {
+        let xv = self.v(x);
+        assert_eq!(xv.ndim(), 3, "frames: (batch, frames, channels)");
+        assert!(
+            start + count <= xv.shape()[1],
+            "frames: past the last frame"
+        );
+        let value = xv
+            .slice_axis(Axis(1), frames(start, Some(start + count)))
+            .to_owned();
+        self.derived(value, Op::Frames { x, start }, &[x])
+    }
+
     /// Two matrices side by side: `(n, a)` and `(n, b)` -> `(n, a + b)`.
     pub fn concat(&mut self, a: Var, b: Var) -> Var {
         let value = ndarray::concatenate(Axis(1), &[self.matrix(a), self.matrix(b)])
@@ -875,6 +895,13 @@ impl<'p, T: Scalar> Tape<'p, T> {
             Op::Reshape(x) => {
                 let shape = self.v(x).raw_dim();
                 give(x, grad.into_shape_with_order(shape).expect("same size"));
+            }
+            Op::Frames { x, start } => {
+                let mut g = ArrayD::zeros(self.v(x).raw_dim());
+                let count = grad.shape()[1];
+                g.slice_axis_mut(Axis(1), frames(start, Some(start + count)))
+                    .assign(&grad);
+                give(x, g);
             }
             Op::Concat(a, b) => {
                 let g = as_matrix(&grad);

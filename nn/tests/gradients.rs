@@ -122,6 +122,11 @@ fn every_op_matches_central_differences() {
         check("upsample2", seed, vec![x3.clone()], |tape, v| {
             tape.upsample2(v[0])
         });
+        let start = rng.below(t);
+        let count = 1 + rng.below(t - start);
+        check("frames", seed, vec![x3.clone()], |tape, v| {
+            tape.frames(v[0], start, count)
+        });
         check("relu", seed, vec![x3.clone()], |tape, v| tape.relu(v[0]));
         check("elu", seed, vec![x3.clone()], |tape, v| tape.elu(v[0]));
         check("reshape", seed, vec![x3.clone()], |tape, v| {

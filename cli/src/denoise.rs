@@ -1,0 +1,398 @@
+//! The learned denoiser of capture ([`mocap_nn::Denoiser`]): `train-denoiser` trains it on the
+//! normalized sources of a prepared dataset, and [`denoise_positions`] runs it on a clip's
+//! joint positions before the baseline retargets them, where `eval`'s `filtered` row
+//! low-passes them instead.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use mocap_dataset::filter::{EVAL_CUTOFF_HZ, low_pass_signal};
+use mocap_dataset::{Dataset, NORMALIZE_WEIGHTS, floor_and_scale, pooled_statistics};
+use mocap_nn::{AdamConfig, Denoiser, DenoiserConfig, DenoiserTraining, Rng, mean_joint_distance};
+use mocap_skeleton::nalgebra::{Rotation3, Vector3};
+use mocap_skeleton::{Body, JOINT_COUNT, Positions, features_with_trajectory, trajectory};
+use ndarray::{Array2, Array3, Axis, Slice};
+use serde_json::json;
+
+use crate::output::print_result;
+use crate::train::open_datasets;
+
+/// The joints' channels of a feature frame: points 1 to 21 (point 0, the reference point,
+/// is always zero, and the velocities are the path's).
+const JOINT_CHANNELS: std::ops::Range<usize> = 3..3 + 3 * JOINT_COUNT;
+
+/// Gaussian smoothing of this many frames halves a signal's amplitude at 6 Hz (60 fps):
+/// exp(-2 pi² sigma² f²) = 1/2 at f = 0.1 cycles a frame, as `eval`'s filter does there.
+const START_SIGMA_FRAMES: f64 = 1.874;
+
+/// The linear branch's least squares take every this many frames of each window: neighbouring
+/// frames say nearly the same, and the sums cost the taps squared per sample.
+const LINEAR_FIT_FRAME_STEP: usize = 6;
+
+/// Where `train-denoiser` starts (`--start`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Start {
+    Fit,
+    Gaussian,
+    Zero,
+}
+
+/// Arguments of `train-denoiser`.
+#[derive(Debug, clap::Args)]
+pub(crate) struct TrainDenoiserArgs {
+    /// Dataset folders written by `prepare`: the denoiser learns from their normalized
+    /// sources (X), each window once; the bodies' rows are not read.
+    #[arg(required = true, num_args = 1..)]
+    datasets: Vec<PathBuf>,
+    /// The denoiser to write (`.safetensors`), after every epoch.
+    #[arg(long)]
+    out: PathBuf,
+    /// Passes over the training windows, each with fresh noise.
+    #[arg(long, default_value_t = 30)]
+    epochs: usize,
+    /// Windows per batch.
+    #[arg(long, default_value_t = 16)]
+    batch: usize,
+    /// Adam's learning rate at the first step.
+    #[arg(long, default_value_t = 1e-3)]
+    lr: f64,
+    /// The learning rate at the last step, reached along half a cosine.
+    #[arg(long, default_value_t = 1e-5)]
+    lr_end: f64,
+    /// Each window's noise is Gaussian on every joint of RMS length drawn evenly from 0 to
+    /// this (cm), as `eval --jitter` corrupts a source.
+    #[arg(long, value_name = "CM", default_value_t = 2.0)]
+    noise_max_cm: f64,
+    /// Kernel of the linear branch (frames, odd).
+    #[arg(long, default_value_t = 17)]
+    linear_kernel: usize,
+    /// Convolutions of the deep branch (0: the linear branch alone).
+    #[arg(long, default_value_t = 3)]
+    layers: usize,
+    /// Channels between the deep branch's convolutions.
+    #[arg(long, default_value_t = 64)]
+    width: usize,
+    /// Kernel of the deep branch (frames, odd).
+    #[arg(long, default_value_t = 9)]
+    kernel: usize,
+    /// Where training starts: `fit`, the linear branch solved by least squares on the
+    /// training windows under the noise trained on (the best multi-channel linear filter of
+    /// its kernel; the deep branch then learns what it leaves); `gaussian`, the linear branch
+    /// a Gaussian smoothing that halves the amplitude at 6 Hz as `eval`'s filter does;
+    /// `zero`, the denoiser returning its input.
+    #[arg(long, value_enum, default_value_t = Start::Fit)]
+    start: Start,
+    /// Use at most this many training windows (a quick run); all by default.
+    #[arg(long)]
+    max_windows: Option<usize>,
+    /// Seed of the weights, the shuffles and the noise.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Replace the output if it exists.
+    #[arg(long)]
+    force: bool,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Windows of joint channels held in memory, `(windows, frames, 63)`, with their real frames.
+struct Windows {
+    values: Array3<f32>,
+    real: Vec<usize>,
+}
+
+impl Windows {
+    fn batch(&self, indices: &[usize]) -> (ndarray::ArrayD<f32>, Vec<usize>) {
+        let values = self.values.select(Axis(0), indices).into_dyn();
+        (values, indices.iter().map(|&i| self.real[i]).collect())
+    }
+}
+
+/// Each window of X once (a row per body shares it), split as the rows are, the training
+/// side at most `limit`.
+fn read_windows(datasets: &[Dataset], limit: Option<usize>) -> anyhow::Result<(Windows, Windows)> {
+    let mut picked: [Vec<(usize, usize)>; 2] = [Vec::new(), Vec::new()];
+    for (d, data) in datasets.iter().enumerate() {
+        let mut seen = vec![
+            false;
+            data.x_index
+                .iter()
+                .map(|&i| i as usize + 1)
+                .max()
+                .unwrap_or(0)
+        ];
+        for row in 0..data.rows {
+            let window = data.x_index[row] as usize;
+            if !std::mem::replace(&mut seen[window], true) {
+                picked[usize::from(data.validation[row])].push((d, row));
+            }
+        }
+    }
+    if let Some(limit) = limit {
+        picked[0].truncate(limit);
+    }
+    let first = &datasets[0];
+    let (frames, channels) = (first.window, first.channels);
+    let mut buffer = vec![0f32; frames * channels];
+    let mut read = |rows: &[(usize, usize)]| -> anyhow::Result<Windows> {
+        let mut values = Array3::<f32>::zeros((rows.len(), frames, JOINT_CHANNELS.len()));
+        let mut real = Vec::with_capacity(rows.len());
+        for (i, &(d, row)) in rows.iter().enumerate() {
+            datasets[d]
+                .read_x(row, &mut buffer)
+                .with_context(|| format!("reading {}", datasets[d].folder.display()))?;
+            let window = ndarray::ArrayView2::from_shape((frames, channels), &buffer)?;
+            values
+                .index_axis_mut(Axis(0), i)
+                .assign(&window.slice_axis(Axis(1), Slice::from(JOINT_CHANNELS)));
+            real.push(datasets[d].real_frames[row] as usize);
+        }
+        Ok(Windows { values, real })
+    };
+    Ok((read(&picked[0])?, read(&picked[1])?))
+}
+
+/// Distances to the clean windows (cm, mean over joints and real frames): the noisy
+/// windows, the same low-passed at `eval`'s filter cutoff, and the denoiser's answer.
+fn validate(model: &Denoiser<f32>, windows: &Windows, cm: f64, seed: u64) -> serde_json::Value {
+    if windows.real.is_empty() {
+        return serde_json::Value::Null;
+    }
+    let mut rng = Rng::new(seed);
+    let sigma = cm / 3f64.sqrt();
+    let mut sums = [0.0; 3];
+    let mut frames = 0;
+    for (clean, &real) in windows.values.axis_iter(Axis(0)).zip(&windows.real) {
+        let clean = clean.slice_axis(Axis(0), Slice::from(..real));
+        let noisy = clean.mapv(|v| v + (sigma * rng.normal()) as f32);
+        let mut filtered = noisy.clone();
+        for mut channel in filtered.columns_mut() {
+            let signal: Vec<f64> = channel.iter().map(|&v| f64::from(v)).collect();
+            let low = low_pass_signal(&signal, EVAL_CUTOFF_HZ, 60.0);
+            channel.iter_mut().zip(low).for_each(|(v, l)| *v = l as f32);
+        }
+        let denoised = model.denoise(noisy.view());
+        for (sum, answer) in sums.iter_mut().zip([&noisy, &filtered, &denoised]) {
+            *sum += mean_joint_distance(answer.view(), clean) * real as f64;
+        }
+        frames += real;
+    }
+    let [noisy, filtered, denoised] = sums.map(|s| s / frames.max(1) as f64);
+    json!({"noisy_cm": noisy, "low_pass_cm": filtered, "denoised_cm": denoised})
+}
+
+/// A line for the progress bar or the log: the three distances `validate` measured.
+fn describe(validation: &serde_json::Value) -> String {
+    if validation.is_null() {
+        return "no validation windows".into();
+    }
+    let f = |k: &str| validation[k].as_f64().unwrap_or(f64::NAN);
+    format!(
+        "validation at 1 cm: noisy {:.3} cm, low-passed at {EVAL_CUTOFF_HZ} Hz {:.3}, denoised {:.3}",
+        f("noisy_cm"),
+        f("low_pass_cm"),
+        f("denoised_cm")
+    )
+}
+
+pub(crate) fn run(args: &TrainDenoiserArgs) -> anyhow::Result<ExitCode> {
+    if args.out.exists() && !args.force {
+        bail!("{} exists; pass --force to replace it", args.out.display());
+    }
+    if !(args.noise_max_cm > 0.0 && args.noise_max_cm.is_finite()) {
+        bail!("--noise-max-cm must be a size in cm above 0");
+    }
+    if !(args.lr > 0.0 && args.lr_end > 0.0 && args.lr_end <= args.lr) {
+        bail!("--lr and --lr-end must be above 0, --lr-end at most --lr");
+    }
+    if args.batch == 0 || args.epochs == 0 {
+        bail!("--batch and --epochs must be at least 1");
+    }
+    let config = DenoiserConfig {
+        channels: JOINT_CHANNELS.len(),
+        linear_kernel: args.linear_kernel,
+        layers: args.layers,
+        width: args.width,
+        kernel: args.kernel,
+    };
+    config.check().map_err(anyhow::Error::msg)?;
+    let datasets = open_datasets(&args.datasets)?;
+    if datasets[0].channels < JOINT_CHANNELS.end {
+        bail!(
+            "{} has {} values a frame; the denoiser needs SPEC.md's 69",
+            datasets[0].folder.display(),
+            datasets[0].channels
+        );
+    }
+    let stats = pooled_statistics(&datasets)?;
+    let (training, validation) = read_windows(&datasets, args.max_windows)?;
+    if training.real.is_empty() {
+        bail!("no training windows in {:?}", args.datasets);
+    }
+    let mut model = Denoiser::new(
+        config,
+        stats.x_mean[JOINT_CHANNELS].to_vec(),
+        stats.x_std[JOINT_CHANNELS].to_vec(),
+        args.seed,
+    );
+    match args.start {
+        Start::Zero => {}
+        Start::Gaussian => model = model.starting_as_gaussian(START_SIGMA_FRAMES),
+        Start::Fit => {
+            let windows: Vec<_> = training
+                .values
+                .axis_iter(Axis(0))
+                .zip(training.real.iter().copied())
+                .collect();
+            // A level drawn evenly from 0 to L cm, a third of its square on each axis.
+            let variance = args.noise_max_cm * args.noise_max_cm / 9.0;
+            model
+                .fit_linear_branch(&windows, variance, LINEAR_FIT_FRAME_STEP)
+                .map_err(anyhow::Error::msg)
+                .context("fitting the linear branch")?;
+        }
+    }
+    let adam = AdamConfig {
+        learning_rate: args.lr,
+        ..AdamConfig::default()
+    };
+    let validation_seed = args.seed ^ 0x05EE_D0F7_A11D;
+    let start = validate(&model, &validation, 1.0, validation_seed);
+    if !args.json {
+        eprintln!("before training: {}", describe(&start));
+    }
+    let mut curve = vec![json!({"epoch": 0, "seconds": 0.0, "validation_1cm": start})];
+    let mut run = DenoiserTraining::new(model, adam, args.noise_max_cm, args.seed);
+    // A solved linear branch stays solved; the deep branch learns what it leaves.
+    run.freeze_linear = args.start == Start::Fit;
+    let batches_per_epoch = training.real.len().div_ceil(args.batch);
+    let total_steps = (batches_per_epoch * args.epochs) as f64;
+    let started = Instant::now();
+    let bar = if args.json {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new((batches_per_epoch * args.epochs) as u64)
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "training the denoiser [{bar:30}] {pos}/{len} steps, {elapsed_precise} (eta {eta}) {msg}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    for epoch in 0..args.epochs {
+        let mut order: Vec<usize> = (0..training.real.len()).collect();
+        Rng::new(args.seed ^ (epoch as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15))
+            .shuffle(&mut order);
+        let mut loss_sum = 0.0;
+        for chunk in order.chunks(args.batch) {
+            let progress = run.adam.step as f64 / total_steps;
+            run.adam.config.learning_rate = args.lr_end
+                + 0.5 * (args.lr - args.lr_end) * (1.0 + (std::f64::consts::PI * progress).cos());
+            let (values, real) = training.batch(chunk);
+            loss_sum += run.step(values, &real) * chunk.len() as f64;
+            bar.inc(1);
+        }
+        let loss = loss_sum / training.real.len() as f64;
+        let validated = validate(&run.model, &validation, 1.0, validation_seed);
+        bar.set_message(format!("epoch {}: {}", epoch + 1, describe(&validated)));
+        curve.push(json!({
+            "epoch": epoch + 1,
+            "seconds": started.elapsed().as_secs_f64(),
+            "training_mse_cm2": loss,
+            "validation_1cm": validated,
+        }));
+        let training_note = json!({
+            "datasets": args.datasets,
+            "windows": training.real.len(),
+            "epochs": epoch + 1,
+            "batch": args.batch,
+            "lr": args.lr,
+            "lr_end": args.lr_end,
+            "noise_max_cm": args.noise_max_cm,
+            "seed": args.seed,
+            "curve": curve,
+        });
+        run.model
+            .save(&args.out, &training_note.to_string())
+            .with_context(|| format!("writing {}", args.out.display()))?;
+    }
+    bar.finish_and_clear();
+    let last = curve.last().cloned().unwrap_or_default();
+    let summary = json!({
+        "out": args.out,
+        "parameters": run.model.params.count(),
+        "training_windows": training.real.len(),
+        "validation_windows": validation.real.len(),
+        "seconds": started.elapsed().as_secs_f64(),
+        "start": curve[0],
+        "last_epoch": last,
+    });
+    let text = if args.json {
+        serde_json::to_string_pretty(&summary)? + "\n"
+    } else {
+        format!(
+            "wrote {}: {} parameters, {} epochs of {} windows in {:.0} s\n{} ({} windows)\n",
+            args.out.display(),
+            run.model.params.count(),
+            args.epochs,
+            training.real.len(),
+            started.elapsed().as_secs_f64(),
+            describe(&last["validation_1cm"]),
+            validation.real.len(),
+        )
+    };
+    print_result(&text)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Loads a denoiser written by `train-denoiser`, saying which file failed.
+pub(crate) fn load_denoiser(path: &std::path::Path) -> anyhow::Result<Denoiser<f32>> {
+    let (model, _) =
+        Denoiser::load(path).with_context(|| format!("reading the denoiser {}", path.display()))?;
+    if model.config.channels != JOINT_CHANNELS.len() {
+        bail!(
+            "{}: a denoiser of {} channels; clips have {}",
+            path.display(),
+            model.config.channels,
+            JOINT_CHANNELS.len()
+        );
+    }
+    Ok(model)
+}
+
+/// `positions` (canonical joints at 60 fps, cm) cleaned by `model`, in the frame it was
+/// trained in: the clip put on the floor and scaled by normalization's alpha (the reference
+/// body's size, as the dataset's X is), each joint relative to the clip's reference point
+/// in its facing (SPEC.md's features, whose path is already smoothed), cleaned, and put
+/// back on the same path, floor and scale.
+pub(crate) fn denoise_positions(
+    positions: &[Positions],
+    model: &Denoiser<f32>,
+) -> anyhow::Result<Vec<Positions>> {
+    let (floor, alpha) = floor_and_scale(positions, &Body::reference(), &NORMALIZE_WEIGHTS)?;
+    let scaled: Vec<Positions> = positions
+        .iter()
+        .map(|p| p.map(|q| Vector3::new(q.x, q.y - floor, q.z) * alpha))
+        .collect();
+    let path = trajectory(&scaled);
+    let features = features_with_trajectory(&scaled, &path);
+    let local = Array2::from_shape_fn((features.len(), JOINT_CHANNELS.len()), |(t, c)| {
+        features[t][JOINT_CHANNELS.start + c] as f32
+    });
+    let cleaned = model.denoise(local.view());
+    Ok((0..features.len())
+        .map(|t| {
+            let to_world = Rotation3::from_axis_angle(&Vector3::y_axis(), path.facing[t]);
+            std::array::from_fn(|j| {
+                let c = |k: usize| f64::from(cleaned[[t, 3 * j + k]]);
+                let world = path.points[t] + to_world * Vector3::new(c(0), c(1), c(2));
+                Vector3::new(world.x, world.y, world.z) / alpha + Vector3::new(0.0, floor, 0.0)
+            })
+        })
+        .collect())
+}

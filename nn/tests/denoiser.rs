@@ -1,0 +1,338 @@
+//! The denoiser: its gradient equals central differences; untrained it returns its input or
+//! its Gaussian smoothing; trained on noisy smooth signals it cleans them better than the
+//! smoothing it started from; a saved denoiser loads to the same answers, and other files
+//! are refused.
+
+use mocap_nn::{
+    AdamConfig, Checkpoint, Denoiser, DenoiserConfig, DenoiserTraining, Model, ModelConfig, Rng,
+    Tape, mean_joint_distance,
+};
+use ndarray::{Array2, ArrayD, IxDyn};
+
+fn small() -> DenoiserConfig {
+    DenoiserConfig {
+        channels: 6,
+        linear_kernel: 5,
+        layers: 3,
+        width: 5,
+        kernel: 3,
+    }
+}
+
+fn random(rng: &mut Rng, shape: &[usize], scale: f64) -> ArrayD<f64> {
+    ArrayD::from_shape_simple_fn(IxDyn(shape), || scale * rng.normal())
+}
+
+/// `count` windows of smooth signals (a few sines a channel, as joints move), in cm.
+fn smooth_windows(count: usize, frames: usize, channels: usize, seed: u64) -> Array2<f32> {
+    let mut rng = Rng::new(seed);
+    let mut out = Array2::<f32>::zeros((count * frames, channels));
+    for w in 0..count {
+        for c in 0..channels {
+            let parts: Vec<(f64, f64, f64)> = (0..3)
+                .map(|_| {
+                    (
+                        rng.uniform_in(1.0, 5.0),
+                        rng.uniform_in(0.2, 1.5),
+                        rng.uniform_in(0.0, 6.3),
+                    )
+                })
+                .collect();
+            let offset = rng.uniform_in(-20.0, 20.0);
+            for t in 0..frames {
+                let time = t as f64 / 60.0;
+                let value: f64 = parts
+                    .iter()
+                    .map(|(a, hz, phase)| a * (std::f64::consts::TAU * hz * time + phase).sin())
+                    .sum();
+                out[[w * frames + t, c]] = (offset + value) as f32;
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn the_denoisers_gradient_matches_central_differences() {
+    for seed in 0..3u64 {
+        let mut rng = Rng::new(seed);
+        let config = small();
+        let channels = config.channels;
+        let mean: Vec<f32> = (0..channels).map(|c| c as f32 - 2.0).collect();
+        let std: Vec<f32> = (0..channels).map(|c| 0.5 + c as f32 * 0.3).collect();
+        let mut model = Denoiser::<f64>::new(config, mean, std, seed);
+        // Every weight away from its start, so that every branch carries a gradient.
+        for tensor in model.params.tensors_mut() {
+            let shape = tensor.shape().to_vec();
+            *tensor = random(&mut rng, &shape, 0.4);
+        }
+        let (batch, frames) = (2, 7 + rng.below(5));
+        let noisy = random(&mut rng, &[batch, frames, channels], 2.0);
+        let target = random(&mut rng, &[batch, frames, channels], 2.0);
+        let real = vec![frames, 3 + rng.below(frames - 3)];
+        let loss = |model: &Denoiser<f64>, with_gradient: bool| {
+            let padded = model.pad(&noisy);
+            let standardized = model.standardize(&padded);
+            let mut tape = Tape::new();
+            let vars = model.record(&mut tape, true);
+            let (n, s, y) = (
+                tape.input(padded, false),
+                tape.input(standardized, false),
+                tape.input(target.clone(), false),
+            );
+            let out = model.forward(&mut tape, &vars, n, s);
+            let loss = tape.mse_over_frames(out, y, &real);
+            let value = tape.value(loss).first().copied().expect("a scalar");
+            let grads = with_gradient.then(|| {
+                let mut g = tape.backward(loss);
+                vars.iter()
+                    .map(|&v| g.take(v).expect("every parameter has a gradient"))
+                    .collect::<Vec<_>>()
+            });
+            (value, grads)
+        };
+        let (_, grads) = loss(&model, true);
+        let grads = grads.expect("asked for");
+        const STEP: f64 = 1e-6;
+        for (index, grad) in grads.iter().enumerate() {
+            let (mut worst, mut scale) = (0.0f64, 1e-8f64);
+            for flat in 0..grad.len() {
+                let mut shifted = model.clone();
+                shifted.params.tensors_mut()[index]
+                    .as_slice_mut()
+                    .expect("standard")[flat] += STEP;
+                let (plus, _) = loss(&shifted, false);
+                shifted.params.tensors_mut()[index]
+                    .as_slice_mut()
+                    .expect("standard")[flat] -= 2.0 * STEP;
+                let (minus, _) = loss(&shifted, false);
+                let numeric = (plus - minus) / (2.0 * STEP);
+                let exact = grad.as_slice().expect("standard")[flat];
+                worst = worst.max((numeric - exact).abs());
+                scale = scale.max(numeric.abs()).max(exact.abs());
+            }
+            assert!(
+                worst / scale < 1e-6,
+                "seed {seed}, {}: relative error {:.2e}",
+                model.params.names()[index],
+                worst / scale
+            );
+        }
+    }
+}
+
+#[test]
+fn an_untrained_denoiser_returns_its_input_or_its_gaussian_smoothing() {
+    let config = small();
+    let channels = config.channels;
+    let clip = smooth_windows(1, 50, channels, 4);
+    let mut rng = Rng::new(9);
+    let noisy = clip.mapv(|v| v + rng.normal() as f32);
+    let model = Denoiser::<f32>::new(config, vec![1.0; channels], vec![3.0; channels], 1);
+    assert_eq!(model.denoise(noisy.view()), noisy, "untrained, the input");
+
+    let sigma = 1.3;
+    let smoothing = model.starting_as_gaussian(sigma);
+    let answer = smoothing.denoise(noisy.view());
+    // Gaussian smoothing over the linear branch's taps, the first and last frames repeated.
+    let half = (small().linear_kernel / 2) as isize;
+    let taps: Vec<f64> = (-half..=half)
+        .map(|k| (-0.5 * (k as f64 / sigma).powi(2)).exp())
+        .collect();
+    let total: f64 = taps.iter().sum();
+    let last = noisy.nrows() as isize - 1;
+    for t in 0..noisy.nrows() {
+        for c in 0..channels {
+            let expected: f64 = (-half..=half)
+                .zip(&taps)
+                .map(|(k, w)| {
+                    w * f64::from(noisy[[(t as isize + k).clamp(0, last) as usize, c]]) / total
+                })
+                .sum();
+            assert!(
+                (f64::from(answer[[t, c]]) - expected).abs() < 1e-4,
+                "frame {t}, channel {c}: {} against {expected}",
+                answer[[t, c]]
+            );
+        }
+    }
+}
+
+#[test]
+fn training_cleans_noisy_smooth_signals_better_than_its_gaussian_start() {
+    let config = DenoiserConfig {
+        channels: 6,
+        linear_kernel: 21,
+        layers: 2,
+        width: 16,
+        kernel: 5,
+    };
+    let frames = 60;
+    let clean = smooth_windows(48, frames, config.channels, 1);
+    let mean = clean.mean_axis(ndarray::Axis(0)).expect("rows").to_vec();
+    let std = clean.std_axis(ndarray::Axis(0), 0.0).to_vec();
+    let model = Denoiser::new(config.clone(), mean, std, 2).starting_as_gaussian(1.0);
+    let start = model.clone();
+    let mut run = DenoiserTraining::new(
+        model,
+        AdamConfig {
+            learning_rate: 1e-3,
+            ..AdamConfig::default()
+        },
+        2.0,
+        3,
+    );
+    let windows = clean
+        .clone()
+        .into_shape_with_order((48, frames, config.channels))
+        .expect("whole windows");
+    for step in 0..600 {
+        let pick: Vec<usize> = (0..8).map(|i| (step * 8 + i) % 48).collect();
+        let batch = windows.select(ndarray::Axis(0), &pick).into_dyn();
+        let loss = run.step(batch, &[frames; 8]);
+        assert!(loss.is_finite(), "step {step}: loss {loss}");
+    }
+    // Held-out signals at 1 cm of noise (per three channels, as for a joint).
+    let test = smooth_windows(8, frames, config.channels, 77);
+    let mut rng = Rng::new(5);
+    let sigma = 1.0 / 3f64.sqrt();
+    let noisy = test.mapv(|v| v + (sigma * rng.normal()) as f32);
+    let (mut before, mut after, mut raw) = (0.0, 0.0, 0.0);
+    for w in 0..8 {
+        let rows = ndarray::Slice::from(w * frames..(w + 1) * frames);
+        let (n, c) = (
+            noisy.slice_axis(ndarray::Axis(0), rows),
+            test.slice_axis(ndarray::Axis(0), rows),
+        );
+        raw += mean_joint_distance(n, c);
+        before += mean_joint_distance(start.denoise(n).view(), c);
+        after += mean_joint_distance(run.model.denoise(n).view(), c);
+    }
+    assert!(
+        before < 0.8 * raw,
+        "the smoothing cleans: {before} against {raw}"
+    );
+    assert!(
+        after < 0.92 * before,
+        "training cleans better than its start: {after} against {before} (noisy {raw})"
+    );
+}
+
+#[test]
+fn a_saved_denoiser_loads_to_the_same_answers_and_other_files_are_refused() {
+    let folder = std::env::temp_dir().join(format!("denoiser-test-{}", std::process::id()));
+    std::fs::create_dir_all(&folder).expect("temp folder");
+    let config = small();
+    let channels = config.channels;
+    let mut model = Denoiser::<f32>::new(config, vec![0.5; channels], vec![2.0; channels], 3)
+        .starting_as_gaussian(1.0);
+    let mut rng = Rng::new(3);
+    for tensor in model.params.tensors_mut() {
+        tensor.mapv_inplace(|v| v + 0.1 * rng.normal() as f32);
+    }
+    let path = folder.join("d.safetensors");
+    model.save(&path, "{\"note\": 1}").expect("saved");
+    let (loaded, training) = Denoiser::load(&path).expect("loaded");
+    assert_eq!(training, "{\"note\": 1}");
+    assert_eq!(loaded, model);
+    let clip = smooth_windows(1, 30, channels, 8);
+    assert_eq!(loaded.denoise(clip.view()), model.denoise(clip.view()));
+
+    // A network checkpoint is not a denoiser, and says so.
+    let network = folder.join("model.safetensors");
+    let config = ModelConfig {
+        frames: 8,
+        channels: 3,
+        ratios: 5,
+        widths: [2, 2, 2],
+        kernel: 3,
+    };
+    Checkpoint {
+        model: Model::new(config, 0),
+        stats: None,
+        training: None,
+    }
+    .save(&network)
+    .expect("saved");
+    let error = Denoiser::load(&network).expect_err("refused").to_string();
+    assert!(error.contains("not a denoiser"), "{error}");
+    std::fs::remove_dir_all(&folder).ok();
+}
+
+/// Windows whose channels move together, as the joints of one body do: each channel the same
+/// gains (one body, whatever the seed) times two motions shared by the window, plus a small
+/// motion of its own.
+fn shared_windows(count: usize, frames: usize, channels: usize, seed: u64) -> Array2<f32> {
+    let shared = smooth_windows(count, frames, 2, seed);
+    let own = smooth_windows(count, frames, channels, seed ^ 0xF00D);
+    let mut rng = Rng::new(0xB0D1);
+    let gains: Vec<[f32; 2]> = (0..channels)
+        .map(|_| {
+            [
+                rng.uniform_in(-1.5, 1.5) as f32,
+                rng.uniform_in(-1.5, 1.5) as f32,
+            ]
+        })
+        .collect();
+    Array2::from_shape_fn((count * frames, channels), |(r, c)| {
+        gains[c][0] * shared[[r, 0]] + gains[c][1] * shared[[r, 1]] + 0.1 * own[[r, c]]
+    })
+}
+
+#[test]
+fn the_least_squares_start_cleans_better_than_a_gaussian_and_keeps_clean_motion() {
+    let config = DenoiserConfig {
+        channels: 6,
+        linear_kernel: 15,
+        layers: 2,
+        width: 4,
+        kernel: 3,
+    };
+    let frames = 120;
+    let count = 40;
+    let clean = shared_windows(count, frames, config.channels, 11);
+    let mean = clean.mean_axis(ndarray::Axis(0)).expect("rows").to_vec();
+    let std = clean.std_axis(ndarray::Axis(0), 0.0).to_vec();
+    let windows: Vec<_> = (0..count)
+        .map(|w| {
+            (
+                clean.slice_axis(
+                    ndarray::Axis(0),
+                    ndarray::Slice::from(w * frames..(w + 1) * frames),
+                ),
+                frames,
+            )
+        })
+        .collect();
+    let gaussian =
+        Denoiser::new(config.clone(), mean.clone(), std.clone(), 2).starting_as_gaussian(1.874);
+    let mut fitted = Denoiser::new(config.clone(), mean, std, 2);
+    let sigma = 1.0 / 3f64.sqrt();
+    fitted
+        .fit_linear_branch(&windows, sigma * sigma, 1)
+        .expect("fitted");
+    let test = shared_windows(8, frames, config.channels, 78);
+    let mut rng = Rng::new(6);
+    let noisy = test.mapv(|v| v + (sigma * rng.normal()) as f32);
+    let (mut raw, mut smooth, mut fit, mut blur) = (0.0, 0.0, 0.0, 0.0);
+    for w in 0..8 {
+        let rows = ndarray::Slice::from(w * frames..(w + 1) * frames);
+        let (n, c) = (
+            noisy.slice_axis(ndarray::Axis(0), rows),
+            test.slice_axis(ndarray::Axis(0), rows),
+        );
+        raw += mean_joint_distance(n, c) / 8.0;
+        smooth += mean_joint_distance(gaussian.denoise(n).view(), c) / 8.0;
+        fit += mean_joint_distance(fitted.denoise(n).view(), c) / 8.0;
+        blur += mean_joint_distance(fitted.denoise(c).view(), c) / 8.0;
+    }
+    eprintln!("noisy {raw}, gaussian {smooth}, fitted {fit}, clean through the fit {blur}");
+    assert!(
+        fit < 0.8 * smooth,
+        "the fit cleans better: {fit} against {smooth} (noisy {raw})"
+    );
+    assert!(
+        blur < 0.5 * fit,
+        "clean motion comes through: {blur} against {fit}"
+    );
+}
