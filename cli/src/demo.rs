@@ -23,7 +23,7 @@ use mocap_skeleton::{Body, JOINT_COUNT, JointMap, Ratios, symmetric_ratios};
 use serde_json::json;
 
 use crate::eval::{METHODS, Stages, jittered, measure_stages, table};
-use crate::model::{OptimizerArgs, REFINE_HZ, TrainedModel, retarget_with_model};
+use crate::model::{OptimizerArgs, REFINE_HZ, TrainedModel, cleaned_baseline, retarget_with_model};
 use crate::output::{print_result, write_output};
 use crate::render::{Drawing, render_files};
 use crate::synthetic::synthetic_walk;
@@ -126,6 +126,9 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
     if args.seconds < 4.0 {
         bail!("--seconds must be at least 4, one training window");
     }
+    // A denoiser given (`--denoiser`) guides the jittered walk and gets its `denoised` row.
+    let mut optimizer = args.optimizer.clone();
+    optimizer.load_denoiser()?;
     // 1. The motion.
     let positions = synthetic_walk(args.seconds);
     let (motion, _) = fit_body(
@@ -192,9 +195,9 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
             true,
         )?;
         let body = Body::reference().scaled(&ratios);
-        let result = retarget_with_model(&trained, &baseline, &body, &args.optimizer, true)?;
-        let guide_only = result.guide_only(&body, &args.optimizer);
-        let refined = result.refined(&body, &args.optimizer, REFINE_HZ);
+        let result = retarget_with_model(&trained, &baseline, &body, &optimizer, true)?;
+        let guide_only = result.guide_only(&body, &optimizer);
+        let refined = result.refined(&body, &optimizer, REFINE_HZ);
         let model_path = out.join(format!("{name}.bvh"));
         write_output(
             &model_path,
@@ -239,9 +242,14 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
     let noisy = retarget_positions_onto(&noisy_positions, &body)?;
     let filtered =
         retarget_positions_onto(&low_pass(&noisy_positions, EVAL_CUTOFF_HZ, 60.0), &body)?;
-    let result = retarget_with_model(&trained, &noisy, &body, &args.optimizer, true)?;
-    let guide_only = result.guide_only(&body, &args.optimizer);
-    let refined = result.refined(&body, &args.optimizer, REFINE_HZ);
+    let denoised = optimizer
+        .loaded_denoiser
+        .as_deref()
+        .map(|denoiser| cleaned_baseline(&noisy, &body, Some(denoiser)))
+        .transpose()?;
+    let result = retarget_with_model(&trained, &noisy, &body, &optimizer, true)?;
+    let guide_only = result.guide_only(&body, &optimizer);
+    let refined = result.refined(&body, &optimizer, REFINE_HZ);
     let (noisy_base_path, noisy_model_path) = (
         out.join(format!("{name}-jittered-baseline.bvh")),
         out.join(format!("{name}-jittered.bvh")),
@@ -271,7 +279,7 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
             clean: &clean,
             source: &noisy,
             filtered: Some(&filtered),
-            denoised: None,
+            denoised: denoised.as_ref(),
             network: Some(&result),
             guide_only: Some(&guide_only),
             refined: Some(&refined),

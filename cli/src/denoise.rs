@@ -28,9 +28,11 @@ const JOINT_CHANNELS: std::ops::Range<usize> = 3..3 + 3 * JOINT_COUNT;
 /// exp(-2 pi² sigma² f²) = 1/2 at f = 0.1 cycles a frame, as `eval`'s filter does there.
 const START_SIGMA_FRAMES: f64 = 1.874;
 
-/// The linear branch's least squares take every this many frames of each window: neighbouring
-/// frames say nearly the same, and the sums cost the taps squared per sample.
-const LINEAR_FIT_FRAME_STEP: usize = 6;
+/// About how many frames the linear branch's least squares sample: each costs the taps
+/// squared (1,071² for the default kernel: 2.3 M multiply-adds), and neighbouring frames say
+/// nearly the same. The prepared Bandai set's 6,404 training windows then give every 6th
+/// frame (a minute on this machine); a small set gives every frame.
+const LINEAR_FIT_SAMPLES: usize = 240_000;
 
 /// Where `train-denoiser` starts (`--start`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -78,6 +80,10 @@ pub(crate) struct TrainDenoiserArgs {
     /// Kernel of the deep branch (frames, odd).
     #[arg(long, default_value_t = 9)]
     kernel: usize,
+    /// Leave the window's estimated noise level out of the deep branch's input (by default
+    /// it reads it, so that it can leave clean capture alone).
+    #[arg(long)]
+    no_noise_input: bool,
     /// Where training starts: `fit`, the linear branch solved by least squares on the
     /// training windows under the noise trained on (the best multi-channel linear filter of
     /// its kernel; the deep branch then learns what it leaves); `gaussian`, the linear branch
@@ -218,6 +224,7 @@ pub(crate) fn run(args: &TrainDenoiserArgs) -> anyhow::Result<ExitCode> {
         layers: args.layers,
         width: args.width,
         kernel: args.kernel,
+        noise_input: !args.no_noise_input,
     };
     config.check().map_err(anyhow::Error::msg)?;
     let datasets = open_datasets(&args.datasets)?;
@@ -250,8 +257,10 @@ pub(crate) fn run(args: &TrainDenoiserArgs) -> anyhow::Result<ExitCode> {
                 .collect();
             // A level drawn evenly from 0 to L cm, a third of its square on each axis.
             let variance = args.noise_max_cm * args.noise_max_cm / 9.0;
+            let frames: usize = training.real.iter().sum();
+            let step = frames.div_ceil(LINEAR_FIT_SAMPLES).max(1);
             model
-                .fit_linear_branch(&windows, variance, LINEAR_FIT_FRAME_STEP)
+                .fit_linear_branch(&windows, variance, step)
                 .map_err(anyhow::Error::msg)
                 .context("fitting the linear branch")?;
         }

@@ -40,6 +40,11 @@ pub struct DenoiserConfig {
     pub width: usize,
     /// Kernel of the `deep` branch's convolutions, odd.
     pub kernel: usize,
+    /// Whether the `deep` branch also reads the window's noise level ([`noise_estimate`]) as
+    /// one more channel, so that it can clean hard where the capture is noisy and leave clean
+    /// capture alone; the `linear` branch is one filter for every level.
+    #[serde(default)]
+    pub noise_input: bool,
 }
 
 impl DenoiserConfig {
@@ -69,7 +74,10 @@ impl DenoiserConfig {
             self.linear_kernel,
         )];
         for i in 0..self.layers {
-            let inputs = if i == 0 { self.channels } else { self.width };
+            let inputs = match i {
+                0 => self.channels + usize::from(self.noise_input),
+                _ => self.width,
+            };
             let outputs = if i + 1 == self.layers {
                 self.channels
             } else {
@@ -386,19 +394,34 @@ impl<T: Scalar> Denoiser<T> {
 
     /// The cleaned values, `(batch, frames, channels)`: `noisy` plus both branches of
     /// `standardized` (the same values through [`Denoiser::standardize`]), both given
-    /// [`Denoiser::pad`]ded and the answer cropped back to the frames before padding.
+    /// [`Denoiser::pad`]ded and the answer cropped back to the frames before padding. With
+    /// `noise_input`, `level (batch, padded frames, 1)` is each window's noise level
+    /// ([`Denoiser::noise_levels`]), which the deep branch reads beside `standardized`.
     pub fn forward(
         &self,
         tape: &mut Tape<'_, T>,
         vars: &[Var],
         noisy: Var,
         standardized: Var,
+        level: Option<Var>,
     ) -> Var {
         let reach = self.reach();
-        let frames = tape.value(noisy).shape()[1] - 2 * reach;
+        let shape = tape.value(noisy).shape().to_vec();
+        let frames = shape[1] - 2 * reach;
         let mut out = tape.conv1d(standardized, vars[0], vars[1]);
         if self.config.layers > 0 {
-            let mut h = standardized;
+            let mut h = match (self.config.noise_input, level) {
+                (false, _) => standardized,
+                (true, Some(level)) => {
+                    // Channels side by side: as (batch x frames) rows, then back.
+                    let rows = shape[0] * shape[1];
+                    let a = tape.reshape(standardized, &[rows, shape[2]]);
+                    let b = tape.reshape(level, &[rows, 1]);
+                    let joined = tape.concat(a, b);
+                    tape.reshape(joined, &[shape[0], shape[1], shape[2] + 1])
+                }
+                (true, None) => panic!("this denoiser reads the noise level: pass it"),
+            };
             for layer in 0..self.config.layers {
                 if layer > 0 {
                     h = tape.elu(h);
@@ -409,6 +432,22 @@ impl<T: Scalar> Denoiser<T> {
         }
         let sum = tape.add(noisy, out);
         tape.frames(sum, reach, frames)
+    }
+
+    /// Each window's noise level ([`noise_estimate`] over its first `real[w]` frames) as a
+    /// channel of `frames` values, `(batch, frames, 1)`.
+    pub fn noise_levels(&self, noisy: &ArrayD<T>, real: &[usize], frames: usize) -> ArrayD<T> {
+        let batch = noisy.shape()[0];
+        let mut out = ArrayD::zeros(IxDyn(&[batch, frames, 1]));
+        for (w, &r) in real.iter().enumerate().take(batch) {
+            let window = noisy
+                .index_axis(Axis(0), w)
+                .into_dimensionality::<ndarray::Ix2>()
+                .expect("(frames, channels)");
+            let level = noise_estimate(window.slice_axis(Axis(0), ndarray::Slice::from(..r)));
+            out.index_axis_mut(Axis(0), w).fill(T::from_f64(level));
+        }
+        out
     }
 
     /// One clip's values `(frames, channels)` cleaned, whole (no windows: the network has no
@@ -423,12 +462,17 @@ impl<T: Scalar> Denoiser<T> {
             .to_owned()
             .into_shape_with_order(IxDyn(&[1, frames, channels]))
             .expect("one window");
+        let level = self
+            .config
+            .noise_input
+            .then(|| self.noise_levels(&batch, &[frames], frames + 2 * self.reach()));
         let batch = self.pad(&batch);
         let standardized = self.standardize(&batch);
         let mut tape = Tape::new();
         let vars = self.record(&mut tape, false);
         let (noisy, standardized) = (tape.input(batch, false), tape.input(standardized, false));
-        let out = self.forward(&mut tape, &vars, noisy, standardized);
+        let level = level.map(|l| tape.input(l, false));
+        let out = self.forward(&mut tape, &vars, noisy, standardized, level);
         tape.value(out)
             .to_owned()
             .into_shape_with_order((frames, channels))
@@ -532,6 +576,12 @@ impl DenoiserTraining {
             let sigma = rng.uniform_in(0.0, self.noise_max_cm) / 3f64.sqrt();
             window.mapv_inplace(|v| v + (sigma * rng.normal()) as f32);
         }
+        let padded_frames = noisy.shape()[1] + 2 * self.model.reach();
+        let level = self
+            .model
+            .config
+            .noise_input
+            .then(|| self.model.noise_levels(&noisy, real, padded_frames));
         let noisy = self.model.pad(&noisy);
         let standardized = self.model.standardize(&noisy);
         let (loss, grads) = {
@@ -539,8 +589,11 @@ impl DenoiserTraining {
             let vars = self.model.record(&mut tape, true);
             let noisy = tape.input(noisy, false);
             let standardized = tape.input(standardized, false);
+            let level = level.map(|l| tape.input(l, false));
             let target = tape.input(clean, false);
-            let out = self.model.forward(&mut tape, &vars, noisy, standardized);
+            let out = self
+                .model
+                .forward(&mut tape, &vars, noisy, standardized, level);
             let loss = tape.mse_over_frames(out, target, real);
             let mut gradients = tape.backward(loss);
             // The linear branch's weight and bias come first; frozen, their gradient is zero,
@@ -563,6 +616,31 @@ impl DenoiserTraining {
         self.adam.update(&mut self.model.params, &grads);
         loss
     }
+}
+
+/// The white noise on `values (frames, channels)`, as a deviation per channel (cm): the
+/// median absolute fourth difference over frames and channels, scaled to a deviation (a
+/// Gaussian's median absolute value is 0.6745 deviations; a fourth difference of white noise
+/// has 70 times its variance). Motion's own fourth difference is small at 60 fps, and the
+/// median ignores the frames where it is not: on clean Bandai windows it reads 0.05 cm
+/// (0.001 to 0.085), with 0.3 cm of jitter (0.173 per axis) 0.19, with 1 cm (0.577) 0.584.
+/// Fewer than five frames read 0.
+pub fn noise_estimate<T: Scalar>(values: ArrayView2<'_, T>) -> f64 {
+    let frames = values.nrows();
+    if frames < 5 {
+        return 0.0;
+    }
+    let mut differences: Vec<f64> = (0..frames - 4)
+        .flat_map(|t| {
+            (0..values.ncols()).map(move |c| {
+                let v = |k: usize| values[[t + k, c]].to_f64();
+                (v(0) - 4.0 * v(1) + 6.0 * v(2) - 4.0 * v(3) + v(4)).abs()
+            })
+        })
+        .collect();
+    let middle = differences.len() / 2;
+    let (_, median, _) = differences.select_nth_unstable_by(middle, f64::total_cmp);
+    *median / 0.6745 / 70f64.sqrt()
 }
 
 /// The mean distance (cm) between the joints of `a` and `b (frames, joints x 3)`.

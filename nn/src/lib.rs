@@ -53,7 +53,9 @@ mod train;
 
 pub use adam::{Adam, AdamConfig};
 pub use checkpoint::{Checkpoint, FeatureStats};
-pub use denoiser::{Denoiser, DenoiserConfig, DenoiserTraining, mean_joint_distance};
+pub use denoiser::{
+    Denoiser, DenoiserConfig, DenoiserTraining, mean_joint_distance, noise_estimate,
+};
 pub use model::{
     Layer, LayerKind, LossWeights, Model, ModelConfig, ModelVars, Parameters, training_loss,
     training_loss_over_frames,

@@ -5,7 +5,7 @@
 
 use mocap_nn::{
     AdamConfig, Checkpoint, Denoiser, DenoiserConfig, DenoiserTraining, Model, ModelConfig, Rng,
-    Tape, mean_joint_distance,
+    Tape, mean_joint_distance, noise_estimate,
 };
 use ndarray::{Array2, ArrayD, IxDyn};
 
@@ -16,6 +16,7 @@ fn small() -> DenoiserConfig {
         layers: 3,
         width: 5,
         kernel: 3,
+        noise_input: false,
     }
 }
 
@@ -54,9 +55,12 @@ fn smooth_windows(count: usize, frames: usize, channels: usize, seed: u64) -> Ar
 
 #[test]
 fn the_denoisers_gradient_matches_central_differences() {
-    for seed in 0..3u64 {
+    for seed in 0..4u64 {
         let mut rng = Rng::new(seed);
-        let config = small();
+        let config = DenoiserConfig {
+            noise_input: seed % 2 == 1,
+            ..small()
+        };
         let channels = config.channels;
         let mean: Vec<f32> = (0..channels).map(|c| c as f32 - 2.0).collect();
         let std: Vec<f32> = (0..channels).map(|c| 0.5 + c as f32 * 0.3).collect();
@@ -71,6 +75,10 @@ fn the_denoisers_gradient_matches_central_differences() {
         let target = random(&mut rng, &[batch, frames, channels], 2.0);
         let real = vec![frames, 3 + rng.below(frames - 3)];
         let loss = |model: &Denoiser<f64>, with_gradient: bool| {
+            let level = model
+                .config
+                .noise_input
+                .then(|| model.noise_levels(&noisy, &real, frames + 2 * model.reach()));
             let padded = model.pad(&noisy);
             let standardized = model.standardize(&padded);
             let mut tape = Tape::new();
@@ -80,7 +88,8 @@ fn the_denoisers_gradient_matches_central_differences() {
                 tape.input(standardized, false),
                 tape.input(target.clone(), false),
             );
-            let out = model.forward(&mut tape, &vars, n, s);
+            let level = level.map(|l| tape.input(l, false));
+            let out = model.forward(&mut tape, &vars, n, s, level);
             let loss = tape.mse_over_frames(out, y, &real);
             let value = tape.value(loss).first().copied().expect("a scalar");
             let grads = with_gradient.then(|| {
@@ -166,6 +175,7 @@ fn training_cleans_noisy_smooth_signals_better_than_its_gaussian_start() {
         layers: 2,
         width: 16,
         kernel: 5,
+        noise_input: true,
     };
     let frames = 60;
     let clean = smooth_windows(48, frames, config.channels, 1);
@@ -287,6 +297,7 @@ fn the_least_squares_start_cleans_better_than_a_gaussian_and_keeps_clean_motion(
         layers: 2,
         width: 4,
         kernel: 3,
+        noise_input: false,
     };
     let frames = 120;
     let count = 40;
@@ -334,5 +345,28 @@ fn the_least_squares_start_cleans_better_than_a_gaussian_and_keeps_clean_motion(
     assert!(
         blur < 0.5 * fit,
         "clean motion comes through: {blur} against {fit}"
+    );
+}
+
+#[test]
+fn the_noise_estimate_reads_white_noise_and_not_smooth_motion() {
+    let clean = smooth_windows(1, 240, 12, 21);
+    assert!(
+        noise_estimate(clean.view()) < 0.01,
+        "{}",
+        noise_estimate(clean.view())
+    );
+    for sigma in [0.1, 0.5, 1.0] {
+        let mut rng = Rng::new(4);
+        let noisy = clean.mapv(|v| v + (sigma * rng.normal()) as f32);
+        let estimate = noise_estimate(noisy.view());
+        assert!(
+            (estimate - sigma).abs() < 0.05 * sigma,
+            "{estimate} for {sigma}"
+        );
+    }
+    assert_eq!(
+        noise_estimate(clean.slice_axis(ndarray::Axis(0), ndarray::Slice::from(..4))),
+        0.0
     );
 }
