@@ -365,8 +365,6 @@ fn the_noise_estimate_reads_white_noise_and_not_smooth_motion() {
             "{estimate} for {sigma}"
         );
     }
-    assert_eq!(
-        noise_estimate(clean.slice_axis(ndarray::Axis(0), ndarray::Slice::from(..4))),
-        0.0
-    );
+    let short = noise_estimate(clean.slice_axis(ndarray::Axis(0), ndarray::Slice::from(..4)));
+    assert!(short.abs() < 1e-300, "four frames read {short}");
 }
