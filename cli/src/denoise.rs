@@ -34,6 +34,11 @@ const START_SIGMA_FRAMES: f64 = 1.874;
 /// frame (a minute on this machine); a small set gives every frame.
 const LINEAR_FIT_SAMPLES: usize = 240_000;
 
+/// The default `--levels`.
+const BANK_LEVELS_CM: [f64; 12] = [
+    0.02, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.2,
+];
+
 /// Where `train-denoiser` starts (`--start`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 enum Start {
@@ -84,6 +89,16 @@ pub(crate) struct TrainDenoiserArgs {
     /// it reads it, so that it can leave clean capture alone).
     #[arg(long)]
     no_noise_input: bool,
+    /// Noise levels (cm per coordinate, ascending) of the bank of linear filters, each
+    /// solved for its level; a clip is filtered by the two nearest its estimated noise,
+    /// blended. The default spans clean capture (whose own motion reads 0.001 to 0.085) to
+    /// the 2 cm per joint trained on (1.15 per coordinate).
+    #[arg(long, value_delimiter = ',', default_values_t = BANK_LEVELS_CM)]
+    levels: Vec<f64>,
+    /// One linear filter for every noise level instead of the bank (the filter for the
+    /// mean noise trained on; with `--start gaussian` or `zero` it trains with the rest).
+    #[arg(long)]
+    one_filter: bool,
     /// Where training starts: `fit`, the linear branch solved by least squares on the
     /// training windows under the noise trained on (the best multi-channel linear filter of
     /// its kernel; the deep branch then learns what it leaves); `gaussian`, the linear branch
@@ -225,6 +240,11 @@ pub(crate) fn run(args: &TrainDenoiserArgs) -> anyhow::Result<ExitCode> {
         width: args.width,
         kernel: args.kernel,
         noise_input: !args.no_noise_input,
+        levels: if args.one_filter || args.start != Start::Fit {
+            Vec::new()
+        } else {
+            args.levels.clone()
+        },
     };
     config.check().map_err(anyhow::Error::msg)?;
     let datasets = open_datasets(&args.datasets)?;

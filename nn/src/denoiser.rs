@@ -28,7 +28,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 /// The sizes of a [`Denoiser`].
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DenoiserConfig {
     /// Values per frame (63: 21 joints x 3).
     pub channels: usize,
@@ -45,6 +45,12 @@ pub struct DenoiserConfig {
     /// capture alone; the `linear` branch is one filter for every level.
     #[serde(default)]
     pub noise_input: bool,
+    /// Noise levels (cm per coordinate, ascending) of a bank of linear filters, each solved
+    /// for its level ([`Denoiser::fit_linear_branch`]; frozen): a window is filtered by the
+    /// two nearest its estimated level ([`noise_estimate`]), blended linearly between them
+    /// and clamped at the ends. Empty: one linear filter for every level, trainable.
+    #[serde(default)]
+    pub levels: Vec<f64>,
 }
 
 impl DenoiserConfig {
@@ -62,17 +68,47 @@ impl DenoiserConfig {
         if self.layers == 1 || (self.layers > 1 && self.width == 0) {
             return Err("the deep branch needs 0 layers, or 2 or more of some width".into());
         }
+        let ascending = self.levels.windows(2).all(|pair| pair[0] < pair[1]);
+        if !ascending || self.levels.iter().any(|l| !(l.is_finite() && *l >= 0.0)) {
+            return Err(format!(
+                "noise levels must be 0 or more cm and ascending, not {:?}",
+                self.levels
+            ));
+        }
         Ok(())
+    }
+
+    /// The linear filters: one, or one per level of the bank.
+    pub fn linear_filters(&self) -> usize {
+        self.levels.len().max(1)
+    }
+
+    /// Whether a window's noise level is an input (the deep branch reads it, or the bank
+    /// chooses by it).
+    pub fn reads_noise_level(&self) -> bool {
+        self.noise_input || !self.levels.is_empty()
     }
 
     /// Each convolution: name, input and output channels, kernel.
     fn layers(&self) -> Vec<(String, usize, usize, usize)> {
-        let mut layers = vec![(
-            "linear".to_string(),
-            self.channels,
-            self.channels,
-            self.linear_kernel,
-        )];
+        let mut layers: Vec<(String, usize, usize, usize)> = match self.levels.len() {
+            0 => vec![(
+                "linear".to_string(),
+                self.channels,
+                self.channels,
+                self.linear_kernel,
+            )],
+            n => (0..n)
+                .map(|i| {
+                    (
+                        format!("linear.{i}"),
+                        self.channels,
+                        self.channels,
+                        self.linear_kernel,
+                    )
+                })
+                .collect(),
+        };
         for i in 0..self.layers {
             let inputs = match i {
                 0 => self.channels + usize::from(self.noise_input),
@@ -121,7 +157,7 @@ impl<T: Scalar> Denoiser<T> {
         for (index, (name, inputs, outputs, kernel)) in layers.into_iter().enumerate() {
             let shape = [outputs, inputs, kernel];
             let deviation = match index {
-                0 => 0.0,
+                _ if index < config.linear_filters() => 0.0,
                 _ if index == last => 0.0,
                 _ => (2.0 / (inputs * kernel) as f64).sqrt(),
             };
@@ -208,12 +244,16 @@ impl<T: Scalar> Denoiser<T> {
             .map(|k| (-0.5 * ((k as f64 - half) / sigma).powi(2)).exp())
             .collect();
         let total: f64 = taps.iter().sum();
-        let weight = &mut self.params.tensors_mut()[0];
-        weight.fill(T::zero());
-        for (c, &deviation) in self.std.iter().enumerate() {
-            for (k, tap) in taps.iter().enumerate() {
-                let identity = if k == kernel / 2 { 1.0 } else { 0.0 };
-                weight[[c, c, k]] = T::from_f64(f64::from(deviation) * (tap / total - identity));
+        let std = self.std.clone();
+        for filter in 0..self.config.linear_filters() {
+            let weight = &mut self.params.tensors_mut()[2 * filter];
+            weight.fill(T::zero());
+            for (c, &deviation) in std.iter().enumerate() {
+                for (k, tap) in taps.iter().enumerate() {
+                    let identity = if k == kernel / 2 { 1.0 } else { 0.0 };
+                    weight[[c, c, k]] =
+                        T::from_f64(f64::from(deviation) * (tap / total - identity));
+                }
             }
         }
         self
@@ -227,19 +267,274 @@ impl<T: Scalar> Denoiser<T> {
     /// noise is drawn. Every `frame_step`-th frame at least a kernel's half from either end
     /// is a sample. Training with Adam then starts from the best linear filter instead of
     /// finding it, which it does slowly: each weight's step is the learning rate whatever
-    /// its gradient, and the filter's taps are many.
+    /// its gradient, and the filter's taps are many. With a bank of levels
+    /// ([`DenoiserConfig::levels`]) each filter of the bank is solved at its own level and
+    /// `noise_variance` is not used.
     pub fn fit_linear_branch(
         &mut self,
         clean: &[(ArrayView2<'_, f32>, usize)],
         noise_variance: f64,
         frame_step: usize,
     ) -> Result<(), String> {
-        let channels = self.config.channels;
-        let kernel = self.config.linear_kernel;
+        let moments = LinearMoments::of(self, clean, frame_step)?;
+        let variances: Vec<f64> = if self.config.levels.is_empty() {
+            vec![noise_variance]
+        } else {
+            self.config.levels.iter().map(|l| l * l).collect()
+        };
+        for (index, variance) in variances.into_iter().enumerate() {
+            let (w, b) = moments.filter(self, variance)?;
+            let tensors = self.params.tensors_mut();
+            tensors[2 * index] = w;
+            tensors[2 * index + 1] = b;
+        }
+        Ok(())
+    }
+
+    /// `noisy (batch, frames, channels)` standardized by the denoiser's statistics.
+    pub fn standardize(&self, noisy: &ArrayD<T>) -> ArrayD<T> {
+        let mut out = noisy.clone();
+        for mut frame in out.lanes_mut(Axis(noisy.ndim() - 1)) {
+            for ((v, &m), &s) in frame.iter_mut().zip(&self.mean).zip(&self.std) {
+                *v = (*v - T::from_f64(f64::from(m))) / T::from_f64(f64::from(s));
+            }
+        }
+        out
+    }
+
+    /// Records the parameters on `tape` (trainable or frozen), in [`Parameters`] order.
+    pub fn record<'p>(&'p self, tape: &mut Tape<'p, T>, trainable: bool) -> Vec<Var> {
+        self.params
+            .tensors()
+            .iter()
+            .map(|t| {
+                if trainable {
+                    tape.param(t)
+                } else {
+                    tape.constant(t)
+                }
+            })
+            .collect()
+    }
+
+    /// Frames a value's edge reaches inwards through the network: the longer of the two
+    /// branches' half-widths.
+    pub fn reach(&self) -> usize {
+        let c = &self.config;
+        (c.linear_kernel / 2).max(c.layers * (c.kernel / 2))
+    }
+
+    /// `x (batch, frames, channels)` with [`Denoiser::reach`] frames more at either end,
+    /// copies of the first and last: the convolutions pad with zeros, which after
+    /// standardizing is the mean pose, far from a clip's first and last frames.
+    pub fn pad(&self, x: &ArrayD<T>) -> ArrayD<T> {
+        let reach = self.reach();
+        let frames = x.shape()[1];
+        assert!(frames > 0, "pad: no frames");
+        let mut shape = x.shape().to_vec();
+        shape[1] += 2 * reach;
+        let mut out = ArrayD::zeros(IxDyn(&shape));
+        for t in 0..shape[1] {
+            let from = t.saturating_sub(reach).min(frames - 1);
+            out.index_axis_mut(Axis(1), t)
+                .assign(&x.index_axis(Axis(1), from));
+        }
+        out
+    }
+
+    /// Each window's noise level ([`noise_estimate`] over its first `real[w]` frames) of
+    /// `noisy (batch, frames, channels)`.
+    pub fn window_levels(&self, noisy: &ArrayD<T>, real: &[usize]) -> Vec<f64> {
+        (0..noisy.shape()[0])
+            .map(|w| {
+                let window = noisy
+                    .index_axis(Axis(0), w)
+                    .into_dimensionality::<ndarray::Ix2>()
+                    .expect("(frames, channels)");
+                let r = real.get(w).copied().unwrap_or(window.nrows());
+                noise_estimate(window.slice_axis(Axis(0), ndarray::Slice::from(..r)))
+            })
+            .collect()
+    }
+
+    /// `levels` as a channel of `frames` values per window, `(batch, frames, 1)`.
+    pub fn level_channel(&self, levels: &[f64], frames: usize) -> ArrayD<T> {
+        let mut out = ArrayD::zeros(IxDyn(&[levels.len(), frames, 1]));
+        for (w, &level) in levels.iter().enumerate() {
+            out.index_axis_mut(Axis(0), w).fill(T::from_f64(level));
+        }
+        out
+    }
+
+    /// The bank's answer for `standardized (batch, padded frames, channels)`: each window
+    /// through the two filters whose levels bracket its own (`levels`, one per window),
+    /// blended linearly between them (the nearest end's alone outside the bank). Frozen
+    /// weights, so it is computed off any tape.
+    pub fn bank_output(&self, standardized: &ArrayD<T>, levels: &[f64]) -> ArrayD<T> {
+        let bank = &self.config.levels;
+        assert!(
+            !bank.is_empty(),
+            "bank_output: this denoiser has one filter"
+        );
+        let mut out = ArrayD::zeros(standardized.raw_dim());
+        for (w, &level) in levels.iter().enumerate() {
+            let upper = bank.partition_point(|&l| l < level).min(bank.len() - 1);
+            let lower = upper.saturating_sub(1);
+            let share = if upper == lower || level >= bank[upper] {
+                1.0
+            } else if level <= bank[lower] {
+                0.0
+            } else {
+                (level - bank[lower]) / (bank[upper] - bank[lower])
+            };
+            let window = standardized
+                .index_axis(Axis(0), w)
+                .to_owned()
+                .insert_axis(Axis(0));
+            let through = |filter: usize| {
+                let mut tape = Tape::new();
+                let x = tape.input(window.clone(), false);
+                let weight = tape.constant(&self.params.tensors()[2 * filter]);
+                let bias = tape.constant(&self.params.tensors()[2 * filter + 1]);
+                let y = tape.conv1d(x, weight, bias);
+                tape.value(y).index_axis(Axis(0), 0).to_owned()
+            };
+            let blended = if share >= 1.0 {
+                through(upper)
+            } else if share <= 0.0 {
+                through(lower)
+            } else {
+                let (a, b) = (through(lower), through(upper));
+                a.mapv(|v| v * T::from_f64(1.0 - share)) + b.mapv(|v| v * T::from_f64(share))
+            };
+            out.index_axis_mut(Axis(0), w).assign(&blended);
+        }
+        out
+    }
+
+    /// What [`Denoiser::forward`] reads for `noisy (batch, frames, channels)`, whose windows'
+    /// first `real[w]` frames are motion: the values padded, standardized, the noise level
+    /// channel (if the deep branch reads it) and the bank's answer (if there is a bank).
+    pub fn inputs(&self, noisy: &ArrayD<T>, real: &[usize]) -> DenoiserInputs<T> {
+        let padded_frames = noisy.shape()[1] + 2 * self.reach();
+        let levels = self
+            .config
+            .reads_noise_level()
+            .then(|| self.window_levels(noisy, real));
+        let padded = self.pad(noisy);
+        let standardized = self.standardize(&padded);
+        let level = match (&levels, self.config.noise_input) {
+            (Some(levels), true) => Some(self.level_channel(levels, padded_frames)),
+            _ => None,
+        };
+        let bank = match (&levels, self.config.levels.is_empty()) {
+            (Some(levels), false) => Some(self.bank_output(&standardized, levels)),
+            _ => None,
+        };
+        DenoiserInputs {
+            noisy: padded,
+            standardized,
+            level,
+            bank,
+        }
+    }
+
+    /// The cleaned values, `(batch, frames, channels)`: the noisy values plus both branches
+    /// of the standardized ones (the linear branch's the bank's answer where there is a
+    /// bank), all of [`Denoiser::inputs`] recorded on `tape` ([`DenoiserInputs::record`]),
+    /// the answer cropped back to the frames before padding.
+    pub fn forward(&self, tape: &mut Tape<'_, T>, vars: &[Var], inputs: &RecordedInputs) -> Var {
+        let reach = self.reach();
+        let shape = tape.value(inputs.noisy).shape().to_vec();
+        let frames = shape[1] - 2 * reach;
+        let standardized = inputs.standardized;
+        let mut out = match inputs.bank {
+            Some(bank) => bank,
+            None => tape.conv1d(standardized, vars[0], vars[1]),
+        };
+        if self.config.layers > 0 {
+            let first = 2 * self.config.linear_filters();
+            let mut h = match (self.config.noise_input, inputs.level) {
+                (false, _) => standardized,
+                (true, Some(level)) => {
+                    // Channels side by side: as (batch x frames) rows, then back.
+                    let rows = shape[0] * shape[1];
+                    let a = tape.reshape(standardized, &[rows, shape[2]]);
+                    let b = tape.reshape(level, &[rows, 1]);
+                    let joined = tape.concat(a, b);
+                    tape.reshape(joined, &[shape[0], shape[1], shape[2] + 1])
+                }
+                (true, None) => panic!("this denoiser reads the noise level: pass it"),
+            };
+            for layer in 0..self.config.layers {
+                if layer > 0 {
+                    h = tape.elu(h);
+                }
+                h = tape.conv1d(h, vars[first + 2 * layer], vars[first + 1 + 2 * layer]);
+            }
+            out = tape.add(out, h);
+        }
+        let sum = tape.add(inputs.noisy, out);
+        tape.frames(sum, reach, frames)
+    }
+
+    /// One clip's values `(frames, channels)` cleaned, whole (no windows: the network has no
+    /// pooling, so any length runs).
+    pub fn denoise(&self, noisy: ArrayView2<'_, T>) -> Array2<T> {
+        let (frames, channels) = noisy.dim();
+        assert_eq!(channels, self.config.channels, "denoise: channel count");
+        if frames == 0 {
+            return Array2::zeros((0, channels));
+        }
+        let batch = noisy
+            .to_owned()
+            .into_shape_with_order(IxDyn(&[1, frames, channels]))
+            .expect("one window");
+        let inputs = self.inputs(&batch, &[frames]);
+        let mut tape = Tape::new();
+        let vars = self.record(&mut tape, false);
+        let recorded = inputs.record(&mut tape);
+        let out = self.forward(&mut tape, &vars, &recorded);
+        tape.value(out)
+            .to_owned()
+            .into_shape_with_order((frames, channels))
+            .expect("one window")
+    }
+
+    /// The same denoiser in another scalar type (f64 to check gradients, f32 to run).
+    pub fn cast<U: Scalar>(&self) -> Denoiser<U> {
+        Denoiser {
+            config: self.config.clone(),
+            params: self.params.cast(),
+            mean: self.mean.clone(),
+            std: self.std.clone(),
+        }
+    }
+}
+
+/// The second moments of a linear filter's least squares: the standardized taps' covariance
+/// and their covariance with the clean values, over the samples of
+/// [`Denoiser::fit_linear_branch`]. The noise is added when a filter is solved, so one pass
+/// over the windows gives the filter of every noise level.
+struct LinearMoments {
+    uu: Array2<f64>,
+    uy: Array2<f64>,
+    u_mean: Vec<f64>,
+    y_mean: Vec<f64>,
+}
+
+impl LinearMoments {
+    fn of<T: Scalar>(
+        model: &Denoiser<T>,
+        clean: &[(ArrayView2<'_, f32>, usize)],
+        frame_step: usize,
+    ) -> Result<LinearMoments, String> {
+        let channels = model.config.channels;
+        let kernel = model.config.linear_kernel;
         let half = kernel / 2;
         let inputs = channels * kernel;
-        let std: Vec<f64> = self.std.iter().map(|&s| f64::from(s)).collect();
-        let mean: Vec<f64> = self.mean.iter().map(|&m| f64::from(m)).collect();
+        let std: Vec<f64> = model.std.iter().map(|&s| f64::from(s)).collect();
+        let mean: Vec<f64> = model.mean.iter().map(|&m| f64::from(m)).collect();
         // Rows of the design (standardized taps, index c' * kernel + k) and targets, a block
         // at a time into the sums.
         const BLOCK: usize = 2048;
@@ -297,7 +592,7 @@ impl<T: Scalar> Denoiser<T> {
                 "{count} samples for a filter of {inputs} taps: more windows are needed"
             ));
         }
-        // Covariances about the means, the noise's variance (standardized) on the diagonal.
+        // Covariances about the means.
         let n = count as f64;
         let u_mean: Vec<f64> = u_sum.iter().map(|v| v / n).collect();
         let y_mean: Vec<f64> = y_sum.iter().map(|v| v / n).collect();
@@ -305,188 +600,57 @@ impl<T: Scalar> Denoiser<T> {
             for j in 0..inputs {
                 uu[[i, j]] = uu[[i, j]] / n - u_mean[i] * u_mean[j];
             }
-            uu[[i, i]] += noise_variance / (std[i / kernel] * std[i / kernel]);
             for c in 0..channels {
                 uy[[i, c]] = uy[[i, c]] / n - u_mean[i] * y_mean[c];
             }
         }
-        // A ridge of a millionth of the mean variance keeps the solve well posed when
-        // channels move together exactly (a joint fixed to another).
+        Ok(LinearMoments {
+            uu,
+            uy,
+            u_mean,
+            y_mean,
+        })
+    }
+
+    /// The linear branch's weight and bias for white noise of `variance` per channel (cm²).
+    fn filter<T: Scalar>(
+        &self,
+        model: &Denoiser<T>,
+        variance: f64,
+    ) -> Result<(ArrayD<T>, ArrayD<T>), String> {
+        let channels = model.config.channels;
+        let kernel = model.config.linear_kernel;
+        let half = kernel / 2;
+        let inputs = channels * kernel;
+        let std: Vec<f64> = model.std.iter().map(|&s| f64::from(s)).collect();
+        let mean: Vec<f64> = model.mean.iter().map(|&m| f64::from(m)).collect();
+        let mut uu = self.uu.clone();
+        // The noise's variance, standardized, on the diagonal; and a ridge of a millionth of
+        // the mean variance, which keeps the solve well posed when channels move together
+        // exactly (a joint fixed to another) and the noise is nil.
+        for i in 0..inputs {
+            uu[[i, i]] += variance / (std[i / kernel] * std[i / kernel]);
+        }
         let ridge = 1e-6 * (0..inputs).map(|i| uu[[i, i]]).sum::<f64>() / inputs as f64;
         for i in 0..inputs {
             uu[[i, i]] += ridge;
         }
-        let weights = solve_symmetric(uu, uy)?;
+        let weights = solve_symmetric(uu, self.uy.clone())?;
         // The prediction is sum W u + (y_mean - W u_mean); `linear` adds to the noisy value,
         // s u_centre + m, so the identity comes off the centre tap and the mean off the bias.
-        let (w, b) = {
-            let tensors = self.params.tensors_mut();
-            let mut w = std::mem::take(&mut tensors[0]);
-            let mut b = std::mem::take(&mut tensors[1]);
-            for c in 0..channels {
-                let mut bias = y_mean[c] - mean[c];
-                for i in 0..inputs {
-                    let (from, k) = (i / kernel, i % kernel);
-                    let identity = if from == c && k == half { std[c] } else { 0.0 };
-                    w[[c, from, k]] = T::from_f64(weights[[i, c]] - identity);
-                    bias -= weights[[i, c]] * u_mean[i];
-                }
-                b[[c]] = T::from_f64(bias);
+        let mut w = ArrayD::zeros(IxDyn(&[channels, channels, kernel]));
+        let mut b = ArrayD::zeros(IxDyn(&[channels]));
+        for c in 0..channels {
+            let mut bias = self.y_mean[c] - mean[c];
+            for i in 0..inputs {
+                let (from, k) = (i / kernel, i % kernel);
+                let identity = if from == c && k == half { std[c] } else { 0.0 };
+                w[[c, from, k]] = T::from_f64(weights[[i, c]] - identity);
+                bias -= weights[[i, c]] * self.u_mean[i];
             }
-            (w, b)
-        };
-        let tensors = self.params.tensors_mut();
-        tensors[0] = w;
-        tensors[1] = b;
-        Ok(())
-    }
-
-    /// `noisy (batch, frames, channels)` standardized by the denoiser's statistics.
-    pub fn standardize(&self, noisy: &ArrayD<T>) -> ArrayD<T> {
-        let mut out = noisy.clone();
-        for mut frame in out.lanes_mut(Axis(noisy.ndim() - 1)) {
-            for ((v, &m), &s) in frame.iter_mut().zip(&self.mean).zip(&self.std) {
-                *v = (*v - T::from_f64(f64::from(m))) / T::from_f64(f64::from(s));
-            }
+            b[[c]] = T::from_f64(bias);
         }
-        out
-    }
-
-    /// Records the parameters on `tape` (trainable or frozen), in [`Parameters`] order.
-    pub fn record<'p>(&'p self, tape: &mut Tape<'p, T>, trainable: bool) -> Vec<Var> {
-        self.params
-            .tensors()
-            .iter()
-            .map(|t| {
-                if trainable {
-                    tape.param(t)
-                } else {
-                    tape.constant(t)
-                }
-            })
-            .collect()
-    }
-
-    /// Frames a value's edge reaches inwards through the network: the longer of the two
-    /// branches' half-widths.
-    pub fn reach(&self) -> usize {
-        let c = &self.config;
-        (c.linear_kernel / 2).max(c.layers * (c.kernel / 2))
-    }
-
-    /// `x (batch, frames, channels)` with [`Denoiser::reach`] frames more at either end,
-    /// copies of the first and last: the convolutions pad with zeros, which after
-    /// standardizing is the mean pose, far from a clip's first and last frames.
-    pub fn pad(&self, x: &ArrayD<T>) -> ArrayD<T> {
-        let reach = self.reach();
-        let frames = x.shape()[1];
-        assert!(frames > 0, "pad: no frames");
-        let mut shape = x.shape().to_vec();
-        shape[1] += 2 * reach;
-        let mut out = ArrayD::zeros(IxDyn(&shape));
-        for t in 0..shape[1] {
-            let from = t.saturating_sub(reach).min(frames - 1);
-            out.index_axis_mut(Axis(1), t)
-                .assign(&x.index_axis(Axis(1), from));
-        }
-        out
-    }
-
-    /// The cleaned values, `(batch, frames, channels)`: `noisy` plus both branches of
-    /// `standardized` (the same values through [`Denoiser::standardize`]), both given
-    /// [`Denoiser::pad`]ded and the answer cropped back to the frames before padding. With
-    /// `noise_input`, `level (batch, padded frames, 1)` is each window's noise level
-    /// ([`Denoiser::noise_levels`]), which the deep branch reads beside `standardized`.
-    pub fn forward(
-        &self,
-        tape: &mut Tape<'_, T>,
-        vars: &[Var],
-        noisy: Var,
-        standardized: Var,
-        level: Option<Var>,
-    ) -> Var {
-        let reach = self.reach();
-        let shape = tape.value(noisy).shape().to_vec();
-        let frames = shape[1] - 2 * reach;
-        let mut out = tape.conv1d(standardized, vars[0], vars[1]);
-        if self.config.layers > 0 {
-            let mut h = match (self.config.noise_input, level) {
-                (false, _) => standardized,
-                (true, Some(level)) => {
-                    // Channels side by side: as (batch x frames) rows, then back.
-                    let rows = shape[0] * shape[1];
-                    let a = tape.reshape(standardized, &[rows, shape[2]]);
-                    let b = tape.reshape(level, &[rows, 1]);
-                    let joined = tape.concat(a, b);
-                    tape.reshape(joined, &[shape[0], shape[1], shape[2] + 1])
-                }
-                (true, None) => panic!("this denoiser reads the noise level: pass it"),
-            };
-            for layer in 0..self.config.layers {
-                if layer > 0 {
-                    h = tape.elu(h);
-                }
-                h = tape.conv1d(h, vars[2 + 2 * layer], vars[3 + 2 * layer]);
-            }
-            out = tape.add(out, h);
-        }
-        let sum = tape.add(noisy, out);
-        tape.frames(sum, reach, frames)
-    }
-
-    /// Each window's noise level ([`noise_estimate`] over its first `real[w]` frames) as a
-    /// channel of `frames` values, `(batch, frames, 1)`.
-    pub fn noise_levels(&self, noisy: &ArrayD<T>, real: &[usize], frames: usize) -> ArrayD<T> {
-        let batch = noisy.shape()[0];
-        let mut out = ArrayD::zeros(IxDyn(&[batch, frames, 1]));
-        for (w, &r) in real.iter().enumerate().take(batch) {
-            let window = noisy
-                .index_axis(Axis(0), w)
-                .into_dimensionality::<ndarray::Ix2>()
-                .expect("(frames, channels)");
-            let level = noise_estimate(window.slice_axis(Axis(0), ndarray::Slice::from(..r)));
-            out.index_axis_mut(Axis(0), w).fill(T::from_f64(level));
-        }
-        out
-    }
-
-    /// One clip's values `(frames, channels)` cleaned, whole (no windows: the network has no
-    /// pooling, so any length runs).
-    pub fn denoise(&self, noisy: ArrayView2<'_, T>) -> Array2<T> {
-        let (frames, channels) = noisy.dim();
-        assert_eq!(channels, self.config.channels, "denoise: channel count");
-        if frames == 0 {
-            return Array2::zeros((0, channels));
-        }
-        let batch = noisy
-            .to_owned()
-            .into_shape_with_order(IxDyn(&[1, frames, channels]))
-            .expect("one window");
-        let level = self
-            .config
-            .noise_input
-            .then(|| self.noise_levels(&batch, &[frames], frames + 2 * self.reach()));
-        let batch = self.pad(&batch);
-        let standardized = self.standardize(&batch);
-        let mut tape = Tape::new();
-        let vars = self.record(&mut tape, false);
-        let (noisy, standardized) = (tape.input(batch, false), tape.input(standardized, false));
-        let level = level.map(|l| tape.input(l, false));
-        let out = self.forward(&mut tape, &vars, noisy, standardized, level);
-        tape.value(out)
-            .to_owned()
-            .into_shape_with_order((frames, channels))
-            .expect("one window")
-    }
-
-    /// The same denoiser in another scalar type (f64 to check gradients, f32 to run).
-    pub fn cast<U: Scalar>(&self) -> Denoiser<U> {
-        Denoiser {
-            config: self.config.clone(),
-            params: self.params.cast(),
-            mean: self.mean.clone(),
-            std: self.std.clone(),
-        }
+        Ok((w, b))
     }
 }
 
@@ -576,24 +740,13 @@ impl DenoiserTraining {
             let sigma = rng.uniform_in(0.0, self.noise_max_cm) / 3f64.sqrt();
             window.mapv_inplace(|v| v + (sigma * rng.normal()) as f32);
         }
-        let padded_frames = noisy.shape()[1] + 2 * self.model.reach();
-        let level = self
-            .model
-            .config
-            .noise_input
-            .then(|| self.model.noise_levels(&noisy, real, padded_frames));
-        let noisy = self.model.pad(&noisy);
-        let standardized = self.model.standardize(&noisy);
+        let inputs = self.model.inputs(&noisy, real);
         let (loss, grads) = {
             let mut tape = Tape::new();
             let vars = self.model.record(&mut tape, true);
-            let noisy = tape.input(noisy, false);
-            let standardized = tape.input(standardized, false);
-            let level = level.map(|l| tape.input(l, false));
+            let recorded = inputs.record(&mut tape);
             let target = tape.input(clean, false);
-            let out = self
-                .model
-                .forward(&mut tape, &vars, noisy, standardized, level);
+            let out = self.model.forward(&mut tape, &vars, &recorded);
             let loss = tape.mse_over_frames(out, target, real);
             let mut gradients = tape.backward(loss);
             // The linear branch's weight and bias come first; frozen, their gradient is zero,
@@ -658,6 +811,44 @@ pub fn mean_joint_distance(a: ArrayView2<'_, f32>, b: ArrayView2<'_, f32>) -> f6
         }
     }
     total / (frames * joints).max(1) as f64
+}
+
+/// What [`Denoiser::forward`] reads, as arrays ([`Denoiser::inputs`]).
+#[derive(Debug, Clone)]
+pub struct DenoiserInputs<T> {
+    /// The noisy values, padded ([`Denoiser::pad`]).
+    pub noisy: ArrayD<T>,
+    /// The same standardized.
+    pub standardized: ArrayD<T>,
+    /// Each window's noise level as a channel, if the deep branch reads it.
+    pub level: Option<ArrayD<T>>,
+    /// The bank's answer, if the linear branch is a bank.
+    pub bank: Option<ArrayD<T>>,
+}
+
+/// [`DenoiserInputs`] on a tape.
+#[derive(Debug, Clone, Copy)]
+pub struct RecordedInputs {
+    /// The noisy values, padded.
+    pub noisy: Var,
+    /// The same standardized.
+    pub standardized: Var,
+    /// The noise level channel.
+    pub level: Option<Var>,
+    /// The bank's answer.
+    pub bank: Option<Var>,
+}
+
+impl<T: Scalar> DenoiserInputs<T> {
+    /// Every input on `tape`, none of them differentiated.
+    pub fn record(self, tape: &mut Tape<'_, T>) -> RecordedInputs {
+        RecordedInputs {
+            noisy: tape.input(self.noisy, false),
+            standardized: tape.input(self.standardized, false),
+            level: self.level.map(|l| tape.input(l, false)),
+            bank: self.bank.map(|b| tape.input(b, false)),
+        }
+    }
 }
 
 /// The `format` metadata of a denoiser's `.safetensors` file.

@@ -54,7 +54,8 @@ mod train;
 pub use adam::{Adam, AdamConfig};
 pub use checkpoint::{Checkpoint, FeatureStats};
 pub use denoiser::{
-    Denoiser, DenoiserConfig, DenoiserTraining, mean_joint_distance, noise_estimate,
+    Denoiser, DenoiserConfig, DenoiserInputs, DenoiserTraining, RecordedInputs,
+    mean_joint_distance, noise_estimate,
 };
 pub use model::{
     Layer, LayerKind, LossWeights, Model, ModelConfig, ModelVars, Parameters, training_loss,

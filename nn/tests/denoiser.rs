@@ -17,6 +17,7 @@ fn small() -> DenoiserConfig {
         width: 5,
         kernel: 3,
         noise_input: false,
+        levels: vec![],
     }
 }
 
@@ -55,10 +56,17 @@ fn smooth_windows(count: usize, frames: usize, channels: usize, seed: u64) -> Ar
 
 #[test]
 fn the_denoisers_gradient_matches_central_differences() {
-    for seed in 0..4u64 {
+    for seed in 0..6u64 {
         let mut rng = Rng::new(seed);
+        // Plain, reading the noise level, and with a bank of linear filters (frozen: off the
+        // tape, so without gradients).
         let config = DenoiserConfig {
-            noise_input: seed % 2 == 1,
+            noise_input: seed % 3 == 1,
+            levels: if seed % 3 == 2 {
+                vec![0.2, 0.9, 1.5]
+            } else {
+                vec![]
+            },
             ..small()
         };
         let channels = config.channels;
@@ -73,29 +81,30 @@ fn the_denoisers_gradient_matches_central_differences() {
         let (batch, frames) = (2, 7 + rng.below(5));
         let noisy = random(&mut rng, &[batch, frames, channels], 2.0);
         let target = random(&mut rng, &[batch, frames, channels], 2.0);
-        let real = vec![frames, 3 + rng.below(frames - 3)];
+        let real = vec![frames, 5 + rng.below(frames - 5)];
+        let frozen = if model.config.levels.is_empty() {
+            0
+        } else {
+            2 * model.config.linear_filters()
+        };
         let loss = |model: &Denoiser<f64>, with_gradient: bool| {
-            let level = model
-                .config
-                .noise_input
-                .then(|| model.noise_levels(&noisy, &real, frames + 2 * model.reach()));
-            let padded = model.pad(&noisy);
-            let standardized = model.standardize(&padded);
+            let inputs = model.inputs(&noisy, &real);
             let mut tape = Tape::new();
             let vars = model.record(&mut tape, true);
-            let (n, s, y) = (
-                tape.input(padded, false),
-                tape.input(standardized, false),
-                tape.input(target.clone(), false),
-            );
-            let level = level.map(|l| tape.input(l, false));
-            let out = model.forward(&mut tape, &vars, n, s, level);
+            let recorded = inputs.record(&mut tape);
+            let y = tape.input(target.clone(), false);
+            let out = model.forward(&mut tape, &vars, &recorded);
             let loss = tape.mse_over_frames(out, y, &real);
             let value = tape.value(loss).first().copied().expect("a scalar");
             let grads = with_gradient.then(|| {
                 let mut g = tape.backward(loss);
                 vars.iter()
-                    .map(|&v| g.take(v).expect("every parameter has a gradient"))
+                    .enumerate()
+                    .map(|(i, &v)| match g.take(v) {
+                        Some(grad) => grad,
+                        None if i < frozen => ArrayD::zeros(model.params.tensors()[i].raw_dim()),
+                        None => panic!("parameter {i} has no gradient"),
+                    })
                     .collect::<Vec<_>>()
             });
             (value, grads)
@@ -103,7 +112,8 @@ fn the_denoisers_gradient_matches_central_differences() {
         let (_, grads) = loss(&model, true);
         let grads = grads.expect("asked for");
         const STEP: f64 = 1e-6;
-        for (index, grad) in grads.iter().enumerate() {
+        // The bank is frozen: training never moves it, and its answer is an input.
+        for (index, grad) in grads.iter().enumerate().skip(frozen) {
             let (mut worst, mut scale) = (0.0f64, 1e-8f64);
             for flat in 0..grad.len() {
                 let mut shifted = model.clone();
@@ -176,6 +186,7 @@ fn training_cleans_noisy_smooth_signals_better_than_its_gaussian_start() {
         width: 16,
         kernel: 5,
         noise_input: true,
+        levels: vec![],
     };
     let frames = 60;
     let clean = smooth_windows(48, frames, config.channels, 1);
@@ -298,6 +309,7 @@ fn the_least_squares_start_cleans_better_than_a_gaussian_and_keeps_clean_motion(
         width: 4,
         kernel: 3,
         noise_input: false,
+        levels: vec![],
     };
     let frames = 120;
     let count = 40;
@@ -367,4 +379,62 @@ fn the_noise_estimate_reads_white_noise_and_not_smooth_motion() {
     }
     let short = noise_estimate(clean.slice_axis(ndarray::Axis(0), ndarray::Slice::from(..4)));
     assert!(short.abs() < 1e-300, "four frames read {short}");
+}
+
+#[test]
+fn a_bank_of_filters_leaves_clean_motion_and_cleans_every_noise_level_as_one_filter_at_best() {
+    let config = DenoiserConfig {
+        channels: 6,
+        linear_kernel: 15,
+        layers: 0,
+        width: 0,
+        kernel: 3,
+        noise_input: false,
+        levels: vec![],
+    };
+    let frames = 120;
+    let count = 40;
+    let clean = shared_windows(count, frames, config.channels, 11);
+    let mean = clean.mean_axis(ndarray::Axis(0)).expect("rows").to_vec();
+    let std = clean.std_axis(ndarray::Axis(0), 0.0).to_vec();
+    let windows: Vec<_> = (0..count)
+        .map(|w| {
+            let rows = ndarray::Slice::from(w * frames..(w + 1) * frames);
+            (clean.slice_axis(ndarray::Axis(0), rows), frames)
+        })
+        .collect();
+    // One filter for levels even in 0..2 cm per joint (the mean variance 4/9 per channel),
+    // against a bank of filters each solved at its level.
+    let mut one = Denoiser::new(config.clone(), mean.clone(), std.clone(), 2);
+    one.fit_linear_branch(&windows, 4.0 / 9.0, 1)
+        .expect("fitted");
+    let banked = DenoiserConfig {
+        levels: vec![0.01, 0.05, 0.1, 0.2, 0.4, 0.7, 1.0],
+        ..config
+    };
+    let mut bank = Denoiser::new(banked, mean, std, 2);
+    bank.fit_linear_branch(&windows, f64::NAN, 1)
+        .expect("fitted");
+    let test = shared_windows(8, frames, 6, 78);
+    // Measured: clean 0.014 against 0.083 cm, 0.1 cm of noise 0.071 against 0.097, 0.3 cm
+    // 0.170 against 0.173, 0.6 cm (the one filter's own level is 0.67) 0.3154 against 0.3150.
+    for (sigma, most) in [(0.0, 0.3), (0.1, 0.85), (0.3, 1.0), (0.6, 1.01)] {
+        let mut rng = Rng::new(6);
+        let noisy = test.mapv(|v| v + (sigma * rng.normal()) as f32);
+        let (mut with_one, mut with_bank) = (0.0, 0.0);
+        for w in 0..8 {
+            let rows = ndarray::Slice::from(w * frames..(w + 1) * frames);
+            let (n, c) = (
+                noisy.slice_axis(ndarray::Axis(0), rows),
+                test.slice_axis(ndarray::Axis(0), rows),
+            );
+            with_one += mean_joint_distance(one.denoise(n).view(), c) / 8.0;
+            with_bank += mean_joint_distance(bank.denoise(n).view(), c) / 8.0;
+        }
+        eprintln!("noise {sigma}: one filter {with_one}, the bank {with_bank}");
+        assert!(
+            with_bank < most * with_one,
+            "noise {sigma}: the bank {with_bank} against one filter {with_one}"
+        );
+    }
 }
