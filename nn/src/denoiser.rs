@@ -512,15 +512,11 @@ impl<T: Scalar> Denoiser<T> {
     }
 }
 
-/// The second moments of a linear filter's least squares: the standardized taps' covariance
-/// and their covariance with the clean values, over the samples of
-/// [`Denoiser::fit_linear_branch`]. The noise is added when a filter is solved, so one pass
+/// The second moments of the standardized clean taps over the samples of
+/// [`Denoiser::fit_linear_branch`], from which every filter is solved. The noise is added when a filter is solved, so one pass
 /// over the windows gives the filter of every noise level.
 struct LinearMoments {
     uu: Array2<f64>,
-    uy: Array2<f64>,
-    u_mean: Vec<f64>,
-    y_mean: Vec<f64>,
 }
 
 impl LinearMoments {
@@ -535,25 +531,16 @@ impl LinearMoments {
         let inputs = channels * kernel;
         let std: Vec<f64> = model.std.iter().map(|&s| f64::from(s)).collect();
         let mean: Vec<f64> = model.mean.iter().map(|&m| f64::from(m)).collect();
-        // Rows of the design (standardized taps, index c' * kernel + k) and targets, a block
-        // at a time into the sums.
+        // Rows of the design (standardized taps, index c' * kernel + k), a block at a time
+        // into the sums.
         const BLOCK: usize = 2048;
         let mut uu = Array2::<f64>::zeros((inputs, inputs));
-        let mut uy = Array2::<f64>::zeros((inputs, channels));
-        let (mut u_sum, mut y_sum) = (vec![0.0; inputs], vec![0.0; channels]);
         let mut count = 0usize;
         let mut design = Array2::<f64>::zeros((BLOCK, inputs));
-        let mut targets = Array2::<f64>::zeros((BLOCK, channels));
         let mut filled = 0;
-        let flush = |design: &Array2<f64>,
-                     targets: &Array2<f64>,
-                     rows: usize,
-                     uu: &mut Array2<f64>,
-                     uy: &mut Array2<f64>| {
+        let flush = |design: &Array2<f64>, rows: usize, uu: &mut Array2<f64>| {
             let d = design.slice_axis(Axis(0), ndarray::Slice::from(..rows));
-            let y = targets.slice_axis(Axis(0), ndarray::Slice::from(..rows));
             crate::matmul::product_into(1.0, d.t(), d, 1.0, uu.view_mut());
-            crate::matmul::product_into(1.0, d.t(), y, 1.0, uy.view_mut());
         };
         for &(window, real) in clean {
             if window.ncols() != channels {
@@ -570,49 +557,43 @@ impl LinearMoments {
                 let mut row = design.row_mut(filled);
                 for c in 0..channels {
                     for k in 0..kernel {
-                        let v = (f64::from(window[[t + k - half, c]]) - mean[c]) / std[c];
-                        row[c * kernel + k] = v;
-                        u_sum[c * kernel + k] += v;
+                        row[c * kernel + k] =
+                            (f64::from(window[[t + k - half, c]]) - mean[c]) / std[c];
                     }
-                    let y = f64::from(window[[t, c]]);
-                    targets[[filled, c]] = y;
-                    y_sum[c] += y;
                 }
                 filled += 1;
                 count += 1;
                 if filled == BLOCK {
-                    flush(&design, &targets, filled, &mut uu, &mut uy);
+                    flush(&design, filled, &mut uu);
                     filled = 0;
                 }
             }
         }
-        flush(&design, &targets, filled, &mut uu, &mut uy);
-        if count <= inputs {
+        flush(&design, filled, &mut uu);
+        let unknowns = channels * (kernel - 1);
+        if count <= unknowns {
             return Err(format!(
-                "{count} samples for a filter of {inputs} taps: more windows are needed"
+                "{count} samples for a filter of {unknowns} taps: more windows are needed"
             ));
         }
-        // Covariances about the means.
-        let n = count as f64;
-        let u_mean: Vec<f64> = u_sum.iter().map(|v| v / n).collect();
-        let y_mean: Vec<f64> = y_sum.iter().map(|v| v / n).collect();
-        for i in 0..inputs {
-            for j in 0..inputs {
-                uu[[i, j]] = uu[[i, j]] / n - u_mean[i] * u_mean[j];
-            }
-            for c in 0..channels {
-                uy[[i, c]] = uy[[i, c]] / n - u_mean[i] * y_mean[c];
-            }
-        }
-        Ok(LinearMoments {
-            uu,
-            uy,
-            u_mean,
-            y_mean,
-        })
+        // Second moments per sample (the regression has no intercept: differences of a
+        // stationary motion have none).
+        uu.mapv_inplace(|v| v / count as f64);
+        Ok(LinearMoments { uu })
     }
 
     /// The linear branch's weight and bias for white noise of `variance` per channel (cm²).
+    ///
+    /// The filter estimates the noise on each frame from differences alone: the taps
+    /// relative to the centre frame, `u(t + k) - u(t)`, channel by channel. A constant
+    /// pose, whatever it is, then passes unchanged. Regressing the clean values on the taps
+    /// themselves (session 18's first fit) shrank every pose towards the training set's mean
+    /// pose, as a Wiener filter does towards its prior's mean: on CMU clips with 1 cm of
+    /// jitter the baseline on the denoised source stood 2.05 cm from the clean one, against
+    /// the noisy baseline's 1.27. With differences, the noise's share of their covariance
+    /// is the variance (standardized) times 1 + [same tap], and their covariance with the
+    /// noise at the centre, the value to remove, the variance over the deviation on the
+    /// channel's own taps.
     fn filter<T: Scalar>(
         &self,
         model: &Denoiser<T>,
@@ -621,36 +602,51 @@ impl LinearMoments {
         let channels = model.config.channels;
         let kernel = model.config.linear_kernel;
         let half = kernel / 2;
-        let inputs = channels * kernel;
+        let taps = kernel - 1;
+        let features = channels * taps;
         let std: Vec<f64> = model.std.iter().map(|&s| f64::from(s)).collect();
-        let mean: Vec<f64> = model.mean.iter().map(|&m| f64::from(m)).collect();
-        let mut uu = self.uu.clone();
-        // The noise's variance, standardized, on the diagonal; and a ridge of a millionth of
-        // the mean variance, which keeps the solve well posed when channels move together
-        // exactly (a joint fixed to another) and the noise is nil.
-        for i in 0..inputs {
-            uu[[i, i]] += variance / (std[i / kernel] * std[i / kernel]);
-        }
-        let ridge = 1e-6 * (0..inputs).map(|i| uu[[i, i]]).sum::<f64>() / inputs as f64;
-        for i in 0..inputs {
-            uu[[i, i]] += ridge;
-        }
-        let weights = solve_symmetric(uu, self.uy.clone())?;
-        // The prediction is sum W u + (y_mean - W u_mean); `linear` adds to the noisy value,
-        // s u_centre + m, so the identity comes off the centre tap and the mean off the bias.
-        let mut w = ArrayD::zeros(IxDyn(&[channels, channels, kernel]));
-        let mut b = ArrayD::zeros(IxDyn(&[channels]));
-        for c in 0..channels {
-            let mut bias = self.y_mean[c] - mean[c];
-            for i in 0..inputs {
-                let (from, k) = (i / kernel, i % kernel);
-                let identity = if from == c && k == half { std[c] } else { 0.0 };
-                w[[c, from, k]] = T::from_f64(weights[[i, c]] - identity);
-                bias -= weights[[i, c]] * self.u_mean[i];
+        // Feature f is channel f / taps, at tap `tap(f % taps)` (the centre left out).
+        let tap = |j: usize| if j < half { j } else { j + 1 };
+        let at = |c: usize, k: usize| c * kernel + k;
+        let c = &self.uu;
+        let mut dd = Array2::<f64>::zeros((features, features));
+        for f in 0..features {
+            let (c1, k1) = (f / taps, tap(f % taps));
+            for g in 0..features {
+                let (c2, k2) = (g / taps, tap(g % taps));
+                let mut v = c[[at(c1, k1), at(c2, k2)]] - c[[at(c1, k1), at(c2, half)]]
+                    - c[[at(c1, half), at(c2, k2)]]
+                    + c[[at(c1, half), at(c2, half)]];
+                if c1 == c2 {
+                    let noise = variance / (std[c1] * std[c1]);
+                    v += noise * if k1 == k2 { 2.0 } else { 1.0 };
+                }
+                dd[[f, g]] = v;
             }
-            b[[c]] = T::from_f64(bias);
         }
-        Ok((w, b))
+        // A ridge of a millionth of the mean variance keeps the solve well posed where the
+        // noise is nil and channels move together exactly (a joint fixed to another).
+        let ridge = 1e-6 * (0..features).map(|f| dd[[f, f]]).sum::<f64>() / features as f64;
+        for f in 0..features {
+            dd[[f, f]] += ridge;
+        }
+        // The value to estimate is minus the noise at the centre, in cm.
+        let mut dr = Array2::<f64>::zeros((features, channels));
+        for f in 0..features {
+            let c1 = f / taps;
+            dr[[f, c1]] = variance / std[c1];
+        }
+        let weights = solve_symmetric(dd, dr)?;
+        let mut w = ArrayD::zeros(IxDyn(&[channels, channels, kernel]));
+        for out in 0..channels {
+            for f in 0..features {
+                let (from, k) = (f / taps, tap(f % taps));
+                let a = weights[[f, out]];
+                w[[out, from, k]] = T::from_f64(a);
+                w[[out, from, half]] = w[[out, from, half]] - T::from_f64(a);
+            }
+        }
+        Ok((w, ArrayD::zeros(IxDyn(&[channels]))))
     }
 }
 
