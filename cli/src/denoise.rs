@@ -57,8 +57,9 @@ pub(crate) struct TrainDenoiserArgs {
     /// The denoiser to write (`.safetensors`), after every epoch.
     #[arg(long)]
     out: PathBuf,
-    /// Passes over the training windows, each with fresh noise.
-    #[arg(long, default_value_t = 30)]
+    /// Passes over the training windows, each with fresh noise, where there is a deep branch
+    /// to train (`--layers`); the solved filters alone need none.
+    #[arg(long, default_value_t = 10)]
     epochs: usize,
     /// Windows per batch.
     #[arg(long, default_value_t = 16)]
@@ -76,8 +77,11 @@ pub(crate) struct TrainDenoiserArgs {
     /// Kernel of the linear branch (frames, odd).
     #[arg(long, default_value_t = 17)]
     linear_kernel: usize,
-    /// Convolutions of the deep branch (0: the linear branch alone).
-    #[arg(long, default_value_t = 3)]
+    /// Convolutions of the deep branch. 0, the default: the bank of solved filters alone,
+    /// nothing to train. Three (at `--width 64`) stood nearer the clean motion than the bank
+    /// alone on Bandai's actions trained on, but further on its held-out runs and on CMU
+    /// clips: it learnt the training set's motion (ARCHITECTURE.md, mocap-nn).
+    #[arg(long, default_value_t = 0)]
     layers: usize,
     /// Channels between the deep branch's convolutions.
     #[arg(long, default_value_t = 64)]
@@ -95,6 +99,11 @@ pub(crate) struct TrainDenoiserArgs {
     /// the 2 cm per joint trained on (1.15 per coordinate).
     #[arg(long, value_delimiter = ',', default_values_t = BANK_LEVELS_CM)]
     levels: Vec<f64>,
+    /// The deep branch reads the standardized joints as they are, instead of less their
+    /// mean over the linear kernel's frames (which keeps it from learning the training
+    /// set's poses).
+    #[arg(long)]
+    absolute_input: bool,
     /// One linear filter for every noise level instead of the bank (the filter for the
     /// mean noise trained on; with `--start gaussian` or `zero` it trains with the rest).
     #[arg(long)]
@@ -221,6 +230,7 @@ fn describe(validation: &serde_json::Value) -> String {
 }
 
 pub(crate) fn run(args: &TrainDenoiserArgs) -> anyhow::Result<ExitCode> {
+    let started = Instant::now();
     if args.out.exists() && !args.force {
         bail!("{} exists; pass --force to replace it", args.out.display());
     }
@@ -240,6 +250,7 @@ pub(crate) fn run(args: &TrainDenoiserArgs) -> anyhow::Result<ExitCode> {
         width: args.width,
         kernel: args.kernel,
         noise_input: !args.no_noise_input,
+        detrend: !args.absolute_input,
         levels: if args.one_filter || args.start != Start::Fit {
             Vec::new()
         } else {
@@ -298,13 +309,18 @@ pub(crate) fn run(args: &TrainDenoiserArgs) -> anyhow::Result<ExitCode> {
     let mut run = DenoiserTraining::new(model, adam, args.noise_max_cm, args.seed);
     // A solved linear branch stays solved; the deep branch learns what it leaves.
     run.freeze_linear = args.start == Start::Fit;
+    // The solved filters alone have nothing left to train.
+    let epochs = if args.layers == 0 && args.start == Start::Fit {
+        0
+    } else {
+        args.epochs
+    };
     let batches_per_epoch = training.real.len().div_ceil(args.batch);
-    let total_steps = (batches_per_epoch * args.epochs) as f64;
-    let started = Instant::now();
+    let total_steps = (batches_per_epoch * epochs) as f64;
     let bar = if args.json {
         ProgressBar::hidden()
     } else {
-        ProgressBar::new((batches_per_epoch * args.epochs) as u64)
+        ProgressBar::new((batches_per_epoch * epochs) as u64)
     };
     bar.set_style(
         ProgressStyle::with_template(
@@ -313,7 +329,14 @@ pub(crate) fn run(args: &TrainDenoiserArgs) -> anyhow::Result<ExitCode> {
         .expect("valid template")
         .progress_chars("=> "),
     );
-    for epoch in 0..args.epochs {
+    if epochs == 0 {
+        let note = json!({"datasets": args.datasets, "windows": training.real.len(), "epochs": 0,
+            "noise_max_cm": args.noise_max_cm, "curve": curve});
+        run.model
+            .save(&args.out, &note.to_string())
+            .with_context(|| format!("writing {}", args.out.display()))?;
+    }
+    for epoch in 0..epochs {
         let mut order: Vec<usize> = (0..training.real.len()).collect();
         Rng::new(args.seed ^ (epoch as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15))
             .shuffle(&mut order);
@@ -368,7 +391,7 @@ pub(crate) fn run(args: &TrainDenoiserArgs) -> anyhow::Result<ExitCode> {
             "wrote {}: {} parameters, {} epochs of {} windows in {:.0} s\n{} ({} windows)\n",
             args.out.display(),
             run.model.params.count(),
-            args.epochs,
+            epochs,
             training.real.len(),
             started.elapsed().as_secs_f64(),
             describe(&last["validation_1cm"]),

@@ -1,5 +1,5 @@
 //! The learned denoiser end to end on real clips: `prepare` CMU style walks, `train-denoiser`
-//! on their normalized sources, then `eval --denoiser` and `retarget --denoiser` on a clip it
+//! (its bank of solved filters) on their normalized sources, then `eval --denoiser` and `retarget --denoiser` on a clip it
 //! never saw. Its answer must keep the body's bones and stand nearer the clean motion than
 //! the noisy baseline, and `retarget` must write what `eval` measured.
 
@@ -43,29 +43,17 @@ fn a_trained_denoiser_cleans_a_jittered_clip_it_never_saw() {
         &dataset,
         "--out",
         &denoiser,
-        "--linear-kernel",
-        "5",
-        "--layers",
-        "2",
-        "--width",
-        "8",
-        "--epochs",
-        "2",
         "--json",
     ]))
     .unwrap();
-    // The validation clips (ZOMBIE's six windows) at 1 cm of jitter: the solved linear
-    // start cleans them, and so does the trained denoiser. (Measured: 0.918 cm noisy, 0.754
-    // and 0.767 cm cleaned; 24 windows teach a 5-tap filter little, and a window's edges are
-    // a fifth of its frames; on the prepared Bandai set the start is 0.35 cm on whole
-    // windows against the low-pass's 0.42.)
-    for stage in ["start", "last_epoch"] {
-        let v = &report[stage]["validation_1cm"];
-        assert!(
-            v["denoised_cm"].as_f64().unwrap() < 0.9 * v["noisy_cm"].as_f64().unwrap(),
-            "{stage}: {report}"
-        );
-    }
+    // The validation clips (ZOMBIE's windows) at 1 cm of jitter: the solved bank cleans
+    // them, and it is what was written (nothing else to train by default).
+    let v = &report["last_epoch"]["validation_1cm"];
+    assert_eq!(report["start"], report["last_epoch"], "{report}");
+    assert!(
+        v["denoised_cm"].as_f64().unwrap() < 0.8 * v["noisy_cm"].as_f64().unwrap(),
+        "{report}"
+    );
 
     // OLD-1, never trained on, at 60 fps: the files `retarget` writes are eval's frames.
     let clip = style.join("OLD-1.bvh");

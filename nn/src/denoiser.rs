@@ -51,6 +51,13 @@ pub struct DenoiserConfig {
     /// and clamped at the ends. Empty: one linear filter for every level, trainable.
     #[serde(default)]
     pub levels: Vec<f64>,
+    /// Whether the `deep` branch reads each standardized value less its mean over the
+    /// `linear_kernel` frames about it, rather than the value: what is noise is how a joint
+    /// moves from frame to frame, not where it is, and a branch that saw where the joints
+    /// are learnt the training set's poses (on CMU clips with 1 cm of jitter, 1.25 cm from
+    /// the clean baseline after three epochs against the filters alone's 0.73).
+    #[serde(default)]
+    pub detrend: bool,
 }
 
 impl DenoiserConfig {
@@ -431,11 +438,14 @@ impl<T: Scalar> Denoiser<T> {
             (Some(levels), false) => Some(self.bank_output(&standardized, levels)),
             _ => None,
         };
+        let detrended = (self.config.detrend && self.config.layers > 0)
+            .then(|| detrended(&standardized, self.config.linear_kernel / 2));
         DenoiserInputs {
             noisy: padded,
             standardized,
             level,
             bank,
+            detrended,
         }
     }
 
@@ -454,12 +464,13 @@ impl<T: Scalar> Denoiser<T> {
         };
         if self.config.layers > 0 {
             let first = 2 * self.config.linear_filters();
+            let deep_input = inputs.detrended.unwrap_or(standardized);
             let mut h = match (self.config.noise_input, inputs.level) {
-                (false, _) => standardized,
+                (false, _) => deep_input,
                 (true, Some(level)) => {
                     // Channels side by side: as (batch x frames) rows, then back.
                     let rows = shape[0] * shape[1];
-                    let a = tape.reshape(standardized, &[rows, shape[2]]);
+                    let a = tape.reshape(deep_input, &[rows, shape[2]]);
                     let b = tape.reshape(level, &[rows, 1]);
                     let joined = tape.concat(a, b);
                     tape.reshape(joined, &[shape[0], shape[1], shape[2] + 1])
@@ -614,7 +625,8 @@ impl LinearMoments {
             let (c1, k1) = (f / taps, tap(f % taps));
             for g in 0..features {
                 let (c2, k2) = (g / taps, tap(g % taps));
-                let mut v = c[[at(c1, k1), at(c2, k2)]] - c[[at(c1, k1), at(c2, half)]]
+                let mut v = c[[at(c1, k1), at(c2, k2)]]
+                    - c[[at(c1, k1), at(c2, half)]]
                     - c[[at(c1, half), at(c2, k2)]]
                     + c[[at(c1, half), at(c2, half)]];
                 if c1 == c2 {
@@ -648,6 +660,26 @@ impl LinearMoments {
         }
         Ok((w, ArrayD::zeros(IxDyn(&[channels]))))
     }
+}
+
+/// `x (batch, frames, channels)` less each value's mean over the `half` frames either side
+/// of it (fewer at the ends).
+fn detrended<T: Scalar>(x: &ArrayD<T>, half: usize) -> ArrayD<T> {
+    let mut out = x.clone();
+    let frames = x.shape()[1];
+    for (w, mut window) in out.axis_iter_mut(Axis(0)).enumerate() {
+        let source = x.index_axis(Axis(0), w);
+        for t in 0..frames {
+            let (from, to) = (t.saturating_sub(half), (t + half + 1).min(frames));
+            let count = T::from_f64((to - from) as f64);
+            let sum = source
+                .slice_axis(Axis(0), ndarray::Slice::from(from..to))
+                .sum_axis(Axis(0));
+            let mut row = window.index_axis_mut(Axis(0), t);
+            row.zip_mut_with(&sum, |v, &s| *v = *v - s / count);
+        }
+    }
+    out
 }
 
 /// `a x = b` for a symmetric positive definite `a` (Cholesky, in place), every column of `b`.
@@ -820,6 +852,8 @@ pub struct DenoiserInputs<T> {
     pub level: Option<ArrayD<T>>,
     /// The bank's answer, if the linear branch is a bank.
     pub bank: Option<ArrayD<T>>,
+    /// The standardized values less their local mean, if the deep branch reads them.
+    pub detrended: Option<ArrayD<T>>,
 }
 
 /// [`DenoiserInputs`] on a tape.
@@ -833,6 +867,8 @@ pub struct RecordedInputs {
     pub level: Option<Var>,
     /// The bank's answer.
     pub bank: Option<Var>,
+    /// The detrended values.
+    pub detrended: Option<Var>,
 }
 
 impl<T: Scalar> DenoiserInputs<T> {
@@ -843,6 +879,7 @@ impl<T: Scalar> DenoiserInputs<T> {
             standardized: tape.input(self.standardized, false),
             level: self.level.map(|l| tape.input(l, false)),
             bank: self.bank.map(|b| tape.input(b, false)),
+            detrended: self.detrended.map(|d| tape.input(d, false)),
         }
     }
 }

@@ -18,6 +18,7 @@ fn small() -> DenoiserConfig {
         kernel: 3,
         noise_input: false,
         levels: vec![],
+        detrend: false,
     }
 }
 
@@ -187,6 +188,7 @@ fn training_cleans_noisy_smooth_signals_better_than_its_gaussian_start() {
         kernel: 5,
         noise_input: true,
         levels: vec![],
+        detrend: false,
     };
     let frames = 60;
     let clean = smooth_windows(48, frames, config.channels, 1);
@@ -310,6 +312,7 @@ fn the_least_squares_start_cleans_better_than_a_gaussian_and_keeps_clean_motion(
         kernel: 3,
         noise_input: false,
         levels: vec![],
+        detrend: false,
     };
     let frames = 120;
     let count = 40;
@@ -391,6 +394,7 @@ fn a_bank_of_filters_leaves_clean_motion_and_cleans_every_noise_level_as_one_fil
         kernel: 3,
         noise_input: false,
         levels: vec![],
+        detrend: false,
     };
     let frames = 120;
     let count = 40;
