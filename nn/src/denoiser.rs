@@ -655,7 +655,7 @@ impl LinearMoments {
                 let (from, k) = (f / taps, tap(f % taps));
                 let a = weights[[f, out]];
                 w[[out, from, k]] = T::from_f64(a);
-                w[[out, from, half]] = w[[out, from, half]] - T::from_f64(a);
+                w[[out, from, half]] -= T::from_f64(a);
             }
         }
         Ok((w, ArrayD::zeros(IxDyn(&[channels]))))
@@ -676,7 +676,7 @@ fn detrended<T: Scalar>(x: &ArrayD<T>, half: usize) -> ArrayD<T> {
                 .slice_axis(Axis(0), ndarray::Slice::from(from..to))
                 .sum_axis(Axis(0));
             let mut row = window.index_axis_mut(Axis(0), t);
-            row.zip_mut_with(&sum, |v, &s| *v = *v - s / count);
+            row.zip_mut_with(&sum, |v, &s| *v -= s / count);
         }
     }
     out
