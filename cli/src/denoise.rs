@@ -1,7 +1,7 @@
-//! The learned denoiser of capture ([`mocap_nn::Denoiser`]): `train-denoiser` trains it on the
-//! normalized sources of a prepared dataset, and [`denoise_positions`] runs it on a clip's
-//! joint positions before the baseline retargets them, where `eval`'s `filtered` row
-//! low-passes them instead.
+//! The learned denoiser of capture ([`mocap_nn::Denoiser`]): `train-denoiser` solves its
+//! filters (and with `--layers` trains a deep branch) on the normalized sources of a prepared
+//! dataset, and [`denoise_positions`] runs it on a clip's normalized joint positions before
+//! the baseline retargets them, where `eval`'s `filtered` row low-passes the source instead.
 
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -2,19 +2,49 @@
 //! same joints cleaned out. Not in the paper, whose network is asked to "fix the corrupted
 //! source motion" as a side effect of retargeting it; on this machine's hour of training that
 //! network stands further from the clean motion than a low-pass filter does (ARCHITECTURE.md,
-//! mocap-latent-opt, sessions 16 and 17). This one is trained for that job alone.
+//! mocap-latent-opt, sessions 16 and 17). This one is learnt for that job alone.
 //!
-//! The network is fully convolutional over time (no pooling, so any clip length runs whole):
-//! the noisy values standardized, then two branches whose sum is added to the noisy values,
-//! a residual:
-//! - `linear`: one convolution, a multi-channel FIR filter (each joint's cleaned place may
-//!   draw on every joint's neighbouring frames, which a per-channel filter cannot);
-//! - `deep.0 .. deep.{n-1}`: convolutions with ELU between them, for what depends on the
-//!   motion itself (how much a joint moves, and so how much of its change is noise).
+//! It is fully convolutional over time (no pooling, so any clip length runs whole). Its
+//! answer is the noisy values plus two branches, a residual:
+//! - `linear`: multi-channel FIR filters (each joint's cleaned place may draw on every
+//!   joint's neighbouring frames, which a per-channel filter cannot), solved by least squares
+//!   ([`Denoiser::fit_linear_branch`]): one, or a bank of one per noise level
+//!   ([`DenoiserConfig::levels`]) chosen by the clip's estimated noise ([`noise_estimate`]);
+//! - `deep`: convolutions with ELU between them, trained by Adam ([`DenoiserTraining`]) on
+//!   what the filters leave; optional, since on clips unlike its training set it did harm.
 //!
-//! The `linear` branch starts at zero (or as a Gaussian low-pass,
-//! [`Denoiser::starting_as_gaussian`]) and the last `deep` layer at zero, so an untrained
-//! denoiser returns its input (or the low-passed input).
+//! An untrained denoiser returns its input: the filters start at zero (or as a Gaussian
+//! smoothing, [`Denoiser::starting_as_gaussian`]) and the last `deep` layer at zero.
+//!
+//! ```
+//! use mocap_nn::{Denoiser, DenoiserConfig, Rng, mean_joint_distance};
+//! use ndarray::{Array2, Axis, Slice};
+//!
+//! // Two joints moving together along a slow curve, in 30 windows of 60 frames.
+//! let motion = |t: usize| (t as f32 * 0.05).sin() * 10.0;
+//! let clean = Array2::from_shape_fn((1800, 6), |(t, c)| motion(t) * (1.0 + c as f32 * 0.1));
+//! let config = DenoiserConfig {
+//!     channels: 6, linear_kernel: 9, layers: 0, width: 0, kernel: 3,
+//!     noise_input: false, levels: vec![0.05, 0.3, 1.0], detrend: false,
+//! };
+//! let std = clean.std_axis(Axis(0), 0.0).to_vec();
+//! let mut denoiser = Denoiser::<f32>::new(config, vec![0.0; 6], std, 0);
+//! let windows: Vec<_> = (0..30)
+//!     .map(|w| (clean.slice_axis(Axis(0), Slice::from(w * 60..(w + 1) * 60)), 60))
+//!     .collect();
+//! denoiser.fit_linear_branch(&windows, 0.0, 1).unwrap();
+//!
+//! // Half a centimetre of noise on each coordinate: the denoiser takes most of it away.
+//! let mut rng = Rng::new(1);
+//! let test = clean.slice_axis(Axis(0), Slice::from(0..240)).to_owned();
+//! let noisy = test.mapv(|v| v + 0.5 * rng.normal() as f32);
+//! let cleaned = denoiser.denoise(noisy.view());
+//! let (before, after) = (
+//!     mean_joint_distance(noisy.view(), test.view()),
+//!     mean_joint_distance(cleaned.view(), test.view()),
+//! );
+//! assert!(after < 0.5 * before, "{after} against {before}");
+//! ```
 
 use crate::adam::{Adam, AdamConfig};
 use crate::model::Parameters;
@@ -600,8 +630,8 @@ impl LinearMoments {
     /// pose, whatever it is, then passes unchanged. Regressing the clean values on the taps
     /// themselves (session 18's first fit) shrank every pose towards the training set's mean
     /// pose, as a Wiener filter does towards its prior's mean: on CMU clips with 1 cm of
-    /// jitter the baseline on the denoised source stood 2.05 cm from the clean one, against
-    /// the noisy baseline's 1.27. With differences, the noise's share of their covariance
+    /// jitter the baseline on the denoised source stood 1.80 cm from the clean one with the
+    /// bank alone, against the noisy baseline's 1.27; with differences, 0.73. With differences, the noise's share of their covariance
     /// is the variance (standardized) times 1 + [same tap], and their covariance with the
     /// noise at the centre, the value to remove, the variance over the deviation on the
     /// channel's own taps.

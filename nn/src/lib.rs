@@ -7,6 +7,9 @@
 //! - [`Model`]: the paper's Table 1 at any widths ([`ModelConfig::paper`] is 60 M parameters),
 //!   split into [`Model::encode`] and [`Model::decode`] so that the latent code can be
 //!   optimized with the weights frozen.
+//! - [`Denoiser`] (not in the paper): a learned denoiser of capture, a bank of multi-channel
+//!   filters solved by least squares per noise level, chosen by [`noise_estimate`], with an
+//!   optional deep branch trained by [`DenoiserTraining`].
 //! - [`Adam`], [`Trainer`] (shuffled batches, the paper's loss, exact resume) and
 //!   [`Checkpoint`] (`.safetensors` a PyTorch user opens; written atomically).
 //!
