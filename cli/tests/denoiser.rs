@@ -96,30 +96,16 @@ fn a_trained_denoiser_cleans_a_jittered_clip_it_never_saw() {
 
     // `retarget --denoiser` writes the denoised row's motion: the eval of the file it wrote
     // against the clean source's baseline file is that row's distance to the baseline.
-    let out = path("denoised.bvh");
-    cli_ok(&[
-        "retarget",
-        clip,
-        "--legs",
-        "1.3",
-        "--arms",
-        "0.8",
-        "--out",
-        &out,
-        "--denoiser",
-        &denoiser,
-    ]);
-    let baseline_out = path("baseline.bvh");
-    cli_ok(&[
-        "retarget",
-        clip,
-        "--legs",
-        "1.3",
-        "--arms",
-        "0.8",
-        "--out",
-        &baseline_out,
-    ]);
+    let retarget = |out: &str, extra: &[&str]| {
+        let mut args = vec![
+            "retarget", clip, "--legs", "1.3", "--arms", "0.8", "--out", out,
+        ];
+        args.extend_from_slice(extra);
+        cli_ok(&args);
+    };
+    let (out, baseline_out) = (path("denoised.bvh"), path("baseline.bvh"));
+    retarget(&out, &["--denoiser", &denoiser]);
+    retarget(&baseline_out, &[]);
     let positions = |file: &str| MappedClip::read(file, None).unwrap().positions_60fps();
     let (a, b) = (positions(&out), positions(&baseline_out));
     assert_eq!(a.len(), b.len());

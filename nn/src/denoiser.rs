@@ -341,17 +341,7 @@ impl<T: Scalar> Denoiser<T> {
 
     /// Records the parameters on `tape` (trainable or frozen), in [`Parameters`] order.
     pub fn record<'p>(&'p self, tape: &mut Tape<'p, T>, trainable: bool) -> Vec<Var> {
-        self.params
-            .tensors()
-            .iter()
-            .map(|t| {
-                if trainable {
-                    tape.param(t)
-                } else {
-                    tape.constant(t)
-                }
-            })
-            .collect()
+        self.params.record(tape, trainable)
     }
 
     /// Frames a value's edge reaches inwards through the network: the longer of the two

@@ -181,6 +181,20 @@ impl<T: Scalar> Parameters<T> {
             .map(|i| &self.tensors[i])
     }
 
+    /// Every tensor on `tape`, in order: trainable (gradients computed) or frozen.
+    pub fn record<'p>(&'p self, tape: &mut Tape<'p, T>, trainable: bool) -> Vec<Var> {
+        self.tensors
+            .iter()
+            .map(|t| {
+                if trainable {
+                    tape.param(t)
+                } else {
+                    tape.constant(t)
+                }
+            })
+            .collect()
+    }
+
     /// Number of values in all tensors.
     pub fn count(&self) -> usize {
         self.tensors.iter().map(ArrayD::len).sum()
@@ -290,19 +304,9 @@ impl<T: Scalar> Model<T> {
 
     /// Records every parameter on the tape: trainable (gradients computed) or frozen.
     pub fn record<'p>(&'p self, tape: &mut Tape<'p, T>, trainable: bool) -> ModelVars {
-        let params = self
-            .params
-            .tensors
-            .iter()
-            .map(|t| {
-                if trainable {
-                    tape.param(t)
-                } else {
-                    tape.constant(t)
-                }
-            })
-            .collect();
-        ModelVars { params }
+        ModelVars {
+            params: self.params.record(tape, trainable),
+        }
     }
 
     /// The encoder and the dense layer: `x (batch, frames, channels)`, `z (batch, ratios)` ->

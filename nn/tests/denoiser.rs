@@ -302,6 +302,25 @@ fn shared_windows(count: usize, frames: usize, channels: usize, seed: u64) -> Ar
     })
 }
 
+/// The filters' fitting set: 40 windows of 120 frames of [`shared_windows`], with their
+/// means and deviations per channel.
+fn fitting_set(channels: usize) -> (Array2<f32>, Vec<f32>, Vec<f32>) {
+    let clean = shared_windows(40, 120, channels, 11);
+    let mean = clean.mean_axis(ndarray::Axis(0)).expect("rows").to_vec();
+    let std = clean.std_axis(ndarray::Axis(0), 0.0).to_vec();
+    (clean, mean, std)
+}
+
+/// `clean`'s windows of `frames` rows, each whole, as `fit_linear_branch` takes them.
+fn windows_of(clean: &Array2<f32>, frames: usize) -> Vec<(ndarray::ArrayView2<'_, f32>, usize)> {
+    (0..clean.nrows() / frames)
+        .map(|w| {
+            let rows = ndarray::Slice::from(w * frames..(w + 1) * frames);
+            (clean.slice_axis(ndarray::Axis(0), rows), frames)
+        })
+        .collect()
+}
+
 #[test]
 fn the_least_squares_start_cleans_better_than_a_gaussian_and_keeps_clean_motion() {
     let config = DenoiserConfig {
@@ -315,21 +334,8 @@ fn the_least_squares_start_cleans_better_than_a_gaussian_and_keeps_clean_motion(
         detrend: false,
     };
     let frames = 120;
-    let count = 40;
-    let clean = shared_windows(count, frames, config.channels, 11);
-    let mean = clean.mean_axis(ndarray::Axis(0)).expect("rows").to_vec();
-    let std = clean.std_axis(ndarray::Axis(0), 0.0).to_vec();
-    let windows: Vec<_> = (0..count)
-        .map(|w| {
-            (
-                clean.slice_axis(
-                    ndarray::Axis(0),
-                    ndarray::Slice::from(w * frames..(w + 1) * frames),
-                ),
-                frames,
-            )
-        })
-        .collect();
+    let (clean, mean, std) = fitting_set(config.channels);
+    let windows = windows_of(&clean, frames);
     let gaussian =
         Denoiser::new(config.clone(), mean.clone(), std.clone(), 2).starting_as_gaussian(1.874);
     let mut fitted = Denoiser::new(config.clone(), mean, std, 2);
@@ -397,16 +403,8 @@ fn a_bank_of_filters_leaves_clean_motion_and_cleans_every_noise_level_as_one_fil
         detrend: false,
     };
     let frames = 120;
-    let count = 40;
-    let clean = shared_windows(count, frames, config.channels, 11);
-    let mean = clean.mean_axis(ndarray::Axis(0)).expect("rows").to_vec();
-    let std = clean.std_axis(ndarray::Axis(0), 0.0).to_vec();
-    let windows: Vec<_> = (0..count)
-        .map(|w| {
-            let rows = ndarray::Slice::from(w * frames..(w + 1) * frames);
-            (clean.slice_axis(ndarray::Axis(0), rows), frames)
-        })
-        .collect();
+    let (clean, mean, std) = fitting_set(config.channels);
+    let windows = windows_of(&clean, frames);
     // One filter for levels even in 0..2 cm per joint (the mean variance 4/9 per channel),
     // against a bank of filters each solved at its level.
     let mut one = Denoiser::new(config.clone(), mean.clone(), std.clone(), 2);
