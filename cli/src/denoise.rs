@@ -418,10 +418,13 @@ pub(crate) fn load_denoiser(path: &std::path::Path) -> anyhow::Result<Denoiser<f
 }
 
 /// `positions` (canonical joints at 60 fps, cm) cleaned by `model`, in the frame it was
-/// trained in: the clip put on the floor and scaled by normalization's alpha (the reference
+/// learnt in: the clip put on the floor and scaled by normalization's alpha (the reference
 /// body's size, as the dataset's X is), each joint relative to the clip's reference point
 /// in its facing (SPEC.md's features, whose path is already smoothed), cleaned, and put
-/// back on the same path, floor and scale.
+/// back on the same path, floor and scale. The pipeline passes the normalized source (the
+/// reference body already, alpha near 1): on a raw source of other proportions the filters,
+/// which know the reference body's rigid relations, pulled the joints towards them
+/// (ARCHITECTURE.md, mocap-nn).
 pub(crate) fn denoise_positions(
     positions: &[Positions],
     model: &Denoiser<f32>,
