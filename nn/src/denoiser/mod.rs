@@ -46,16 +46,19 @@
 //! assert!(after < 0.5 * before, "{after} against {before}");
 //! ```
 
-use crate::adam::{Adam, AdamConfig};
+mod file;
+mod filters;
+mod training;
+
+pub use training::DenoiserTraining;
+
 use crate::model::Parameters;
 use crate::rng::Rng;
-use crate::safetensors::{self, SafetensorsError};
 use crate::scalar::Scalar;
 use crate::tape::{Tape, Var};
+use filters::LinearMoments;
 use ndarray::{Array2, ArrayD, ArrayView2, Axis, IxDyn};
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
-use std::path::Path;
 
 /// The sizes of a [`Denoiser`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -543,145 +546,6 @@ impl<T: Scalar> Denoiser<T> {
     }
 }
 
-/// The second moments of the standardized clean taps over the samples of
-/// [`Denoiser::fit_linear_branch`], from which every filter is solved. The noise is added when a filter is solved, so one pass
-/// over the windows gives the filter of every noise level.
-struct LinearMoments {
-    uu: Array2<f64>,
-}
-
-impl LinearMoments {
-    fn of<T: Scalar>(
-        model: &Denoiser<T>,
-        clean: &[(ArrayView2<'_, f32>, usize)],
-        frame_step: usize,
-    ) -> Result<LinearMoments, String> {
-        let channels = model.config.channels;
-        let kernel = model.config.linear_kernel;
-        let half = kernel / 2;
-        let inputs = channels * kernel;
-        let std: Vec<f64> = model.std.iter().map(|&s| f64::from(s)).collect();
-        let mean: Vec<f64> = model.mean.iter().map(|&m| f64::from(m)).collect();
-        // Rows of the design (standardized taps, index c' * kernel + k), a block at a time
-        // into the sums.
-        const BLOCK: usize = 2048;
-        let mut uu = Array2::<f64>::zeros((inputs, inputs));
-        let mut count = 0usize;
-        let mut design = Array2::<f64>::zeros((BLOCK, inputs));
-        let mut filled = 0;
-        let flush = |design: &Array2<f64>, rows: usize, uu: &mut Array2<f64>| {
-            let d = design.slice_axis(Axis(0), ndarray::Slice::from(..rows));
-            crate::matmul::product_into(1.0, d.t(), d, 1.0, uu.view_mut());
-        };
-        for &(window, real) in clean {
-            if window.ncols() != channels {
-                return Err(format!(
-                    "a window of {} channels, not {channels}",
-                    window.ncols()
-                ));
-            }
-            let real = real.min(window.nrows());
-            if real < kernel {
-                continue;
-            }
-            for t in (half..real - half).step_by(frame_step.max(1)) {
-                let mut row = design.row_mut(filled);
-                for c in 0..channels {
-                    for k in 0..kernel {
-                        row[c * kernel + k] =
-                            (f64::from(window[[t + k - half, c]]) - mean[c]) / std[c];
-                    }
-                }
-                filled += 1;
-                count += 1;
-                if filled == BLOCK {
-                    flush(&design, filled, &mut uu);
-                    filled = 0;
-                }
-            }
-        }
-        flush(&design, filled, &mut uu);
-        let unknowns = channels * (kernel - 1);
-        if count <= unknowns {
-            return Err(format!(
-                "{count} samples for a filter of {unknowns} taps: more windows are needed"
-            ));
-        }
-        // Second moments per sample (the regression has no intercept: differences of a
-        // stationary motion have none).
-        uu.mapv_inplace(|v| v / count as f64);
-        Ok(LinearMoments { uu })
-    }
-
-    /// The linear branch's weight and bias for white noise of `variance` per channel (cm²).
-    ///
-    /// The filter estimates the noise on each frame from differences alone: the taps
-    /// relative to the centre frame, `u(t + k) - u(t)`, channel by channel. A constant
-    /// pose, whatever it is, then passes unchanged. Regressing the clean values on the taps
-    /// themselves (session 18's first fit) shrank every pose towards the training set's mean
-    /// pose, as a Wiener filter does towards its prior's mean: on CMU clips with 1 cm of
-    /// jitter the baseline on the denoised source stood 1.80 cm from the clean one with the
-    /// bank alone, against the noisy baseline's 1.27; with differences, 0.73. With differences, the noise's share of their covariance
-    /// is the variance (standardized) times 1 + [same tap], and their covariance with the
-    /// noise at the centre, the value to remove, the variance over the deviation on the
-    /// channel's own taps.
-    fn filter<T: Scalar>(
-        &self,
-        model: &Denoiser<T>,
-        variance: f64,
-    ) -> Result<(ArrayD<T>, ArrayD<T>), String> {
-        let channels = model.config.channels;
-        let kernel = model.config.linear_kernel;
-        let half = kernel / 2;
-        let taps = kernel - 1;
-        let features = channels * taps;
-        let std: Vec<f64> = model.std.iter().map(|&s| f64::from(s)).collect();
-        // Feature f is channel f / taps, at tap `tap(f % taps)` (the centre left out).
-        let tap = |j: usize| if j < half { j } else { j + 1 };
-        let at = |c: usize, k: usize| c * kernel + k;
-        let c = &self.uu;
-        let mut dd = Array2::<f64>::zeros((features, features));
-        for f in 0..features {
-            let (c1, k1) = (f / taps, tap(f % taps));
-            for g in 0..features {
-                let (c2, k2) = (g / taps, tap(g % taps));
-                let mut v = c[[at(c1, k1), at(c2, k2)]]
-                    - c[[at(c1, k1), at(c2, half)]]
-                    - c[[at(c1, half), at(c2, k2)]]
-                    + c[[at(c1, half), at(c2, half)]];
-                if c1 == c2 {
-                    let noise = variance / (std[c1] * std[c1]);
-                    v += noise * if k1 == k2 { 2.0 } else { 1.0 };
-                }
-                dd[[f, g]] = v;
-            }
-        }
-        // A ridge of a millionth of the mean variance keeps the solve well posed where the
-        // noise is nil and channels move together exactly (a joint fixed to another).
-        let ridge = 1e-6 * (0..features).map(|f| dd[[f, f]]).sum::<f64>() / features as f64;
-        for f in 0..features {
-            dd[[f, f]] += ridge;
-        }
-        // The value to estimate is minus the noise at the centre, in cm.
-        let mut dr = Array2::<f64>::zeros((features, channels));
-        for f in 0..features {
-            let c1 = f / taps;
-            dr[[f, c1]] = variance / std[c1];
-        }
-        let weights = solve_symmetric(dd, dr)?;
-        let mut w = ArrayD::zeros(IxDyn(&[channels, channels, kernel]));
-        for out in 0..channels {
-            for f in 0..features {
-                let (from, k) = (f / taps, tap(f % taps));
-                let a = weights[[f, out]];
-                w[[out, from, k]] = T::from_f64(a);
-                w[[out, from, half]] -= T::from_f64(a);
-            }
-        }
-        Ok((w, ArrayD::zeros(IxDyn(&[channels]))))
-    }
-}
-
 /// `x (batch, frames, channels)` less each value's mean over the `half` frames either side
 /// of it (fewer at the ends).
 fn detrended<T: Scalar>(x: &ArrayD<T>, half: usize) -> ArrayD<T> {
@@ -700,123 +564,6 @@ fn detrended<T: Scalar>(x: &ArrayD<T>, half: usize) -> ArrayD<T> {
         }
     }
     out
-}
-
-/// `a x = b` for a symmetric positive definite `a` (Cholesky, in place), every column of `b`.
-fn solve_symmetric(mut a: Array2<f64>, mut b: Array2<f64>) -> Result<Array2<f64>, String> {
-    let n = a.nrows();
-    for j in 0..n {
-        let mut d = a[[j, j]];
-        for k in 0..j {
-            d -= a[[j, k]] * a[[j, k]];
-        }
-        if d.is_nan() || d <= 0.0 {
-            return Err(format!("the normal equations are singular at tap {j}"));
-        }
-        let d = d.sqrt();
-        a[[j, j]] = d;
-        for i in j + 1..n {
-            let mut v = a[[i, j]];
-            for k in 0..j {
-                v -= a[[i, k]] * a[[j, k]];
-            }
-            a[[i, j]] = v / d;
-        }
-    }
-    for c in 0..b.ncols() {
-        for i in 0..n {
-            let mut v = b[[i, c]];
-            for k in 0..i {
-                v -= a[[i, k]] * b[[k, c]];
-            }
-            b[[i, c]] = v / a[[i, i]];
-        }
-        for i in (0..n).rev() {
-            let mut v = b[[i, c]];
-            for k in i + 1..n {
-                v -= a[[k, i]] * b[[k, c]];
-            }
-            b[[i, c]] = v / a[[i, i]];
-        }
-    }
-    Ok(b)
-}
-
-/// A denoiser's training run: Adam on windows of clean values, each corrupted afresh at every
-/// step by Gaussian noise of an RMS length drawn evenly from 0 to `noise_max_cm` (per joint of
-/// three channels; per channel `cm / sqrt(3)`), so that it learns to leave clean capture
-/// alone as well as to clean noisy capture.
-#[derive(Debug, Clone)]
-pub struct DenoiserTraining {
-    /// The denoiser being trained.
-    pub model: Denoiser<f32>,
-    /// Adam and its moments.
-    pub adam: Adam<f32>,
-    /// The largest noise drawn, cm RMS per joint.
-    pub noise_max_cm: f64,
-    /// Seed of the noise.
-    pub seed: u64,
-    /// Whether the `linear` branch stays as it is (solved by
-    /// [`Denoiser::fit_linear_branch`]) while the `deep` branch trains: Adam's first steps
-    /// move each weight by about the learning rate, and over the linear branch's many taps
-    /// that undid the solved filter (on Bandai, 0.484 -> 0.530 cm after an epoch at 1e-3).
-    pub freeze_linear: bool,
-}
-
-impl DenoiserTraining {
-    /// A run from `model` with fresh Adam moments.
-    pub fn new(model: Denoiser<f32>, adam: AdamConfig, noise_max_cm: f64, seed: u64) -> Self {
-        let adam = Adam::new(&model.params, adam);
-        DenoiserTraining {
-            model,
-            adam,
-            noise_max_cm,
-            seed,
-            freeze_linear: false,
-        }
-    }
-
-    /// One Adam step on `clean (batch, frames, channels)`, whose windows' first `real[w]`
-    /// frames are motion (the rest are left out of the loss); returns the mean squared error
-    /// (cm² per channel) before the step. The noise depends on the seed and Adam's step count
-    /// alone.
-    pub fn step(&mut self, clean: ArrayD<f32>, real: &[usize]) -> f64 {
-        let stream = self.seed.rotate_left(23) ^ self.adam.step.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        let mut rng = Rng::new(stream);
-        let mut noisy = clean.clone();
-        for mut window in noisy.axis_iter_mut(Axis(0)) {
-            let sigma = rng.uniform_in(0.0, self.noise_max_cm) / 3f64.sqrt();
-            window.mapv_inplace(|v| v + (sigma * rng.normal()) as f32);
-        }
-        let inputs = self.model.inputs(&noisy, real);
-        let (loss, grads) = {
-            let mut tape = Tape::new();
-            let vars = self.model.record(&mut tape, true);
-            let recorded = inputs.record(&mut tape);
-            let target = tape.input(clean, false);
-            let out = self.model.forward(&mut tape, &vars, &recorded);
-            let loss = tape.mse_over_frames(out, target, real);
-            let mut gradients = tape.backward(loss);
-            // The linear branch's weight and bias come first; frozen, their gradient is zero,
-            // and so is every Adam step of theirs.
-            let frozen = if self.freeze_linear { 2 } else { 0 };
-            let grads: Vec<ArrayD<f32>> = vars
-                .iter()
-                .zip(self.model.params.tensors())
-                .enumerate()
-                .map(|(i, (&v, t))| match gradients.take(v) {
-                    Some(g) if i >= frozen => g,
-                    _ => ArrayD::zeros(t.raw_dim()),
-                })
-                .collect();
-            (
-                f64::from(tape.value(loss).first().copied().unwrap_or(f32::NAN)),
-                grads,
-            )
-        };
-        self.adam.update(&mut self.model.params, &grads);
-        loss
-    }
 }
 
 /// The white noise on `values (frames, channels)`, as a deviation per channel (cm): the
@@ -901,90 +648,5 @@ impl<T: Scalar> DenoiserInputs<T> {
             bank: self.bank.map(|b| tape.input(b, false)),
             detrended: self.detrended.map(|d| tape.input(d, false)),
         }
-    }
-}
-
-/// The `format` metadata of a denoiser's `.safetensors` file.
-const DENOISER_FORMAT: &str = "mocap-nn denoiser 1";
-
-#[derive(Serialize, Deserialize)]
-struct Standardization {
-    mean: Vec<f32>,
-    std: Vec<f32>,
-}
-
-impl Denoiser<f32> {
-    /// Writes the weights under their names (a PyTorch module with `linear` and `deep.i`
-    /// `Conv1d` layers loads them) and JSON metadata: `format`, `config`, `stats` (the input's
-    /// standardization) and `training` (what the caller says about the run), atomically.
-    pub fn save(&self, path: &Path, training: &str) -> Result<(), SafetensorsError> {
-        let mut metadata = BTreeMap::new();
-        metadata.insert("format".to_string(), DENOISER_FORMAT.to_string());
-        metadata.insert(
-            "config".to_string(),
-            serde_json::to_string(&self.config).expect("a config is JSON"),
-        );
-        metadata.insert(
-            "stats".to_string(),
-            serde_json::to_string(&Standardization {
-                mean: self.mean.clone(),
-                std: self.std.clone(),
-            })
-            .expect("numbers are JSON"),
-        );
-        metadata.insert("training".to_string(), training.to_string());
-        let tensors: Vec<(&str, &ArrayD<f32>)> = self
-            .params
-            .names()
-            .iter()
-            .map(String::as_str)
-            .zip(self.params.tensors())
-            .collect();
-        safetensors::write(path, &tensors, &metadata)
-    }
-
-    /// Reads a denoiser written by [`Denoiser::save`], checking its names and shapes; also
-    /// returns its `training` metadata.
-    pub fn load(path: &Path) -> Result<(Denoiser<f32>, String), SafetensorsError> {
-        let bad = |what: String| SafetensorsError::Format {
-            path: path.to_path_buf(),
-            what,
-        };
-        let mut file = safetensors::read::<f32>(path)?;
-        let metadata = std::mem::take(&mut file.metadata);
-        let meta = |key: &str| metadata.get(key).cloned();
-        if meta("format").as_deref() != Some(DENOISER_FORMAT) {
-            return Err(bad(format!(
-                "not a denoiser: metadata format is not {DENOISER_FORMAT:?}"
-            )));
-        }
-        let config: DenoiserConfig =
-            serde_json::from_str(&meta("config").ok_or_else(|| bad("no config".into()))?)
-                .map_err(|e| bad(format!("config: {e}")))?;
-        let stats: Standardization =
-            serde_json::from_str(&meta("stats").ok_or_else(|| bad("no stats".into()))?)
-                .map_err(|e| bad(format!("stats: {e}")))?;
-        // A file lists its tensors by name; the model wants them in layer order.
-        let mut names = Vec::new();
-        let mut tensors = Vec::new();
-        for (name, ..) in config.layers() {
-            for part in ["weight", "bias"] {
-                let name = format!("{name}.{part}");
-                let tensor = file.take(&name).ok_or_else(|| bad(format!("no {name}")))?;
-                names.push(name);
-                tensors.push(tensor);
-            }
-        }
-        if let Some((extra, _)) = file.tensors.first() {
-            return Err(bad(format!("{extra} is not a layer of the denoiser")));
-        }
-        let model = Denoiser::from_params(
-            config,
-            Parameters::new(names, tensors),
-            stats.mean,
-            stats.std,
-        )
-        .map_err(bad)?;
-        Ok((model, meta("training").unwrap_or_default()))
     }
 }
