@@ -608,6 +608,16 @@ const HIPS_FIT_WEIGHT: f64 = 10.0;
 /// where the motion's does (`plant.rs`'s tests).
 const OUTPUT_PITCH_FOLLOW_HZ: f64 = 1.0;
 
+/// The same where the guide is a noisy source's cleaned baseline (blended with
+/// [`OUTPUT_PITCH_FOLLOW_HZ`] as the guide is, [`guide_positions`]). 1 Hz holds a noisy
+/// source's feet harder than the clean baseline's own are held, and the distance it costs
+/// is in the knees and the hips' sink (ARCHITECTURE.md, session 17). Measured in session
+/// 18 with the denoised guide (1 cm of jitter, 30 Bandai validation clips, arms 0.8 / legs
+/// 1.3, session 14's hour model): 1 Hz 0.653 cm from the clean baseline, skating 2.10 cm/s;
+/// 2 Hz 0.610, 2.55; 4 Hz 0.603, 2.98 (the filtered baseline 0.618, 4.02). 2 Hz takes most
+/// of the distance at two thirds of the filter's skating.
+const NOISY_PITCH_FOLLOW_HZ: f64 = 2.0;
+
 /// The low-pass (Hz at 60 fps) of the source whose feet the network's path holds in contact
 /// (not in the paper, which takes the source's as they are). On 30 Bandai validation clips
 /// with 1 cm of jitter it took the output's skating from 22.3 to 4.1 cm/s (the baseline on
@@ -746,7 +756,8 @@ fn fitted_and_planted(
             motion,
             contacts,
             leg_ik(),
-            OUTPUT_PITCH_FOLLOW_HZ,
+            guide.raw_share * OUTPUT_PITCH_FOLLOW_HZ
+                + (1.0 - guide.raw_share) * NOISY_PITCH_FOLLOW_HZ,
         )
         .motion;
     }
