@@ -195,6 +195,15 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
         retarget_baseline_onto(&clip.mapped.motion, &clip.mapped.map, &body)
     }
     .with_context(|| format!("retargeting {}", args.clip.display()))?;
+    // Without a model or --refine-hz a denoiser cleans the source before the baseline (eval's
+    // `denoised` row), and the report below is that baseline's; with either, it guides a
+    // noisy source instead.
+    let denoiser = (optimizer.loaded_denoiser.as_deref())
+        .filter(|_| trained.is_none() && args.refine_hz == 0.0);
+    let baseline = match denoiser {
+        Some(denoiser) => cleaned_baseline(&baseline, &body, Some(denoiser))?,
+        None => baseline,
+    };
     let fps = clip.mapped.motion.fps();
     let (motion, positions, method, optimizer) = match &trained {
         None if args.refine_hz > 0.0 => {
@@ -209,20 +218,15 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
                 serde_json::Value::Null,
             )
         }
-        None if optimizer.loaded_denoiser.is_some() => {
-            let cleaned = cleaned_baseline(&baseline, &body, optimizer.loaded_denoiser.as_deref())?;
-            (
-                cleaned.retargeted.motion,
-                cleaned.retargeted.positions,
-                "IK baseline (no model) on the normalized source cleaned by the denoiser"
-                    .to_string(),
-                serde_json::Value::Null,
-            )
-        }
         None => (
             baseline.retargeted.motion.clone(),
             baseline.retargeted.positions.clone(),
-            "IK baseline (no model)".to_string(),
+            if denoiser.is_some() {
+                "IK baseline (no model) on the normalized source cleaned by the denoiser"
+            } else {
+                "IK baseline (no model)"
+            }
+            .to_string(),
             serde_json::Value::Null,
         ),
         Some(trained) => {
