@@ -11,7 +11,6 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use mocap_dataset::filter::{EVAL_CUTOFF_HZ, low_pass};
 use mocap_dataset::{
     DatasetConfig, DatasetWriter, prepare_clip, retarget_baseline, retarget_positions_onto,
 };
@@ -240,8 +239,7 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
     let clean = retarget_positions_onto(&clean_positions, &body)?;
     let noisy_positions = jittered(&clean_positions, DEMO_JITTER_CM, 0);
     let noisy = retarget_positions_onto(&noisy_positions, &body)?;
-    let filtered =
-        retarget_positions_onto(&low_pass(&noisy_positions, EVAL_CUTOFF_HZ, 60.0), &body)?;
+    let filtered = cleaned_baseline(&noisy, &body, None)?;
     let denoised = optimizer
         .loaded_denoiser
         .as_deref()

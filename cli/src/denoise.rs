@@ -11,7 +11,10 @@ use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use mocap_dataset::filter::{EVAL_CUTOFF_HZ, low_pass_signal};
 use mocap_dataset::{Dataset, NORMALIZE_WEIGHTS, floor_and_scale, pooled_statistics};
-use mocap_nn::{AdamConfig, Denoiser, DenoiserConfig, DenoiserTraining, Rng, mean_joint_distance};
+use mocap_nn::{
+    AdamConfig, CosineSchedule, Denoiser, DenoiserConfig, DenoiserTraining, Rng,
+    mean_joint_distance,
+};
 use mocap_skeleton::nalgebra::{Rotation3, Vector3};
 use mocap_skeleton::{Body, JOINT_COUNT, Positions, features_with_trajectory, trajectory};
 use ndarray::{Array2, Array3, Axis, Slice};
@@ -316,7 +319,6 @@ pub(crate) fn run(args: &TrainDenoiserArgs) -> anyhow::Result<ExitCode> {
         args.epochs
     };
     let batches_per_epoch = training.real.len().div_ceil(args.batch);
-    let total_steps = (batches_per_epoch * epochs) as f64;
     let bar = if args.json {
         ProgressBar::hidden()
     } else {
@@ -329,22 +331,38 @@ pub(crate) fn run(args: &TrainDenoiserArgs) -> anyhow::Result<ExitCode> {
         .expect("valid template")
         .progress_chars("=> "),
     );
-    if epochs == 0 {
-        let note = json!({"datasets": args.datasets, "windows": training.real.len(), "epochs": 0,
-            "noise_max_cm": args.noise_max_cm, "curve": curve});
-        run.model
+    // The file keeps the run and its curve so far; written after the fit and every epoch.
+    let save = |model: &Denoiser<f32>, epochs: usize, curve: &[serde_json::Value]| {
+        let note = json!({
+            "datasets": args.datasets,
+            "windows": training.real.len(),
+            "epochs": epochs,
+            "batch": args.batch,
+            "lr": args.lr,
+            "lr_end": args.lr_end,
+            "noise_max_cm": args.noise_max_cm,
+            "seed": args.seed,
+            "curve": curve,
+        });
+        model
             .save(&args.out, &note.to_string())
-            .with_context(|| format!("writing {}", args.out.display()))?;
+            .with_context(|| format!("writing {}", args.out.display()))
+    };
+    if epochs == 0 {
+        save(&run.model, 0, &curve)?;
     }
+    let schedule = CosineSchedule {
+        start: args.lr,
+        end: args.lr_end,
+        steps: (batches_per_epoch * epochs) as u64,
+    };
     for epoch in 0..epochs {
         let mut order: Vec<usize> = (0..training.real.len()).collect();
         Rng::new(args.seed ^ (epoch as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15))
             .shuffle(&mut order);
         let mut loss_sum = 0.0;
         for chunk in order.chunks(args.batch) {
-            let progress = run.adam.step as f64 / total_steps;
-            run.adam.config.learning_rate = args.lr_end
-                + 0.5 * (args.lr - args.lr_end) * (1.0 + (std::f64::consts::PI * progress).cos());
+            run.adam.config.learning_rate = schedule.rate(run.adam.step);
             let (values, real) = training.batch(chunk);
             loss_sum += run.step(values, &real) * chunk.len() as f64;
             bar.inc(1);
@@ -358,20 +376,7 @@ pub(crate) fn run(args: &TrainDenoiserArgs) -> anyhow::Result<ExitCode> {
             "training_mse_cm2": loss,
             "validation_1cm": validated,
         }));
-        let training_note = json!({
-            "datasets": args.datasets,
-            "windows": training.real.len(),
-            "epochs": epoch + 1,
-            "batch": args.batch,
-            "lr": args.lr,
-            "lr_end": args.lr_end,
-            "noise_max_cm": args.noise_max_cm,
-            "seed": args.seed,
-            "curve": curve,
-        });
-        run.model
-            .save(&args.out, &training_note.to_string())
-            .with_context(|| format!("writing {}", args.out.display()))?;
+        save(&run.model, epoch + 1, &curve)?;
     }
     bar.finish_and_clear();
     let last = curve.last().cloned().unwrap_or_default();
@@ -446,7 +451,7 @@ pub(crate) fn denoise_positions(
             std::array::from_fn(|j| {
                 let c = |k: usize| f64::from(cleaned[[t, 3 * j + k]]);
                 let world = path.points[t] + to_world * Vector3::new(c(0), c(1), c(2));
-                Vector3::new(world.x, world.y, world.z) / alpha + Vector3::new(0.0, floor, 0.0)
+                world / alpha + Vector3::new(0.0, floor, 0.0)
             })
         })
         .collect())

@@ -4,8 +4,6 @@
 use std::path::Path;
 
 use anyhow::{Context, bail};
-
-use crate::denoise::{denoise_positions, load_denoiser};
 use indicatif::{ProgressBar, ProgressStyle};
 use mocap_dataset::filter::{EVAL_CUTOFF_HZ, low_pass};
 use mocap_dataset::{Baseline, leg_ik, plant_feet_rolling_at, retarget_positions_onto};
@@ -20,6 +18,8 @@ use mocap_skeleton::{
     Body, FEATURE_COUNT, FeatureFrame, JOINT_COUNT, Motion, Positions, VELOCITY_X, VELOCITY_Z,
     YAW_VELOCITY, body_positions, features, joint, positions_from_features, trajectory,
 };
+
+use crate::denoise::{denoise_positions, load_denoiser};
 
 /// A trained network with the statistics of its data.
 #[derive(Debug)]

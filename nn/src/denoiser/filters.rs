@@ -5,11 +5,17 @@ use super::Denoiser;
 use crate::scalar::Scalar;
 use ndarray::{Array2, ArrayD, ArrayView2, Axis, IxDyn};
 
-/// The second moments of the standardized clean taps over the samples of
-/// [`Denoiser::fit_linear_branch`], from which every filter is solved. The noise is added when a filter is solved, so one pass
-/// over the windows gives the filter of every noise level.
+/// What the filters are solved from: the second moments of the standardized clean taps'
+/// differences over the samples of [`Denoiser::fit_linear_branch`]. The noise is added when
+/// a filter is solved, so one pass over the windows gives the filter of every noise level.
 pub(super) struct LinearMoments {
-    uu: Array2<f64>,
+    /// The covariance of the taps' differences from the centre tap (standardized, clean).
+    differences: Array2<f64>,
+}
+
+/// The tap of difference `j` of a kernel whose centre is `half`: the centre left out.
+fn tap(half: usize, j: usize) -> usize {
+    if j < half { j } else { j + 1 }
 }
 
 impl LinearMoments {
@@ -72,7 +78,19 @@ impl LinearMoments {
         // Second moments per sample (the regression has no intercept: differences of a
         // stationary motion have none).
         uu.mapv_inplace(|v| v / count as f64);
-        Ok(LinearMoments { uu })
+        // Their differences from the centre tap, channel by channel, as the filters read
+        // them: feature f is channel f / taps at tap `tap(f % taps)`.
+        let taps = kernel - 1;
+        let at = |c: usize, k: usize| c * kernel + k;
+        let differences = Array2::from_shape_fn((unknowns, unknowns), |(f, g)| {
+            let (c1, k1) = (f / taps, tap(half, f % taps));
+            let (c2, k2) = (g / taps, tap(half, g % taps));
+            uu[[at(c1, k1), at(c2, k2)]]
+                - uu[[at(c1, k1), at(c2, half)]]
+                - uu[[at(c1, half), at(c2, k2)]]
+                + uu[[at(c1, half), at(c2, half)]]
+        });
+        Ok(LinearMoments { differences })
     }
 
     /// The linear branch's weight and bias for white noise of `variance` per channel (cm²).
@@ -98,24 +116,13 @@ impl LinearMoments {
         let taps = kernel - 1;
         let features = channels * taps;
         let std: Vec<f64> = model.std.iter().map(|&s| f64::from(s)).collect();
-        // Feature f is channel f / taps, at tap `tap(f % taps)` (the centre left out).
-        let tap = |j: usize| if j < half { j } else { j + 1 };
-        let at = |c: usize, k: usize| c * kernel + k;
-        let c = &self.uu;
-        let mut dd = Array2::<f64>::zeros((features, features));
+        let mut dd = self.differences.clone();
         for f in 0..features {
-            let (c1, k1) = (f / taps, tap(f % taps));
-            for g in 0..features {
-                let (c2, k2) = (g / taps, tap(g % taps));
-                let mut v = c[[at(c1, k1), at(c2, k2)]]
-                    - c[[at(c1, k1), at(c2, half)]]
-                    - c[[at(c1, half), at(c2, k2)]]
-                    + c[[at(c1, half), at(c2, half)]];
-                if c1 == c2 {
-                    let noise = variance / (std[c1] * std[c1]);
-                    v += noise * if k1 == k2 { 2.0 } else { 1.0 };
-                }
-                dd[[f, g]] = v;
+            let (c1, k1) = (f / taps, tap(half, f % taps));
+            for g in (c1 * taps)..(c1 + 1) * taps {
+                let k2 = tap(half, g % taps);
+                let noise = variance / (std[c1] * std[c1]);
+                dd[[f, g]] += noise * if k1 == k2 { 2.0 } else { 1.0 };
             }
         }
         // A ridge of a millionth of the mean variance keeps the solve well posed where the
@@ -134,7 +141,7 @@ impl LinearMoments {
         let mut w = ArrayD::zeros(IxDyn(&[channels, channels, kernel]));
         for out in 0..channels {
             for f in 0..features {
-                let (from, k) = (f / taps, tap(f % taps));
+                let (from, k) = (f / taps, tap(half, f % taps));
                 let a = weights[[f, out]];
                 w[[out, from, k]] = T::from_f64(a);
                 w[[out, from, half]] -= T::from_f64(a);

@@ -410,12 +410,11 @@ impl<T: Scalar> Denoiser<T> {
         for (w, &level) in levels.iter().enumerate() {
             let upper = bank.partition_point(|&l| l < level).min(bank.len() - 1);
             let lower = upper.saturating_sub(1);
-            let share = if upper == lower || level >= bank[upper] {
+            // `lower` is below the level wherever it differs from `upper`.
+            let share = if upper == lower {
                 1.0
-            } else if level <= bank[lower] {
-                0.0
             } else {
-                (level - bank[lower]) / (bank[upper] - bank[lower])
+                ((level - bank[lower]) / (bank[upper] - bank[lower])).min(1.0)
             };
             let window = standardized
                 .index_axis(Axis(0), w)
@@ -431,8 +430,6 @@ impl<T: Scalar> Denoiser<T> {
             };
             let blended = if share >= 1.0 {
                 through(upper)
-            } else if share <= 0.0 {
-                through(lower)
             } else {
                 let (a, b) = (through(lower), through(upper));
                 a.mapv(|v| v * T::from_f64(1.0 - share)) + b.mapv(|v| v * T::from_f64(share))
