@@ -333,18 +333,14 @@ fn frames_line(bvh: &Bvh, motion: &Motion) -> String {
 /// joints that jump there; nothing where there are none. Frames are numbered from 0, as in
 /// `--positions`.
 fn jumps_line(motion: &Motion) -> String {
-    let jumps = motion.jumps();
+    let jumps = named_jumps(motion);
     if jumps.is_empty() {
         return String::new();
     }
-    let names = motion.skeleton().names();
     let shown: Vec<String> = jumps
         .iter()
         .take(8)
-        .map(|(frame, joints)| {
-            let joints: Vec<&str> = joints.iter().map(|&j| names[j].as_str()).collect();
-            format!("{frame} ({})", joints.join(", "))
-        })
+        .map(|(frame, joints)| format!("{frame} ({})", joints.join(", ")))
         .collect();
     let more = if jumps.len() > 8 { ", ..." } else { "" };
     format!(
@@ -357,14 +353,19 @@ fn jumps_line(motion: &Motion) -> String {
 
 /// The jumps ([`Motion::jumps`]) for the JSON report: frame (from 0) and joint names.
 fn jumps_json(motion: &Motion) -> serde_json::Value {
+    named_jumps(motion)
+        .into_iter()
+        .map(|(frame, joints)| json!({ "frame": frame, "joints": joints }))
+        .collect()
+}
+
+/// [`Motion::jumps`] with each joint by its name.
+fn named_jumps(motion: &Motion) -> Vec<(usize, Vec<&str>)> {
     let names = motion.skeleton().names();
     motion
         .jumps()
         .into_iter()
-        .map(|(frame, joints)| {
-            let joints: Vec<&str> = joints.iter().map(|&j| names[j].as_str()).collect();
-            json!({ "frame": frame, "joints": joints })
-        })
+        .map(|(frame, joints)| (frame, joints.iter().map(|&j| names[j].as_str()).collect()))
         .collect()
 }
 

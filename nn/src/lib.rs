@@ -1,8 +1,8 @@
 //! The retargeting network of Jang et al. 2018, from scratch on ndarray.
 //!
 //! - [`Tape`]: reverse-mode automatic differentiation over a closed set of ops (matmul, dense,
-//!   bias, conv1d, max-pool, nearest upsampling, ReLU, ELU, reshape, concat, sums and means,
-//!   mean squared error, the temporal smoothness term). Ops run eagerly; one reverse pass
+//!   bias, conv1d, max-pool, nearest upsampling, ReLU, ELU, reshape, a crop of frames,
+//!   concat, sums and means, mean squared error, the temporal smoothness term). Ops run eagerly; one reverse pass
 //!   gives every gradient. Generic over [`Scalar`]: `f32` to train, `f64` to check gradients.
 //! - [`Model`]: the paper's Table 1 at any widths ([`ModelConfig::paper`] is 60 M parameters),
 //!   split into [`Model::encode`] and [`Model::decode`] so that the latent code can be
