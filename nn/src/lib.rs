@@ -8,7 +8,8 @@
 //!   split into [`Model::encode`] and [`Model::decode`] so that the latent code can be
 //!   optimized with the weights frozen.
 //! - [`Denoiser`] (not in the paper): a learned denoiser of capture, a bank of multi-channel
-//!   filters solved by least squares per noise level, chosen by [`noise_estimate`], with an
+//!   filters solved by least squares per noise level, blended stretch by stretch by Stein's
+//!   unbiased risk estimate ([`BankBlend`], with the noise's [`noise_covariance`]), with an
 //!   optional deep branch trained by [`DenoiserTraining`].
 //! - [`Adam`], [`Trainer`] (shuffled batches, the paper's loss, exact resume) and
 //!   [`Checkpoint`] (`.safetensors` a PyTorch user opens; written atomically).
@@ -57,8 +58,8 @@ mod train;
 pub use adam::{Adam, AdamConfig};
 pub use checkpoint::{Checkpoint, FeatureStats};
 pub use denoiser::{
-    Denoiser, DenoiserConfig, DenoiserInputs, DenoiserTraining, RecordedInputs,
-    mean_joint_distance, noise_estimate,
+    BankBlend, Denoiser, DenoiserConfig, DenoiserInputs, DenoiserTraining, NOISE_TRIM,
+    RecordedInputs, SURE_SEGMENT_FRAMES, mean_joint_distance, noise_covariance, noise_estimate,
 };
 pub use model::{
     Layer, LayerKind, LossWeights, Model, ModelConfig, ModelVars, Parameters, training_loss,

@@ -1,11 +1,12 @@
 //! The denoiser: its gradient equals central differences; untrained it returns its input or
 //! its Gaussian smoothing; trained on noisy smooth signals it cleans them better than the
-//! smoothing it started from; a saved denoiser loads to the same answers, and other files
-//! are refused.
+//! smoothing it started from; a bank's risk estimate is the error it stands for, and by it a
+//! bank follows motion faster than it was solved on; the noise's covariance is read from a
+//! noisy clip; a saved denoiser loads to the same answers, and other files are refused.
 
 use mocap_nn::{
-    AdamConfig, Checkpoint, Denoiser, DenoiserConfig, DenoiserTraining, Model, ModelConfig, Rng,
-    Tape, mean_joint_distance, noise_estimate,
+    AdamConfig, BankBlend, Checkpoint, Denoiser, DenoiserConfig, DenoiserTraining, Model,
+    ModelConfig, Parameters, Rng, Tape, mean_joint_distance, noise_covariance, noise_estimate,
 };
 use ndarray::{Array2, ArrayD, IxDyn};
 
@@ -417,9 +418,12 @@ fn a_bank_of_filters_leaves_clean_motion_and_cleans_every_noise_level_as_one_fil
     let mut bank = Denoiser::new(banked, mean, std, 2);
     bank.fit_linear_branch(&windows, f64::NAN, 1)
         .expect("fitted");
+    let frames = 480;
     let test = shared_windows(8, frames, 6, 78);
-    // Measured: clean 0.014 against 0.083 cm, 0.1 cm of noise 0.071 against 0.097, 0.3 cm
-    // 0.170 against 0.173, 0.6 cm (the one filter's own level is 0.67) 0.3154 against 0.3150.
+    // Windows of 8 s, as clips are: the bank's risk estimate reads the noise's covariance
+    // from the window, which 2 s of 6 channels give too loosely. Measured: clean 0.00001
+    // against 0.068 cm, 0.1 cm of noise 0.063 against 0.085, 0.3 cm 0.163 against 0.166,
+    // 0.6 cm (the one filter's own level is 0.67) 0.3083 against 0.3082.
     for (sigma, most) in [(0.0, 0.3), (0.1, 0.85), (0.3, 1.0), (0.6, 1.01)] {
         let mut rng = Rng::new(6);
         let noisy = test.mapv(|v| v + (sigma * rng.normal()) as f32);
@@ -437,6 +441,273 @@ fn a_bank_of_filters_leaves_clean_motion_and_cleans_every_noise_level_as_one_fil
         assert!(
             with_bank < most * with_one,
             "noise {sigma}: the bank {with_bank} against one filter {with_one}"
+        );
+    }
+}
+
+/// `shared_windows` played `speed` times as fast: each window's frames of a `speed` times
+/// longer one, every `speed`-th.
+fn fast_windows(
+    count: usize,
+    frames: usize,
+    channels: usize,
+    seed: u64,
+    speed: usize,
+) -> Array2<f32> {
+    let slow = shared_windows(count, frames * speed, channels, seed);
+    Array2::from_shape_fn((count * frames, channels), |(r, c)| {
+        let (w, t) = (r / frames, r % frames);
+        slow[[w * frames * speed + t * speed, c]]
+    })
+}
+
+/// A mixing of 6 channels' noise (per frame, independent over time): channel c draws on
+/// channels up to c, so the noise is correlated across channels and unequal on them, as on a
+/// clip normalized onto the reference body. Its covariance is `mixing * mixing^T`.
+fn mixing(sigma: f64, channels: usize) -> Array2<f64> {
+    let mut rng = Rng::new(0x5EED);
+    Array2::from_shape_fn((channels, channels), |(r, c)| {
+        if c <= r {
+            sigma * rng.uniform_in(0.2, 1.0)
+        } else {
+            0.0
+        }
+    })
+}
+
+fn with_noise(clean: &Array2<f32>, mixing: &Array2<f64>, seed: u64) -> Array2<f32> {
+    let mut rng = Rng::new(seed);
+    let mut noisy = clean.clone();
+    for mut row in noisy.rows_mut() {
+        let z: Vec<f64> = (0..mixing.ncols()).map(|_| rng.normal()).collect();
+        for (c, v) in row.iter_mut().enumerate() {
+            *v += (0..mixing.ncols())
+                .map(|k| mixing[[c, k]] * z[k])
+                .sum::<f64>() as f32;
+        }
+    }
+    noisy
+}
+
+#[test]
+fn the_noise_covariance_is_read_from_a_noisy_clip_and_not_from_its_motion_or_a_glitch() {
+    let clean = shared_windows(1, 3000, 6, 5);
+    let m = mixing(0.5, 6);
+    let truth = m.dot(&m.t());
+    let mut noisy = with_noise(&clean, &m, 9);
+    // A glitch: one frame's joints thrown 50 cm, as a joint flipping in the capture.
+    noisy.row_mut(1500).mapv_inplace(|v| v + 50.0);
+    let estimate = noise_covariance(noisy.view());
+    let norm = |a: &Array2<f64>| a.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let error = norm(&(&estimate - &truth)) / norm(&truth);
+    assert!(error < 0.1, "{error}: {estimate:?} against {truth:?}");
+    let still = noise_covariance(clean.view());
+    let ratio = still.diag().sum() / truth.diag().sum();
+    assert!(ratio < 1e-3, "the motion alone reads {ratio} of the noise");
+    let short = noise_covariance(clean.slice_axis(ndarray::Axis(0), ndarray::Slice::from(..4)));
+    assert!(
+        short.iter().all(|v| v.abs() < 1e-300),
+        "four frames read {short:?}"
+    );
+}
+
+/// A bank of 7 levels solved on [`fitting_set`] (motion of 0.2 to 1.5 Hz).
+fn fitted_bank() -> Denoiser<f32> {
+    let config = DenoiserConfig {
+        channels: 6,
+        linear_kernel: 15,
+        layers: 0,
+        width: 0,
+        kernel: 3,
+        noise_input: false,
+        levels: vec![0.01, 0.05, 0.1, 0.2, 0.4, 0.7, 1.0],
+        detrend: false,
+    };
+    let (clean, mean, std) = fitting_set(config.channels);
+    let mut bank = Denoiser::new(config, mean, std, 2);
+    bank.fit_linear_branch(&windows_of(&clean, 120), f64::NAN, 1)
+        .expect("fitted");
+    bank
+}
+
+/// Filter `filter` of `bank` alone, a denoiser of one filter: its answer less its input is
+/// what that filter adds.
+fn one_filter_of(bank: &Denoiser<f32>, filter: usize) -> Denoiser<f32> {
+    let config = DenoiserConfig {
+        levels: vec![],
+        ..bank.config.clone()
+    };
+    let tensors = bank.params.tensors()[2 * filter..2 * filter + 2].to_vec();
+    let params = Parameters::new(vec!["linear.weight".into(), "linear.bias".into()], tensors);
+    Denoiser::from_params(config, params, bank.mean.clone(), bank.std.clone()).expect("one filter")
+}
+
+#[test]
+fn a_filters_noise_penalty_is_the_noise_times_the_derivative_of_its_answer() {
+    let bank = fitted_bank();
+    let frames = 40;
+    let clean = fast_windows(1, frames, 6, 8, 2);
+    let covariance = {
+        let m = mixing(0.4, 6);
+        m.dot(&m.t())
+    };
+    for filter in [0, 3, 6] {
+        let one = one_filter_of(&bank, filter);
+        let added = |x: &Array2<f32>| {
+            let x64 = x.mapv(f64::from);
+            one.cast::<f64>().denoise(x64.view()) - &x64
+        };
+        // The answer is linear: a unit step on one value moves it by that column of the
+        // derivative exactly.
+        let base = added(&clean);
+        let mut by_frame = vec![0.0; frames];
+        for (t, sum) in by_frame.iter_mut().enumerate() {
+            for from in 0..6 {
+                let mut moved = clean.clone();
+                moved[[t, from]] += 1.0;
+                let column = added(&moved) - &base;
+                for c in 0..6 {
+                    *sum += covariance[[from, c]] * column[[t, c]];
+                }
+            }
+        }
+        for stretch in [0..frames, 0..10, 10..30, 30..frames] {
+            let expected: f64 = by_frame[stretch.clone()].iter().sum();
+            let penalty = bank.noise_penalty(filter, covariance.view(), stretch.clone(), frames);
+            assert!(
+                (penalty - expected).abs() < 1e-6 * expected.abs().max(1.0),
+                "filter {filter}, frames {stretch:?}: {penalty} against {expected}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_filters_risk_estimate_is_on_average_the_squared_error_of_its_answer() {
+    // Stein's identity, the ground of the bank's choice: |g|^2 + 2 penalty + the noise's
+    // total is the expected squared error of the noisy values plus g. Each draw's estimate
+    // misses its error by a zero-mean amount; the mean miss over the draws must lie within
+    // three of its standard errors of zero, and those must be small beside the error.
+    let bank = fitted_bank();
+    let frames = 960;
+    let m = mixing(0.4, 6);
+    let covariance = m.dot(&m.t());
+    let noise_total = frames as f64 * covariance.diag().sum();
+    for (speed, filter) in [(1, 4), (3, 2), (3, 6)] {
+        let clean = fast_windows(1, frames, 6, 31, speed);
+        let one = one_filter_of(&bank, filter);
+        let penalty = bank.noise_penalty(filter, covariance.view(), 0..frames, frames);
+        let draws = 400;
+        let (misses, errors): (Vec<f64>, Vec<f64>) = (0..draws)
+            .map(|draw| {
+                let noisy = with_noise(&clean, &m, 100 + draw);
+                let out = one.denoise(noisy.view());
+                let added: f64 = (&out - &noisy).iter().map(|&v| f64::from(v).powi(2)).sum();
+                let error: f64 = (&out - &clean).iter().map(|&v| f64::from(v).powi(2)).sum();
+                (added + 2.0 * penalty + noise_total - error, error)
+            })
+            .unzip();
+        let n = draws as f64;
+        let miss = misses.iter().sum::<f64>() / n;
+        let error = errors.iter().sum::<f64>() / n;
+        let spread = (misses.iter().map(|m| (m - miss).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let standard_error = spread / n.sqrt();
+        eprintln!(
+            "speed {speed}, filter {filter}: error {error}, mean miss {miss} (standard error {standard_error}; noise {noise_total})"
+        );
+        assert!(
+            standard_error < 0.02 * error,
+            "too few draws to tell: {standard_error} of {error}"
+        );
+        assert!(
+            miss.abs() < 3.0 * standard_error,
+            "speed {speed}, filter {filter}: the estimate misses by {miss} on average (standard error {standard_error})"
+        );
+    }
+}
+
+#[test]
+fn the_chosen_blend_has_the_least_risk_estimate_of_any_blend() {
+    let levels = [0.1, 0.3, 0.6, 1.0];
+    let mut rng = Rng::new(12);
+    for _ in 0..50 {
+        // Inner products of four random answers over a stretch, and random penalties.
+        let answers = Array2::from_shape_fn((4, 30), |_| rng.normal());
+        let products = answers.dot(&answers.t());
+        let penalties: Vec<f64> = (0..4).map(|_| rng.uniform_in(-20.0, 5.0)).collect();
+        let chosen = BankBlend::choose(&levels, products.view(), &penalties);
+        let risk = |lower: Option<usize>, upper: usize, a: f64| {
+            let mut g = answers.row(upper).mapv(|v| a * v);
+            let mut penalty = a * penalties[upper];
+            if let Some(l) = lower {
+                g = g + answers.row(l).mapv(|v| (1.0 - a) * v);
+                penalty += (1.0 - a) * penalties[l];
+            }
+            g.dot(&g) + 2.0 * penalty
+        };
+        let recomputed = risk(chosen.lower, chosen.upper, chosen.share);
+        assert!((recomputed - chosen.risk).abs() < 1e-9 * recomputed.abs().max(1.0));
+        let from = chosen.lower.map_or(0.0, |l| levels[l]);
+        assert!(
+            (chosen.level - (from + chosen.share * (levels[chosen.upper] - from))).abs() < 1e-12
+        );
+        for (lower, upper) in [(None, 0), (Some(0), 1), (Some(1), 2), (Some(2), 3)] {
+            for step in 0..=100 {
+                let other = risk(lower, upper, step as f64 / 100.0);
+                assert!(
+                    chosen.risk <= other + 1e-9,
+                    "{chosen:?} against {other} at {lower:?}-{upper}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_bank_smooths_as_a_clips_own_motion_asks_not_as_its_fitting_set_did() {
+    let bank = fitted_bank();
+    // The filter solved at the noise's level on the same set, one for every clip: what the
+    // bank chose until session 19, by the clip's estimated noise.
+    let (clean_set, mean, std) = fitting_set(6);
+    let mut at_level = Denoiser::new(
+        DenoiserConfig {
+            levels: vec![],
+            ..bank.config.clone()
+        },
+        mean,
+        std,
+        2,
+    );
+    let sigma = 0.4;
+    at_level
+        .fit_linear_branch(&windows_of(&clean_set, 120), sigma * sigma, 1)
+        .expect("fitted");
+    let frames = 480;
+    let white = Array2::from_diag(&ndarray::Array1::from_elem(6, sigma));
+    // Measured: like the fitting set 0.2062 (the bank) against 0.2056 (its level's filter:
+    // the risk estimate's own noise costs a little where the level's filter is the best);
+    // three times as fast 0.368 against 1.138; clean and fast, 0.0008 against 1.112.
+    for (speed, noise, most) in [(1, true, 1.02), (3, true, 0.5), (3, false, 0.01)] {
+        let clean = fast_windows(6, frames, 6, 47, speed);
+        let noisy = if noise {
+            with_noise(&clean, &white, 3)
+        } else {
+            clean.clone()
+        };
+        let (mut banked, mut fixed) = (0.0, 0.0);
+        for w in 0..6 {
+            let rows = ndarray::Slice::from(w * frames..(w + 1) * frames);
+            let (n, c) = (
+                noisy.slice_axis(ndarray::Axis(0), rows),
+                clean.slice_axis(ndarray::Axis(0), rows),
+            );
+            banked += mean_joint_distance(bank.denoise(n).view(), c) / 6.0;
+            fixed += mean_joint_distance(at_level.denoise(n).view(), c) / 6.0;
+        }
+        eprintln!("speed {speed}, noise {noise}: the bank {banked}, the level's filter {fixed}");
+        assert!(
+            banked < most * fixed,
+            "speed {speed}, noise {noise}: the bank {banked} against {fixed}"
         );
     }
 }

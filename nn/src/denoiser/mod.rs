@@ -9,7 +9,9 @@
 //! - `linear`: multi-channel FIR filters (each joint's cleaned place may draw on every
 //!   joint's neighbouring frames, which a per-channel filter cannot), solved by least squares
 //!   ([`Denoiser::fit_linear_branch`]): one, or a bank of one per noise level
-//!   ([`DenoiserConfig::levels`]) chosen by the clip's estimated noise ([`noise_estimate`]);
+//!   ([`DenoiserConfig::levels`]) blended stretch by stretch of a clip by the least
+//!   estimated error ([`BankBlend`]), so a clip's own motion and noise choose how hard it is
+//!   smoothed;
 //! - `deep`: convolutions with ELU between them, trained by Adam ([`DenoiserTraining`]) on
 //!   what the filters leave; optional, since on clips unlike its training set it did harm.
 //!
@@ -79,9 +81,10 @@ pub struct DenoiserConfig {
     #[serde(default)]
     pub noise_input: bool,
     /// Noise levels (cm per coordinate, ascending) of a bank of linear filters, each solved
-    /// for its level ([`Denoiser::fit_linear_branch`]; frozen): a window is filtered by the
-    /// two nearest its estimated level ([`noise_estimate`]), blended linearly between them
-    /// and clamped at the ends. Empty: one linear filter for every level, trainable.
+    /// for its level ([`Denoiser::fit_linear_branch`]; frozen): each stretch of a window is
+    /// filtered by a blend of two neighbouring filters, or of the lowest and none, the one
+    /// of least estimated error ([`BankBlend`]). Empty: one linear filter for every level,
+    /// trainable.
     #[serde(default)]
     pub levels: Vec<f64>,
     /// Whether the `deep` branch reads each standardized value less its mean over the
@@ -121,12 +124,6 @@ impl DenoiserConfig {
     /// The linear filters: one, or one per level of the bank.
     pub fn linear_filters(&self) -> usize {
         self.levels.len().max(1)
-    }
-
-    /// Whether a window's noise level is an input (the deep branch reads it, or the bank
-    /// chooses by it).
-    pub fn reads_noise_level(&self) -> bool {
-        self.noise_input || !self.levels.is_empty()
     }
 
     /// Each convolution: name, input and output channels, kernel.
@@ -387,6 +384,21 @@ impl<T: Scalar> Denoiser<T> {
             .collect()
     }
 
+    /// Each window's [`noise_covariance`] over its first `real[w]` frames, of `noisy
+    /// (batch, frames, channels)`.
+    pub fn window_noise_covariances(&self, noisy: &ArrayD<T>, real: &[usize]) -> Vec<Array2<f64>> {
+        (0..noisy.shape()[0])
+            .map(|w| {
+                let window = noisy
+                    .index_axis(Axis(0), w)
+                    .into_dimensionality::<ndarray::Ix2>()
+                    .expect("(frames, channels)");
+                let r = real.get(w).copied().unwrap_or(window.nrows());
+                noise_covariance(window.slice_axis(Axis(0), ndarray::Slice::from(..r)))
+            })
+            .collect()
+    }
+
     /// `levels` as a channel of `frames` values per window, `(batch, frames, 1)`.
     pub fn level_channel(&self, levels: &[f64], frames: usize) -> ArrayD<T> {
         let mut out = ArrayD::zeros(IxDyn(&[levels.len(), frames, 1]));
@@ -396,47 +408,163 @@ impl<T: Scalar> Denoiser<T> {
         out
     }
 
-    /// The bank's answer for `standardized (batch, padded frames, channels)`: each window
-    /// through the two filters whose levels bracket its own (`levels`, one per window),
-    /// blended linearly between them (the nearest end's alone outside the bank). Frozen
-    /// weights, so it is computed off any tape.
-    pub fn bank_output(&self, standardized: &ArrayD<T>, levels: &[f64]) -> ArrayD<T> {
-        let bank = &self.config.levels;
-        assert!(
-            !bank.is_empty(),
-            "bank_output: this denoiser has one filter"
+    /// The bank's answer for `standardized (batch, padded frames, channels)`: each window's
+    /// filters blended over time as [`Denoiser::bank_blends`] chooses, from the covariance
+    /// of the noise on the window ([`noise_covariance`], one per window) and its first
+    /// `real[w]` frames. Frozen weights, so it is computed off any tape.
+    pub fn bank_output(
+        &self,
+        standardized: &ArrayD<T>,
+        covariances: &[Array2<f64>],
+        real: &[usize],
+    ) -> ArrayD<T> {
+        self.bank_blends(standardized, covariances, real).0
+    }
+
+    /// [`Denoiser::bank_output`] and each window's blends: one [`BankBlend`] per stretch of
+    /// [`SURE_SEGMENT_FRAMES`] frames (overlapping by half, the last ending at the window's
+    /// last real frame), with the frame it is centred on. Between two centres each filter's
+    /// share is interpolated linearly, before the first and after the last it is held: a
+    /// clip that stands still and then runs gets a strong filter where it stands and a weak
+    /// one where it runs.
+    pub fn bank_blends(
+        &self,
+        standardized: &ArrayD<T>,
+        covariances: &[Array2<f64>],
+        real: &[usize],
+    ) -> (ArrayD<T>, Vec<Vec<(usize, BankBlend)>>) {
+        let filters = self.config.levels.len();
+        assert!(filters > 0, "bank_output: this denoiser has one filter");
+        let (batch, padded, channels) = (
+            standardized.shape()[0],
+            standardized.shape()[1],
+            standardized.shape()[2],
         );
+        let reach = self.reach();
+        let frames = padded - 2 * reach;
+        let answers = self.every_filter(standardized);
         let mut out = ArrayD::zeros(standardized.raw_dim());
-        for (w, &level) in levels.iter().enumerate() {
-            let upper = bank.partition_point(|&l| l < level).min(bank.len() - 1);
-            let lower = upper.saturating_sub(1);
-            // `lower` is below the level wherever it differs from `upper`.
-            let share = if upper == lower {
-                1.0
-            } else {
-                ((level - bank[lower]) / (bank[upper] - bank[lower])).min(1.0)
-            };
-            let window = standardized
-                .index_axis(Axis(0), w)
-                .to_owned()
-                .insert_axis(Axis(0));
-            let through = |filter: usize| {
-                let mut tape = Tape::new();
-                let x = tape.input(window.clone(), false);
-                let weight = tape.constant(&self.params.tensors()[2 * filter]);
-                let bias = tape.constant(&self.params.tensors()[2 * filter + 1]);
-                let y = tape.conv1d(x, weight, bias);
-                tape.value(y).index_axis(Axis(0), 0).to_owned()
-            };
-            let blended = if share >= 1.0 {
-                through(upper)
-            } else {
-                let (a, b) = (through(lower), through(upper));
-                a.mapv(|v| v * T::from_f64(1.0 - share)) + b.mapv(|v| v * T::from_f64(share))
-            };
-            out.index_axis_mut(Axis(0), w).assign(&blended);
+        let mut all_blends = Vec::with_capacity(batch);
+        for w in 0..batch {
+            let real = real.get(w).copied().unwrap_or(frames).min(frames);
+            let window = answers.index_axis(Axis(0), w);
+            // Each frame's inner products of the filters' answers, summed from the start.
+            let mut running = vec![Array2::<f64>::zeros((filters, filters))];
+            for t in 0..real {
+                let row = window.index_axis(Axis(0), reach + t);
+                let values: Vec<f64> = row.iter().map(|&v| v.to_f64()).collect();
+                let mut next = running[t].clone();
+                for a in 0..filters {
+                    let x = &values[a * channels..(a + 1) * channels];
+                    for b in a..filters {
+                        let y = &values[b * channels..(b + 1) * channels];
+                        let sum: f64 = x.iter().zip(y).map(|(u, v)| u * v).sum();
+                        next[[a, b]] += sum;
+                        if a != b {
+                            next[[b, a]] += sum;
+                        }
+                    }
+                }
+                running.push(next);
+            }
+            let covariance = covariances[w].view();
+            let blends: Vec<(usize, BankBlend)> = sure_segments(real)
+                .into_iter()
+                .map(|(from, to)| {
+                    let products = &running[to] - &running[from];
+                    let penalties: Vec<f64> = (0..filters)
+                        .map(|f| self.noise_penalty(f, covariance, from..to, frames))
+                        .collect();
+                    let blend = BankBlend::choose(&self.config.levels, products.view(), &penalties);
+                    ((from + to) / 2, blend)
+                })
+                .collect();
+            let mut target = out.index_axis_mut(Axis(0), w);
+            for t in 0..frames {
+                let shares = interpolated_shares(&blends, t.min(real.saturating_sub(1)), filters);
+                let mut row = target.index_axis_mut(Axis(0), reach + t);
+                let answer = window.index_axis(Axis(0), reach + t);
+                for (f, &share) in shares.iter().enumerate() {
+                    if share == 0.0 {
+                        continue;
+                    }
+                    let share = T::from_f64(share);
+                    let part = answer.slice_axis(
+                        Axis(0),
+                        ndarray::Slice::from(f * channels..(f + 1) * channels),
+                    );
+                    row.zip_mut_with(&part, |o, &v| *o += share * v);
+                }
+            }
+            all_blends.push(blends);
         }
-        out
+        (out, all_blends)
+    }
+
+    /// Every filter of the bank on `standardized (batch, padded frames, channels)` at once:
+    /// one convolution of filters x channels outputs, filter `f`'s answer in channels
+    /// `f * channels ..`.
+    fn every_filter(&self, standardized: &ArrayD<T>) -> ArrayD<T> {
+        let filters = self.config.levels.len();
+        let channels = self.config.channels;
+        let kernel = self.config.linear_kernel;
+        let mut stacked = ArrayD::zeros(IxDyn(&[filters * channels, channels, kernel]));
+        let mut biases = ArrayD::zeros(IxDyn(&[filters * channels]));
+        for f in 0..filters {
+            let rows = ndarray::Slice::from(f * channels..(f + 1) * channels);
+            stacked
+                .slice_axis_mut(Axis(0), rows)
+                .assign(&self.params.tensors()[2 * f]);
+            biases
+                .slice_axis_mut(Axis(0), rows)
+                .assign(&self.params.tensors()[2 * f + 1]);
+        }
+        let mut tape = Tape::new();
+        let x = tape.input(standardized.clone(), false);
+        let weight = tape.constant(&stacked);
+        let bias = tape.constant(&biases);
+        let y = tape.conv1d(x, weight, bias);
+        tape.value(y).to_owned()
+    }
+
+    /// How much filter `filter`'s answer (what it adds to the noisy values) over the frames
+    /// `stretch` of a window of `frames` moves with the noise on those frames, of covariance
+    /// `covariance` across channels (cm², white over time): the trace of the covariance times
+    /// the answer's derivative by the values, summed over the stretch's frames (for white
+    /// noise of variance s² on every channel, s² times the divergence). [`BankBlend::choose`]
+    /// needs it. A frame's answer moves with its own value through the centre tap, and at a
+    /// window's first or last frame through the taps before or after it too, which read its
+    /// copies in the padding ([`Denoiser::pad`]).
+    pub fn noise_penalty(
+        &self,
+        filter: usize,
+        covariance: ArrayView2<'_, f64>,
+        stretch: std::ops::Range<usize>,
+        frames: usize,
+    ) -> f64 {
+        let weight = &self.params.tensors()[2 * filter];
+        let channels = self.config.channels;
+        let half = self.config.linear_kernel / 2;
+        let frame_count = stretch.len() as f64;
+        let (first, last) = (
+            stretch.start == 0,
+            stretch.end == frames && !stretch.is_empty(),
+        );
+        let mut total = 0.0;
+        for c in 0..channels {
+            for from in 0..channels {
+                let tap = |k: usize| weight[[c, from, k]].to_f64();
+                let mut taps = frame_count * tap(half);
+                if first && !stretch.is_empty() {
+                    taps += (0..half).map(tap).sum::<f64>();
+                }
+                if last {
+                    taps += (half + 1..2 * half + 1).map(tap).sum::<f64>();
+                }
+                total += covariance[[from, c]] * taps / f64::from(self.std[from]);
+            }
+        }
+        total
     }
 
     /// What [`Denoiser::forward`] reads for `noisy (batch, frames, channels)`, whose windows'
@@ -446,7 +574,7 @@ impl<T: Scalar> Denoiser<T> {
         let padded_frames = noisy.shape()[1] + 2 * self.reach();
         let levels = self
             .config
-            .reads_noise_level()
+            .noise_input
             .then(|| self.window_levels(noisy, real));
         let padded = self.pad(noisy);
         let standardized = self.standardize(&padded);
@@ -454,10 +582,10 @@ impl<T: Scalar> Denoiser<T> {
             (Some(levels), true) => Some(self.level_channel(levels, padded_frames)),
             _ => None,
         };
-        let bank = match (&levels, self.config.levels.is_empty()) {
-            (Some(levels), false) => Some(self.bank_output(&standardized, levels)),
-            _ => None,
-        };
+        let bank = (!self.config.levels.is_empty()).then(|| {
+            let covariances = self.window_noise_covariances(noisy, real);
+            self.bank_output(&standardized, &covariances, real)
+        });
         let detrended = (self.config.detrend && self.config.layers > 0)
             .then(|| detrended(&standardized, self.config.linear_kernel / 2));
         DenoiserInputs {
@@ -587,6 +715,179 @@ pub fn noise_estimate<T: Scalar>(values: ArrayView2<'_, T>) -> f64 {
     let (_, median, _) = differences.select_nth_unstable_by(middle, f64::total_cmp);
     *median / 0.6745 / 70f64.sqrt()
 }
+
+/// Frames over which [`BankBlend::choose`] weighs a bank's filters (2 s at 60 fps): long
+/// enough that the risk estimate is steady (7,560 values of 63 channels), short enough to
+/// follow a clip from standing to running.
+pub const SURE_SEGMENT_FRAMES: usize = 120;
+
+/// The stretches `(from, to)` of `real` frames that [`Denoiser::bank_blends`] chooses on:
+/// [`SURE_SEGMENT_FRAMES`] long, starting every half of that, the last ending at `real`
+/// (one stretch of every frame when the window is shorter).
+fn sure_segments(real: usize) -> Vec<(usize, usize)> {
+    let length = SURE_SEGMENT_FRAMES;
+    if real <= length {
+        return vec![(0, real)];
+    }
+    let hop = length / 2;
+    let mut segments: Vec<(usize, usize)> = (0..)
+        .map(|i| i * hop)
+        .take_while(|&from| from + length <= real)
+        .map(|from| (from, from + length))
+        .collect();
+    if segments.last().is_some_and(|&(_, to)| to < real) {
+        segments.push((real - length, real));
+    }
+    segments
+}
+
+/// Each filter's share at frame `t`, between the blends (each at its centre frame) that
+/// bracket it, linearly; held before the first centre and after the last.
+fn interpolated_shares(blends: &[(usize, BankBlend)], t: usize, filters: usize) -> Vec<f64> {
+    let shares_of = |blend: &BankBlend| {
+        let mut shares = vec![0.0; filters];
+        if let Some(lower) = blend.lower {
+            shares[lower] += 1.0 - blend.share;
+        }
+        shares[blend.upper] += blend.share;
+        shares
+    };
+    let after = blends.partition_point(|&(centre, _)| centre <= t);
+    match (after.checked_sub(1), blends.get(after)) {
+        (Some(before), Some(&(next_centre, ref next))) => {
+            let (centre, ref blend) = blends[before];
+            let a = (t - centre) as f64 / (next_centre - centre) as f64;
+            shares_of(blend)
+                .into_iter()
+                .zip(shares_of(next))
+                .map(|(x, y)| (1.0 - a) * x + a * y)
+                .collect()
+        }
+        (Some(before), None) => shares_of(&blends[before].1),
+        (None, Some((_, next))) => shares_of(next),
+        (None, None) => vec![0.0; filters],
+    }
+}
+
+/// How a stretch of a window is cleaned by a bank of filters: a blend of two neighbouring
+/// filters, or of the lowest filter and nothing at all, chosen for that stretch by Stein's
+/// unbiased risk estimate (SURE; Stein 1981, the rule of Donoho and Johnstone's SureShrink,
+/// 1995).
+///
+/// Under Gaussian noise of a known covariance (white over time), the squared error of a
+/// denoiser f at the noisy values x is estimated without the clean values by
+/// |f(x) - x|^2 + 2 tr(covariance x df/dx) - tr(covariance), in expectation exactly. A
+/// filter's answer is linear in x, so each blend's estimate is a quadratic in its share,
+/// minimized in closed form; the blend with the least estimate is the stretch's. The noise
+/// level alone ([`noise_estimate`], until session 19) chose the filter solved for that
+/// level, which suits motion like the training set's; elsewhere it blurred, since a filter
+/// leans on its prior, Bandai's slow actions. With 1 cm of jitter, by `eval` (cm from the
+/// clean baseline, first body): the held-out runs 0.768 by the level, 0.665 by SURE (the
+/// 6 Hz filter 0.871); CMU 0.726 and 0.551 (the filter 0.644); Bandai validation 0.586 and
+/// 0.584.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BankBlend {
+    /// The lower filter of the blend, `None` for nothing (the noisy values as they are).
+    pub lower: Option<usize>,
+    /// The upper filter of the blend.
+    pub upper: usize,
+    /// The upper filter's share, from 0 to 1; the lower's is the rest.
+    pub share: f64,
+    /// The noise level the blend stands for (cm per coordinate): the filters' levels
+    /// interpolated by the share, nothing at 0.
+    pub level: f64,
+    /// Its risk estimate less the noise's total over the stretch (the same for every blend):
+    /// |f(x) - x|^2 + 2 x its penalty ([`Denoiser::noise_penalty`], blended), cm².
+    pub risk: f64,
+}
+
+impl BankBlend {
+    /// The blend of least estimated risk, from the filters' answers' inner products over
+    /// the stretch (`products[a][b]`, each answer being what the filter adds to the noisy
+    /// values) and their noise penalties (`penalties[f]`: the sum over the stretch's values
+    /// of the noise's covariance times the answer's derivative by the values, which for
+    /// white noise of variance s² is s² div).
+    pub fn choose(
+        levels: &[f64],
+        products: ndarray::ArrayView2<'_, f64>,
+        penalties: &[f64],
+    ) -> BankBlend {
+        let pairs = std::iter::once((None, 0)).chain((1..levels.len()).map(|u| (Some(u - 1), u)));
+        pairs
+            .map(|(lower, upper)| {
+                let (p, q, d_lower) = match lower {
+                    Some(l) => (products[[l, l]], products[[l, upper]], penalties[l]),
+                    None => (0.0, 0.0, 0.0),
+                };
+                let (r, d_upper) = (products[[upper, upper]], penalties[upper]);
+                let risk = |a: f64| {
+                    (1.0 - a).powi(2) * p
+                        + 2.0 * a * (1.0 - a) * q
+                        + a * a * r
+                        + 2.0 * ((1.0 - a) * d_lower + a * d_upper)
+                };
+                let curvature = p - 2.0 * q + r;
+                let share = if curvature > 0.0 {
+                    ((p - q - (d_upper - d_lower)) / curvature).clamp(0.0, 1.0)
+                } else {
+                    // A straight line: its better end.
+                    if risk(1.0) < risk(0.0) { 1.0 } else { 0.0 }
+                };
+                let from = lower.map_or(0.0, |l| levels[l]);
+                BankBlend {
+                    lower,
+                    upper,
+                    share,
+                    level: from + share * (levels[upper] - from),
+                    risk: risk(share),
+                }
+            })
+            .min_by(|a, b| a.risk.total_cmp(&b.risk))
+            .expect("a bank has a filter")
+    }
+}
+
+/// The covariance across channels (cm²) of the white noise on `values (frames, channels)`,
+/// from their fourth differences over time (whose covariance is 70 times the noise's), the
+/// frames whose fourth difference is over [`NOISE_TRIM`] times the median length left out:
+/// there the motion itself moves fast (a clap, a foot striking, a joint flipping in the
+/// capture), and it is not noise. The noise on a clip normalized onto the reference body is
+/// not the same on every channel nor independent across them: the fit that normalizes it
+/// carries a joint's noise into the bones below it (on a Bandai clip with 1 cm of jitter, a
+/// coordinate's deviation ranged from 0.27 to 1.32 cm and two channels' correlation reached
+/// 0.995), and a scalar estimate read 0.47 cm where the mean deviation was 0.55. Fewer
+/// than five frames read zero.
+pub fn noise_covariance<T: Scalar>(values: ArrayView2<'_, T>) -> Array2<f64> {
+    let (frames, channels) = values.dim();
+    let mut covariance = Array2::<f64>::zeros((channels, channels));
+    if frames < 5 {
+        return covariance;
+    }
+    let differences = Array2::from_shape_fn((frames - 4, channels), |(t, c)| {
+        let v = |k: usize| values[[t + k, c]].to_f64();
+        v(0) - 4.0 * v(1) + 6.0 * v(2) - 4.0 * v(3) + v(4)
+    });
+    let lengths: Vec<f64> = differences
+        .rows()
+        .into_iter()
+        .map(|row| row.dot(&row).sqrt())
+        .collect();
+    let mut sorted = lengths.clone();
+    let middle = sorted.len() / 2;
+    let (_, median, _) = sorted.select_nth_unstable_by(middle, f64::total_cmp);
+    let limit = NOISE_TRIM * *median;
+    let kept: Vec<usize> = (0..lengths.len())
+        .filter(|&t| lengths[t] <= limit)
+        .collect();
+    let rows = differences.select(Axis(0), &kept);
+    crate::matmul::product_into(1.0, rows.t(), rows.view(), 0.0, covariance.view_mut());
+    covariance / (70.0 * kept.len().max(1) as f64)
+}
+
+/// How many times the median length a frame's fourth difference may be and still count as
+/// noise in [`noise_covariance`]. White noise's fourth differences over 63 channels have
+/// lengths within 1.3 times their median almost always (a chi distribution of 63 degrees).
+pub const NOISE_TRIM: f64 = 3.0;
 
 /// The mean distance (cm) between the joints of `a` and `b (frames, joints x 3)`.
 pub fn mean_joint_distance(a: ArrayView2<'_, f32>, b: ArrayView2<'_, f32>) -> f64 {
