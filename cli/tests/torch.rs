@@ -2,7 +2,8 @@
 //! same initial checkpoint and the same batches it trains the weights `mocap train` trains (to
 //! float32 rounding), alone or as two DistributedDataParallel processes; its checkpoint loads
 //! in `retarget --model` and `eval --model` and computes what PyTorch computes; and
-//! `tools/python/export_onnx.py` exports one that onnxruntime runs to our own output.
+//! `tools/python/export_onnx.py` exports one that onnxruntime runs to our own output. And
+//! `mocap_torch.load_denoiser` runs a denoiser file to `mocap_nn::Denoiser`'s answers.
 //!
 //! `.ci/run` installs PyTorch, safetensors, onnx and onnxruntime; elsewhere the test says it
 //! was skipped without them.
@@ -15,7 +16,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use common::cli_ok;
-use mocap_nn::{Checkpoint, Rng, Tape};
+use mocap_nn::{Checkpoint, Denoiser, DenoiserConfig, Rng, Tape};
 use ndarray::{ArrayD, IxDyn};
 
 const TEST: &str = "pytorch_trains_our_network_into_our_checkpoints";
@@ -455,5 +456,141 @@ fn pytorch_trains_our_network_into_our_checkpoints() {
         difference < 1e-5 * largest.max(1.0),
         "onnxruntime differs from our forward pass by {difference} (largest {largest})"
     );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Clean motion of `channels` channels (a few slow sines each) plus noise correlated across
+/// channels (each channel's draws mixed with its neighbour's), `frames` long.
+fn noisy_motion(frames: usize, channels: usize, noise: f64, seed: u64) -> ndarray::Array2<f32> {
+    let mut rng = Rng::new(seed);
+    let parts: Vec<[f64; 3]> = (0..channels * 3)
+        .map(|_| {
+            [
+                rng.uniform_in(2.0, 8.0),
+                rng.uniform_in(0.2, 3.0),
+                rng.uniform_in(0.0, 6.3),
+            ]
+        })
+        .collect();
+    let mut out = ndarray::Array2::<f32>::zeros((frames, channels));
+    for t in 0..frames {
+        let draws: Vec<f64> = (0..channels).map(|_| rng.normal()).collect();
+        for c in 0..channels {
+            let time = t as f64 / 60.0;
+            let clean: f64 = parts[c * 3..c * 3 + 3]
+                .iter()
+                .map(|[a, hz, phase]| a * (std::f64::consts::TAU * hz * time + phase).sin())
+                .sum();
+            let mixed = draws[c] + 0.6 * draws[(c + 1) % channels];
+            out[[t, c]] = (clean + 10.0 * c as f64 + noise * mixed) as f32;
+        }
+    }
+    out
+}
+
+#[test]
+fn pytorch_runs_our_denoiser_to_our_answers() {
+    const THIS: &str = "pytorch_runs_our_denoiser_to_our_answers";
+    if !mocap_data::tool_runs(
+        THIS,
+        "python3",
+        &["-c", "import torch, safetensors, numpy"],
+        "needs python3 with torch, safetensors and numpy (.ci/run installs them)",
+    ) {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("mocap-torch-denoiser-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let channels = 12;
+    let fitting = noisy_motion(4000, channels, 0.0, 1);
+    let mean = fitting.mean_axis(ndarray::Axis(0)).unwrap().to_vec();
+    let std = fitting.std_axis(ndarray::Axis(0), 0.0).to_vec();
+    let windows: Vec<_> = (0..20)
+        .map(|w| {
+            let rows = ndarray::Slice::from(w * 200..(w + 1) * 200);
+            (fitting.slice_axis(ndarray::Axis(0), rows), 200)
+        })
+        .collect();
+    // A bank alone, a bank with a deep branch reading the noise level and detrended values
+    // (its weights drawn at random, so that every part of it counts), and one filter.
+    let bank = DenoiserConfig {
+        channels,
+        linear_kernel: 9,
+        layers: 0,
+        width: 0,
+        kernel: 3,
+        noise_input: false,
+        levels: vec![0.05, 0.2, 0.5, 1.0],
+        detrend: false,
+    };
+    let deep = DenoiserConfig {
+        layers: 3,
+        width: 6,
+        noise_input: true,
+        detrend: true,
+        ..bank.clone()
+    };
+    let one = DenoiserConfig {
+        levels: vec![],
+        ..bank.clone()
+    };
+    let clips = [
+        noisy_motion(300, channels, 0.5, 7),
+        noisy_motion(50, channels, 0.2, 8),
+        noisy_motion(700, channels, 0.0, 9),
+    ];
+    for (name, config) in [("bank", bank), ("deep", deep), ("one", one)] {
+        let mut model = Denoiser::<f32>::new(config.clone(), mean.clone(), std.clone(), 4);
+        model.fit_linear_branch(&windows, 0.1, 1).unwrap();
+        let mut rng = Rng::new(11);
+        let filters = config.levels.len().max(1);
+        for tensor in model.params.tensors_mut().iter_mut().skip(2 * filters) {
+            tensor.mapv_inplace(|_| 0.3 * rng.normal() as f32);
+        }
+        let file = dir.join(format!("{name}.safetensors"));
+        model.save(&file, "{}").unwrap();
+        let answers: Vec<ndarray::ArrayD<f32>> = clips
+            .iter()
+            .map(|clip| model.denoise(clip.view()).into_dyn())
+            .collect();
+        let inputs: Vec<ndarray::ArrayD<f32>> =
+            clips.iter().map(|c| c.clone().into_dyn()).collect();
+        let names: Vec<String> = (0..clips.len())
+            .flat_map(|i| [format!("clip{i}"), format!("answer{i}")])
+            .collect();
+        let tensors: Vec<(&str, &ndarray::ArrayD<f32>)> = (0..clips.len())
+            .flat_map(|i| {
+                [
+                    (names[2 * i].as_str(), &inputs[i]),
+                    (names[2 * i + 1].as_str(), &answers[i]),
+                ]
+            })
+            .collect();
+        let sample = dir.join(format!("{name}-sample.safetensors"));
+        mocap_nn::safetensors::write(&sample, &tensors, &Default::default()).unwrap();
+        let text = python(&[
+            "-c",
+            &format!(
+                "import sys; sys.path.insert(0, {:?}); import torch, mocap_torch as m\n\
+                 from safetensors.torch import load_file\n\
+                 d = m.load_denoiser({:?}); s = load_file({:?})\n\
+                 diff = max(float((d.denoise(s[f'clip{{i}}']) - s[f'answer{{i}}']).abs().max()) for i in range({}))\n\
+                 moved = max(float((s[f'answer{{i}}'] - s[f'clip{{i}}']).abs().max()) for i in range({}))\n\
+                 print(diff, moved)",
+                tool("").display().to_string(),
+                file.display().to_string(),
+                sample.display().to_string(),
+                clips.len(),
+                clips.len()
+            ),
+        ]);
+        let [difference, moved] = mocap_data::difference_and_largest(&text);
+        eprintln!("{name}: PyTorch against ours {difference} cm, the answer moves {moved}");
+        assert!(moved > 0.05, "{name}: the denoiser moves the clips: {text}");
+        assert!(
+            difference < 1e-4 * moved.max(1.0),
+            "{name}: PyTorch's denoiser differs from ours by {difference} cm (ours moves {moved})"
+        );
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -1,5 +1,6 @@
 """mocap-retarget in PyTorch: the paper's network with mocap-nn's tensor names and layouts,
-its loss, its shuffle, our dataset folders and our checkpoint format. What
+its loss, its shuffle, our dataset folders and our checkpoint format; and the learned
+denoiser of `mocap train-denoiser` (`load_denoiser`), which computes what `--denoiser` does. What
 `tools/python/train_torch.py` trains with, and what `nn/benches/torch_train_step.py` measures.
 
 A checkpoint written here loads in `mocap retarget --model` and `mocap eval --model`, and one
@@ -319,3 +320,212 @@ def save_checkpoint(path, model, stats_json, adam=None, training=None):
     with open(temporary, "rb") as f:
         os.fsync(f.fileno())
     os.replace(temporary, path)
+
+
+DENOISER_FORMAT = "mocap-nn denoiser 1"
+NOISE_TRIM = 3.0  # mocap_nn::NOISE_TRIM
+SURE_SEGMENT_FRAMES = 120  # mocap_nn::SURE_SEGMENT_FRAMES
+
+
+def _upper_median(values):
+    """The element at index len // 2 of the sorted values, as Rust's select_nth_unstable."""
+    flat = values.flatten()
+    return flat.sort().values[flat.numel() // 2]
+
+
+def _fourth_differences(values):
+    v = values
+    return v[:-4] - 4 * v[1:-3] + 6 * v[2:-2] - 4 * v[3:-1] + v[4:]
+
+
+def noise_estimate(values):
+    """mocap_nn::noise_estimate: the white noise's deviation on `values (frames, channels)`
+    from the median absolute fourth difference; under five frames, 0."""
+    if values.shape[0] < 5:
+        return 0.0
+    return float(_upper_median(_fourth_differences(values.double()).abs())) / 0.6745 / math.sqrt(70.0)
+
+
+def noise_covariance(values):
+    """mocap_nn::noise_covariance: the covariance across channels (cm^2) of the white noise on
+    `values (frames, channels)`, from the fourth differences of the frames whose difference
+    is at most NOISE_TRIM times the median length; under five frames, zeros."""
+    frames, channels = values.shape
+    if frames < 5:
+        return torch.zeros(channels, channels, dtype=torch.float64)
+    d = _fourth_differences(values.double())
+    lengths = d.pow(2).sum(dim=1).sqrt()
+    kept = d[lengths <= NOISE_TRIM * _upper_median(lengths)]
+    return kept.T @ kept / (70.0 * max(kept.shape[0], 1))
+
+
+def sure_segments(real):
+    """The stretches (from, to) on which a bank's blend is chosen: SURE_SEGMENT_FRAMES long,
+    every half of that, the last ending at `real`."""
+    length = SURE_SEGMENT_FRAMES
+    if real <= length:
+        return [(0, real)]
+    hop = length // 2
+    segments = [(start, start + length) for start in range(0, real - length + 1, hop)]
+    if segments[-1][1] < real:
+        segments.append((real - length, real))
+    return segments
+
+
+def choose_blend(levels, products, penalties):
+    """mocap_nn::BankBlend::choose: (lower or None, upper, share, level, risk) of least
+    estimated risk among the pairs (nothing, filter 0) and (filter i - 1, filter i)."""
+    best = None
+    for lower, upper in [(None, 0)] + [(u - 1, u) for u in range(1, len(levels))]:
+        if lower is None:
+            p = q = d_lower = 0.0
+        else:
+            p, q, d_lower = float(products[lower, lower]), float(products[lower, upper]), float(penalties[lower])
+        r, d_upper = float(products[upper, upper]), float(penalties[upper])
+        risk = lambda a: (1 - a) ** 2 * p + 2 * a * (1 - a) * q + a * a * r + 2 * ((1 - a) * d_lower + a * d_upper)
+        curvature = p - 2 * q + r
+        if curvature > 0:
+            share = min(max((p - q - (d_upper - d_lower)) / curvature, 0.0), 1.0)
+        else:
+            share = 1.0 if risk(1.0) < risk(0.0) else 0.0
+        start = 0.0 if lower is None else levels[lower]
+        blend = (lower, upper, share, start + share * (levels[upper] - start), risk(share))
+        if best is None or blend[4] < best[4]:
+            best = blend
+    return best
+
+
+class Denoiser(nn.Module):
+    """mocap-nn's learned denoiser of capture (`mocap train-denoiser`), loaded by
+    `load_denoiser`: a clip's joints `(frames, 63)` (the normalized source's joints relative to
+    its reference point in its facing, cm: SPEC.md's features' points 1 to 21) in, cleaned out,
+    as `mocap_nn::Denoiser::denoise` computes them. The linear branch is a bank of Conv1d filters
+    (`linear.i`), each stretch of 2 s blended by Stein's unbiased risk estimate, or one filter
+    (`linear`); the optional deep branch (`deep.i`) is Conv1d layers with ELU between."""
+
+    def __init__(self, config, mean, std):
+        super().__init__()
+        self.config = config
+        c, k = config["channels"], config["linear_kernel"]
+        self.register_buffer("mean", torch.tensor(mean, dtype=torch.float32))
+        self.register_buffer("std", torch.tensor(std, dtype=torch.float32))
+        filters = max(len(config["levels"]), 1)
+        if config["levels"]:
+            self.linear = nn.ModuleList([nn.Conv1d(c, c, k, padding=k // 2) for _ in range(filters)])
+        else:
+            self.linear = nn.Conv1d(c, c, k, padding=k // 2)
+        layers = []
+        for i in range(config["layers"]):
+            inputs = c + int(config["noise_input"]) if i == 0 else config["width"]
+            outputs = c if i + 1 == config["layers"] else config["width"]
+            layers.append(nn.Conv1d(inputs, outputs, config["kernel"], padding=config["kernel"] // 2))
+        self.deep = nn.ModuleList(layers)
+
+    def reach(self):
+        c = self.config
+        return max(c["linear_kernel"] // 2, c["layers"] * (c["kernel"] // 2))
+
+    def _bank(self, standardized, noisy):
+        """The bank's answer on `standardized (padded frames, channels)` for the clip `noisy`."""
+        levels = self.config["levels"]
+        filters, channels = len(levels), self.config["channels"]
+        reach, half = self.reach(), self.config["linear_kernel"] // 2
+        frames = noisy.shape[0]
+        weight = torch.cat([f.weight for f in self.linear])
+        bias = torch.cat([f.bias for f in self.linear])
+        answers = nn.functional.conv1d(standardized.T[None], weight, bias, padding=half)[0].T
+        by_filter = answers.view(-1, filters, channels)
+        covariance = noise_covariance(noisy)
+        inner = by_filter[reach:reach + frames].double()
+        running = torch.cat([torch.zeros(1, filters, filters, dtype=torch.float64),
+                             torch.einsum("tfc,tgc->tfg", inner, inner).cumsum(0)])
+        std = self.std.double()
+
+        def penalty(f, start, end):
+            w = self.linear[f].weight.double()  # (out c, in from, kernel)
+            taps = (end - start) * w[:, :, half]
+            if start == 0 and end > start:
+                taps = taps + w[:, :, :half].sum(dim=2)
+            if end == frames and end > start:
+                taps = taps + w[:, :, half + 1:].sum(dim=2)
+            return float((covariance.T * taps / std[None, :]).sum())
+
+        blends = []
+        for start, end in sure_segments(frames):
+            products = running[end] - running[start]
+            penalties = [penalty(f, start, end) for f in range(filters)]
+            blends.append(((start + end) // 2, choose_blend(levels, products, penalties)))
+
+        def shares_of(blend):
+            lower, upper, share = blend[0], blend[1], blend[2]
+            shares = [0.0] * filters
+            if lower is not None:
+                shares[lower] += 1.0 - share
+            shares[upper] += share
+            return shares
+
+        out = torch.zeros_like(standardized)
+        centres = [centre for centre, _ in blends]
+        for t in range(frames):
+            after = sum(1 for centre in centres if centre <= t)
+            if 0 < after < len(blends):
+                (c0, b0), (c1, b1) = blends[after - 1], blends[after]
+                a = (t - c0) / (c1 - c0)
+                shares = [(1 - a) * x + a * y for x, y in zip(shares_of(b0), shares_of(b1))]
+            else:
+                shares = shares_of(blends[after - 1][1] if after else blends[0][1])
+            row = out[reach + t]
+            for f, share in enumerate(shares):
+                if share != 0.0:
+                    row += torch.tensor(share, dtype=out.dtype) * by_filter[reach + t, f]
+        return out
+
+    @torch.no_grad()
+    def denoise(self, noisy):
+        """One clip's values `(frames, channels)` cleaned, whole."""
+        noisy = noisy.float()
+        frames = noisy.shape[0]
+        if frames == 0:
+            return noisy.clone()
+        reach = self.reach()
+        padded = torch.cat([noisy[:1].expand(reach, -1), noisy, noisy[-1:].expand(reach, -1)])
+        standardized = (padded - self.mean) / self.std
+        if self.config["levels"]:
+            out = self._bank(standardized, noisy)
+        else:
+            out = self.linear(standardized.T[None])[0].T
+        if self.deep:
+            h = standardized
+            if self.config.get("detrend"):
+                half = self.config["linear_kernel"] // 2
+                sums = torch.cat([torch.zeros(1, h.shape[1]), h.cumsum(0)])
+                rows = []
+                for t in range(h.shape[0]):
+                    start, end = max(t - half, 0), min(t + half + 1, h.shape[0])
+                    rows.append(h[t] - (sums[end] - sums[start]) / (end - start))
+                h = torch.stack(rows)
+            if self.config["noise_input"]:
+                level = torch.full((h.shape[0], 1), noise_estimate(noisy))
+                h = torch.cat([h, level], dim=1)
+            h = h.T[None]
+            for i, layer in enumerate(self.deep):
+                if i > 0:
+                    h = nn.functional.elu(h)
+                h = layer(h)
+            out = out + h[0].T
+        return (padded + out)[reach:reach + frames]
+
+
+def load_denoiser(path):
+    """A `mocap train-denoiser` file as a `Denoiser`."""
+    from safetensors import safe_open
+    with safe_open(path, "pt", device="cpu") as f:
+        meta = f.metadata() or {}
+        if meta.get("format") != DENOISER_FORMAT:
+            raise ValueError(f"{path}: not a mocap-nn denoiser")
+        config, stats = json.loads(meta["config"]), json.loads(meta["stats"])
+        model = Denoiser(config, stats["mean"], stats["std"])
+        state = {name: f.get_tensor(name) for name in f.keys()}
+        state["mean"], state["std"] = model.mean, model.std
+        model.load_state_dict(state)
+    return model
