@@ -13,7 +13,7 @@ use mocap_dataset::filter::{EVAL_CUTOFF_HZ, low_pass_signal};
 use mocap_dataset::{Dataset, NORMALIZE_WEIGHTS, floor_and_scale, pooled_statistics};
 use mocap_nn::{
     AdamConfig, CosineSchedule, Denoiser, DenoiserConfig, DenoiserTraining, Rng,
-    mean_joint_distance,
+    mean_joint_distance, noise_covariance,
 };
 use mocap_skeleton::nalgebra::{Rotation3, Vector3};
 use mocap_skeleton::{Body, JOINT_COUNT, Positions, features_with_trajectory, trajectory};
@@ -422,6 +422,45 @@ pub(crate) fn load_denoiser(path: &std::path::Path) -> anyhow::Result<Denoiser<f
     Ok(model)
 }
 
+/// What the denoiser did to a clip, for `retarget`'s report.
+#[derive(Debug, Clone)]
+pub(crate) struct DenoiseReport {
+    /// The noise estimated on the normalized source ([`noise_covariance`]): cm per
+    /// coordinate, the root mean square over the channels.
+    pub(crate) noise_cm_per_coordinate: f64,
+    /// Each stretch's blend of the bank as the noise level it stands for (cm per
+    /// coordinate; 0 is nothing done), in order; empty for a denoiser of one filter.
+    pub(crate) stretch_levels_cm: Vec<f64>,
+}
+
+impl DenoiseReport {
+    /// The report as `retarget --json` writes it.
+    pub(crate) fn to_json(&self) -> serde_json::Value {
+        json!({
+            "noise_cm_per_coordinate": self.noise_cm_per_coordinate,
+            "stretch_levels_cm": self.stretch_levels_cm,
+        })
+    }
+
+    /// One line: the noise, and how hard the stretches were smoothed.
+    pub(crate) fn line(&self) -> String {
+        let mut levels = self.stretch_levels_cm.clone();
+        levels.sort_by(f64::total_cmp);
+        let smoothing = match (levels.first(), levels.last()) {
+            (Some(low), Some(high)) => format!(
+                "; its {} stretches of 2 s smoothed as for {low:.2} to {high:.2} cm of noise (median {:.2})",
+                levels.len(),
+                levels[levels.len() / 2]
+            ),
+            _ => String::new(),
+        };
+        format!(
+            "  denoiser: noise estimated at {:.2} cm per coordinate on the normalized source{smoothing}\n",
+            self.noise_cm_per_coordinate
+        )
+    }
+}
+
 /// `positions` (canonical joints at 60 fps, cm) cleaned by `model`, in the frame it was
 /// learnt in: the clip put on the floor and scaled by normalization's alpha (the reference
 /// body's size, as the dataset's X is), each joint relative to the clip's reference point
@@ -433,7 +472,7 @@ pub(crate) fn load_denoiser(path: &std::path::Path) -> anyhow::Result<Denoiser<f
 pub(crate) fn denoise_positions(
     positions: &[Positions],
     model: &Denoiser<f32>,
-) -> anyhow::Result<Vec<Positions>> {
+) -> anyhow::Result<(Vec<Positions>, DenoiseReport)> {
     let (floor, alpha) = floor_and_scale(positions, &Body::reference(), &NORMALIZE_WEIGHTS)?;
     let scaled: Vec<Positions> = positions
         .iter()
@@ -444,8 +483,13 @@ pub(crate) fn denoise_positions(
     let local = Array2::from_shape_fn((features.len(), JOINT_CHANNELS.len()), |(t, c)| {
         features[t][JOINT_CHANNELS.start + c] as f32
     });
-    let cleaned = model.denoise(local.view());
-    Ok((0..features.len())
+    let covariance = noise_covariance(local.view());
+    let (cleaned, blends) = model.denoise_explained(local.view());
+    let report = DenoiseReport {
+        noise_cm_per_coordinate: (covariance.diag().sum() / local.ncols().max(1) as f64).sqrt(),
+        stretch_levels_cm: blends.iter().map(|(_, blend)| blend.level).collect(),
+    };
+    let positions = (0..features.len())
         .map(|t| {
             let to_world = Rotation3::from_axis_angle(&Vector3::y_axis(), path.facing[t]);
             std::array::from_fn(|j| {
@@ -454,5 +498,6 @@ pub(crate) fn denoise_positions(
                 world / alpha + Vector3::new(0.0, floor, 0.0)
             })
         })
-        .collect())
+        .collect();
+    Ok((positions, report))
 }

@@ -19,7 +19,7 @@ use mocap_skeleton::{
     YAW_VELOCITY, body_positions, features, joint, positions_from_features, trajectory,
 };
 
-use crate::denoise::{denoise_positions, load_denoiser};
+use crate::denoise::{DenoiseReport, denoise_positions, load_denoiser};
 
 /// A trained network with the statistics of its data.
 #[derive(Debug)]
@@ -506,11 +506,24 @@ pub(crate) fn cleaned_baseline(
     body: &Body,
     denoiser: Option<&Denoiser<f32>>,
 ) -> anyhow::Result<Baseline> {
-    let cleaned = match denoiser {
-        Some(denoiser) => denoise_positions(&baseline.normalized.positions, denoiser)?,
-        None => low_pass(&baseline.source, EVAL_CUTOFF_HZ, 60.0),
-    };
-    Ok(retarget_positions_onto(&cleaned, body)?)
+    match denoiser {
+        Some(denoiser) => Ok(denoised_baseline(baseline, body, denoiser)?.0),
+        None => Ok(retarget_positions_onto(
+            &low_pass(&baseline.source, EVAL_CUTOFF_HZ, 60.0),
+            body,
+        )?),
+    }
+}
+
+/// The baseline on the normalized source of `baseline` cleaned by `denoiser`
+/// ([`cleaned_baseline`]'s), and what the denoiser did.
+pub(crate) fn denoised_baseline(
+    baseline: &Baseline,
+    body: &Body,
+    denoiser: &Denoiser<f32>,
+) -> anyhow::Result<(Baseline, DenoiseReport)> {
+    let (cleaned, report) = denoise_positions(&baseline.normalized.positions, denoiser)?;
+    Ok((retarget_positions_onto(&cleaned, body)?, report))
 }
 
 /// How clean the source of `baseline` is, 0 to 1 ([`fast_hips_share`]), by the white noise

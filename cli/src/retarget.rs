@@ -13,9 +13,10 @@ use mocap_skeleton::{Body, BoneGroup, MappedClip, Ratios, body_positions};
 use serde_json::json;
 
 use crate::clip::{Clip, choose_map};
+use crate::denoise::DenoiseReport;
 use crate::eval::jittered;
 use crate::model::{
-    NetworkArgs, check_cutoff, cleaned_baseline, refined_baseline, retarget_with_model,
+    NetworkArgs, check_cutoff, denoised_baseline, refined_baseline, retarget_with_model,
 };
 use crate::onto::{OntoRig, RestPose, UpAxis};
 use crate::output::{print_result, write_output};
@@ -200,9 +201,12 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
     // noisy source instead.
     let denoiser = (optimizer.loaded_denoiser.as_deref())
         .filter(|_| trained.is_none() && args.refine_hz == 0.0);
-    let baseline = match denoiser {
-        Some(denoiser) => cleaned_baseline(&baseline, &body, Some(denoiser))?,
-        None => baseline,
+    let (baseline, denoised) = match denoiser {
+        Some(denoiser) => {
+            let (cleaned, report) = denoised_baseline(&baseline, &body, denoiser)?;
+            (cleaned, Some(report))
+        }
+        None => (baseline, None),
     };
     let fps = clip.mapped.motion.fps();
     let (motion, positions, method, optimizer) = match &trained {
@@ -320,6 +324,7 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
         "plain_copy_worst_contact_step_cm": copied.worst_step,
         "deepest_under_floor_cm": feet.deepest,
         "refine_hz": args.refine_hz,
+        "denoiser": denoised.as_ref().map(DenoiseReport::to_json),
         "frames_hips_lowered": planted_baseline.then_some(feet.sunk_frames),
         "deepest_hip_sink_cm": planted_baseline.then_some(feet.deepest_sink),
         "optimizer": optimizer,
@@ -351,6 +356,10 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
                 String::new()
             }
         )
+    };
+    let text = match (&denoised, args.json) {
+        (Some(report), false) => text + &report.line(),
+        _ => text,
     };
     let text = match onto {
         Some(((rig, fit), path)) if !args.json => text + &fit.line(rig, path),

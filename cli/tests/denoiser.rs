@@ -101,7 +101,7 @@ fn a_trained_denoiser_cleans_a_jittered_clip_it_never_saw() {
             "retarget", clip, "--legs", "1.3", "--arms", "0.8", "--out", out,
         ];
         args.extend_from_slice(extra);
-        cli_ok(&args);
+        cli_ok(&args)
     };
     let (out, baseline_out) = (path("denoised.bvh"), path("baseline.bvh"));
     retarget(&out, &["--denoiser", &denoiser]);
@@ -120,5 +120,33 @@ fn a_trained_denoiser_cleans_a_jittered_clip_it_never_saw() {
         (distance - measured).abs() < 1e-6 * measured,
         "the written file is {distance} cm from the baseline's; eval measured {measured}"
     );
+
+    // The report says what the denoiser found and did: on the source jittered by 1 cm (0.58
+    // per coordinate, a little less once the normalizing fit has taken its share) the noise
+    // it estimated and stretches smoothed; on the clean source, little noise.
+    let report = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec!["--denoiser", denoiser.as_str(), "--json", "--force"];
+        args.extend_from_slice(extra);
+        let text = retarget(&path("reported.bvh"), &args);
+        serde_json::from_slice::<serde_json::Value>(&text).unwrap()["denoiser"].clone()
+    };
+    let noisy = report(&["--jitter", "1"]);
+    let quiet = report(&[]);
+    let noise = |r: &serde_json::Value| r["noise_cm_per_coordinate"].as_f64().unwrap();
+    assert!((0.35..0.7).contains(&noise(&noisy)), "{noisy}");
+    assert!(noise(&quiet) < 0.15, "{quiet}");
+    let levels: Vec<f64> = noisy["stretch_levels_cm"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let frames = a.len();
+    assert_eq!(
+        levels.len(),
+        frames.div_ceil(60).saturating_sub(1).max(1),
+        "{noisy}"
+    );
+    assert!(levels.iter().all(|l| (0.0..=1.2).contains(l)) && levels.iter().any(|&l| l > 0.0));
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -582,10 +582,13 @@ impl<T: Scalar> Denoiser<T> {
             (Some(levels), true) => Some(self.level_channel(levels, padded_frames)),
             _ => None,
         };
-        let bank = (!self.config.levels.is_empty()).then(|| {
+        let (bank, blends) = if self.config.levels.is_empty() {
+            (None, Vec::new())
+        } else {
             let covariances = self.window_noise_covariances(noisy, real);
-            self.bank_output(&standardized, &covariances, real)
-        });
+            let (bank, blends) = self.bank_blends(&standardized, &covariances, real);
+            (Some(bank), blends)
+        };
         let detrended = (self.config.detrend && self.config.layers > 0)
             .then(|| detrended(&standardized, self.config.linear_kernel / 2));
         DenoiserInputs {
@@ -593,6 +596,7 @@ impl<T: Scalar> Denoiser<T> {
             standardized,
             level,
             bank,
+            blends,
             detrended,
         }
     }
@@ -640,24 +644,36 @@ impl<T: Scalar> Denoiser<T> {
     /// One clip's values `(frames, channels)` cleaned, whole (no windows: the network has no
     /// pooling, so any length runs).
     pub fn denoise(&self, noisy: ArrayView2<'_, T>) -> Array2<T> {
+        self.denoise_explained(noisy).0
+    }
+
+    /// [`Denoiser::denoise`] and how its bank blended its filters over the clip (each
+    /// stretch's [`BankBlend`] with the frame it is centred on; empty without a bank).
+    pub fn denoise_explained(
+        &self,
+        noisy: ArrayView2<'_, T>,
+    ) -> (Array2<T>, Vec<(usize, BankBlend)>) {
         let (frames, channels) = noisy.dim();
         assert_eq!(channels, self.config.channels, "denoise: channel count");
         if frames == 0 {
-            return Array2::zeros((0, channels));
+            return (Array2::zeros((0, channels)), Vec::new());
         }
         let batch = noisy
             .to_owned()
             .into_shape_with_order(IxDyn(&[1, frames, channels]))
             .expect("one window");
-        let inputs = self.inputs(&batch, &[frames]);
+        let mut inputs = self.inputs(&batch, &[frames]);
+        let blends = inputs.blends.pop().unwrap_or_default();
         let mut tape = Tape::new();
         let vars = self.record(&mut tape, false);
         let recorded = inputs.record(&mut tape);
         let out = self.forward(&mut tape, &vars, &recorded);
-        tape.value(out)
+        let cleaned = tape
+            .value(out)
             .to_owned()
             .into_shape_with_order((frames, channels))
-            .expect("one window")
+            .expect("one window");
+        (cleaned, blends)
     }
 
     /// The same denoiser in another scalar type (f64 to check gradients, f32 to run).
@@ -917,6 +933,9 @@ pub struct DenoiserInputs<T> {
     pub level: Option<ArrayD<T>>,
     /// The bank's answer, if the linear branch is a bank.
     pub bank: Option<ArrayD<T>>,
+    /// How the bank blended its filters, per window ([`Denoiser::bank_blends`]); empty
+    /// without a bank.
+    pub blends: Vec<Vec<(usize, BankBlend)>>,
     /// The standardized values less their local mean, if the deep branch reads them.
     pub detrended: Option<ArrayD<T>>,
 }
