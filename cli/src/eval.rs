@@ -88,7 +88,7 @@ pub(crate) const METHODS: [(&str, &str); 9] = [
     ),
     (
         "output",
-        "network + optimizer, its slow posture (under --posture-hz) the guide's, the target body fitted by IK (its feet planted, unless --no-plant-feet; its root on the guide's path unless --root network); the guide is the baseline, the filtered baseline on a noisy source: what `retarget --model` writes",
+        "network + optimizer, its slow posture (under --posture-hz) the guide's, the target body fitted by IK (its feet planted, unless --no-plant-feet; its root on the guide's path unless --root network); the guide is the baseline, on a noisy source the filtered baseline (the denoised one with --denoiser): what `retarget --model` writes",
     ),
     (
         "guide-only",
@@ -96,7 +96,7 @@ pub(crate) const METHODS: [(&str, &str); 9] = [
     ),
     (
         "refined",
-        "the baseline refined by the output's steps with no network (--refine-hz): its joints low-passed about its path, the body fitted, the feet planted again; on a noisy source the filtered baseline refined: what `retarget --refine-hz` writes",
+        "the baseline refined by the output's steps with no network (--refine-hz): its joints low-passed about its path, the body fitted, the feet planted again; on a noisy source the filtered (or with --denoiser the denoised) baseline refined: what `retarget --refine-hz` writes",
     ),
 ];
 
