@@ -97,9 +97,10 @@ pub(crate) struct TrainDenoiserArgs {
     #[arg(long)]
     no_noise_input: bool,
     /// Noise levels (cm per coordinate, ascending) of the bank of linear filters, each
-    /// solved for its level; a clip is filtered by the two nearest its estimated noise,
-    /// blended. The default spans clean capture (whose own motion reads 0.001 to 0.085) to
-    /// the 2 cm per joint trained on (1.15 per coordinate).
+    /// solved for its level; each 2 s of a clip is filtered by the blend of two neighbours
+    /// (or of the lightest and none) of least estimated error. The default spans clean
+    /// capture (whose own motion reads 0.001 to 0.085) to the 2 cm per joint trained on
+    /// (1.15 per coordinate).
     #[arg(long, value_delimiter = ',', default_values_t = BANK_LEVELS_CM)]
     levels: Vec<f64>,
     /// The deep branch reads the standardized joints as they are, instead of less their
