@@ -391,18 +391,48 @@ fn the_noise_estimate_reads_white_noise_and_not_smooth_motion() {
     assert!(short.abs() < 1e-300, "four frames read {short}");
 }
 
-#[test]
-fn a_bank_of_filters_leaves_clean_motion_and_cleans_every_noise_level_as_one_filter_at_best() {
-    let config = DenoiserConfig {
+/// Six channels, 15-tap linear filters (a bank of `levels`, or one where it is empty), no
+/// deep branch.
+fn linear_only(levels: Vec<f64>) -> DenoiserConfig {
+    DenoiserConfig {
         channels: 6,
         linear_kernel: 15,
         layers: 0,
         width: 0,
         kernel: 3,
         noise_input: false,
-        levels: vec![],
+        levels,
         detrend: false,
-    };
+    }
+}
+
+/// Each denoiser's mean distance from `clean` of its answers on `noisy`, window by window of
+/// `frames` rows.
+fn mean_distances<const N: usize>(
+    denoisers: [&Denoiser<f32>; N],
+    noisy: &Array2<f32>,
+    clean: &Array2<f32>,
+    frames: usize,
+) -> [f64; N] {
+    let windows = clean.nrows() / frames;
+    denoisers.map(|denoiser| {
+        (0..windows)
+            .map(|w| {
+                let rows = ndarray::Slice::from(w * frames..(w + 1) * frames);
+                let (n, c) = (
+                    noisy.slice_axis(ndarray::Axis(0), rows),
+                    clean.slice_axis(ndarray::Axis(0), rows),
+                );
+                mean_joint_distance(denoiser.denoise(n).view(), c)
+            })
+            .sum::<f64>()
+            / windows as f64
+    })
+}
+
+#[test]
+fn a_bank_of_filters_leaves_clean_motion_and_cleans_every_noise_level_as_one_filter_at_best() {
+    let config = linear_only(vec![]);
     let frames = 120;
     let (clean, mean, std) = fitting_set(config.channels);
     let windows = windows_of(&clean, frames);
@@ -427,16 +457,7 @@ fn a_bank_of_filters_leaves_clean_motion_and_cleans_every_noise_level_as_one_fil
     for (sigma, most) in [(0.0, 0.3), (0.1, 0.85), (0.3, 1.0), (0.6, 1.01)] {
         let mut rng = Rng::new(6);
         let noisy = test.mapv(|v| v + (sigma * rng.normal()) as f32);
-        let (mut with_one, mut with_bank) = (0.0, 0.0);
-        for w in 0..8 {
-            let rows = ndarray::Slice::from(w * frames..(w + 1) * frames);
-            let (n, c) = (
-                noisy.slice_axis(ndarray::Axis(0), rows),
-                test.slice_axis(ndarray::Axis(0), rows),
-            );
-            with_one += mean_joint_distance(one.denoise(n).view(), c) / 8.0;
-            with_bank += mean_joint_distance(bank.denoise(n).view(), c) / 8.0;
-        }
+        let [with_one, with_bank] = mean_distances([&one, &bank], &noisy, &test, frames);
         eprintln!("noise {sigma}: one filter {with_one}, the bank {with_bank}");
         assert!(
             with_bank < most * with_one,
@@ -513,16 +534,7 @@ fn the_noise_covariance_is_read_from_a_noisy_clip_and_not_from_its_motion_or_a_g
 
 /// A bank of 7 levels solved on [`fitting_set`] (motion of 0.2 to 1.5 Hz).
 fn fitted_bank() -> Denoiser<f32> {
-    let config = DenoiserConfig {
-        channels: 6,
-        linear_kernel: 15,
-        layers: 0,
-        width: 0,
-        kernel: 3,
-        noise_input: false,
-        levels: vec![0.01, 0.05, 0.1, 0.2, 0.4, 0.7, 1.0],
-        detrend: false,
-    };
+    let config = linear_only(vec![0.01, 0.05, 0.1, 0.2, 0.4, 0.7, 1.0]);
     let (clean, mean, std) = fitting_set(config.channels);
     let mut bank = Denoiser::new(config, mean, std, 2);
     bank.fit_linear_branch(&windows_of(&clean, 120), f64::NAN, 1)
@@ -694,16 +706,7 @@ fn a_bank_smooths_as_a_clips_own_motion_asks_not_as_its_fitting_set_did() {
         } else {
             clean.clone()
         };
-        let (mut banked, mut fixed) = (0.0, 0.0);
-        for w in 0..6 {
-            let rows = ndarray::Slice::from(w * frames..(w + 1) * frames);
-            let (n, c) = (
-                noisy.slice_axis(ndarray::Axis(0), rows),
-                clean.slice_axis(ndarray::Axis(0), rows),
-            );
-            banked += mean_joint_distance(bank.denoise(n).view(), c) / 6.0;
-            fixed += mean_joint_distance(at_level.denoise(n).view(), c) / 6.0;
-        }
+        let [banked, fixed] = mean_distances([&bank, &at_level], &noisy, &clean, frames);
         eprintln!("speed {speed}, noise {noise}: the bank {banked}, the level's filter {fixed}");
         assert!(
             banked < most * fixed,

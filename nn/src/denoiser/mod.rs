@@ -372,31 +372,13 @@ impl<T: Scalar> Denoiser<T> {
     /// Each window's noise level ([`noise_estimate`] over its first `real[w]` frames) of
     /// `noisy (batch, frames, channels)`.
     pub fn window_levels(&self, noisy: &ArrayD<T>, real: &[usize]) -> Vec<f64> {
-        (0..noisy.shape()[0])
-            .map(|w| {
-                let window = noisy
-                    .index_axis(Axis(0), w)
-                    .into_dimensionality::<ndarray::Ix2>()
-                    .expect("(frames, channels)");
-                let r = real.get(w).copied().unwrap_or(window.nrows());
-                noise_estimate(window.slice_axis(Axis(0), ndarray::Slice::from(..r)))
-            })
-            .collect()
+        per_window(noisy, real, noise_estimate)
     }
 
     /// Each window's [`noise_covariance`] over its first `real[w]` frames, of `noisy
     /// (batch, frames, channels)`.
     pub fn window_noise_covariances(&self, noisy: &ArrayD<T>, real: &[usize]) -> Vec<Array2<f64>> {
-        (0..noisy.shape()[0])
-            .map(|w| {
-                let window = noisy
-                    .index_axis(Axis(0), w)
-                    .into_dimensionality::<ndarray::Ix2>()
-                    .expect("(frames, channels)");
-                let r = real.get(w).copied().unwrap_or(window.nrows());
-                noise_covariance(window.slice_axis(Axis(0), ndarray::Slice::from(..r)))
-            })
-            .collect()
+        per_window(noisy, real, noise_covariance)
     }
 
     /// `levels` as a channel of `frames` values per window, `(batch, frames, 1)`.
@@ -685,6 +667,25 @@ impl<T: Scalar> Denoiser<T> {
             std: self.std.clone(),
         }
     }
+}
+
+/// `measure` of each window of `noisy (batch, frames, channels)`, over its first `real[w]`
+/// frames (all of them where `real` has no entry).
+fn per_window<T: Scalar, R>(
+    noisy: &ArrayD<T>,
+    real: &[usize],
+    measure: impl Fn(ArrayView2<'_, T>) -> R,
+) -> Vec<R> {
+    (0..noisy.shape()[0])
+        .map(|w| {
+            let window = noisy
+                .index_axis(Axis(0), w)
+                .into_dimensionality::<ndarray::Ix2>()
+                .expect("(frames, channels)");
+            let r = real.get(w).copied().unwrap_or(window.nrows());
+            measure(window.slice_axis(Axis(0), ndarray::Slice::from(..r)))
+        })
+        .collect()
 }
 
 /// `x (batch, frames, channels)` less each value's mean over the `half` frames either side
