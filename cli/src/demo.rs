@@ -194,7 +194,7 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
             true,
         )?;
         let body = Body::reference().scaled(&ratios);
-        let result = retarget_with_model(&trained, &baseline, &body, &optimizer, true)?;
+        let result = retarget_with_model(&trained, &baseline, &body, &optimizer, None, true)?;
         let guide_only = result.guide_only(&body, &optimizer);
         let refined = result.refined(&body, &optimizer, REFINE_HZ);
         let model_path = out.join(format!("{name}.bvh"));
@@ -245,7 +245,8 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
         .as_deref()
         .map(|denoiser| cleaned_baseline(&noisy, &body, Some(denoiser)))
         .transpose()?;
-    let result = retarget_with_model(&trained, &noisy, &body, &optimizer, true)?;
+    let cleaned = denoised.as_ref().unwrap_or(&filtered);
+    let result = retarget_with_model(&trained, &noisy, &body, &optimizer, Some(cleaned), true)?;
     let guide_only = result.guide_only(&body, &optimizer);
     let refined = result.refined(&body, &optimizer, REFINE_HZ);
     let (noisy_base_path, noisy_model_path) = (

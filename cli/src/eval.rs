@@ -136,15 +136,21 @@ pub(crate) fn evaluate_clip(
         .as_deref()
         .map(|denoiser| cleaned_baseline(source, &body, Some(denoiser)).with_context(what))
         .transpose()?;
+    // A noisy source's guide is the baseline cleaned as a row above already is: the denoised
+    // one, else the filtered one where its cutoff is the guide's.
+    let same_cutoff = jitter.filter_hz.to_bits() == EVAL_CUTOFF_HZ.to_bits();
+    let cleaned = denoised
+        .as_ref()
+        .or(filtered.as_ref().filter(|_| same_cutoff));
     let result = trained
-        .map(|trained| retarget_with_model(trained, source, &body, optimizer, false))
+        .map(|trained| retarget_with_model(trained, source, &body, optimizer, cleaned, false))
         .transpose()?;
     let guide_only = result.as_ref().map(|r| r.guide_only(&body, optimizer));
     let refined = match (&result, refine_hz > 0.0) {
         (_, false) => None,
         (Some(result), true) => Some(result.refined(&body, optimizer, refine_hz)),
         (None, true) => Some(body_positions(&refined_baseline(
-            source, &body, optimizer, refine_hz,
+            source, &body, optimizer, refine_hz, cleaned,
         )?)),
     };
     let rows = measure_stages(&Stages {

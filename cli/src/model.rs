@@ -469,6 +469,8 @@ fn hips_noise(frames: &[FeatureFrame]) -> f64 {
 /// stood further from the clean motion than `eval`'s filtered baseline.
 ///
 /// `clean_share` is the source's cleanness ([`source_fast_share`]), which `auto` follows.
+/// The cleaned baseline is `cleaned` where the caller has it already
+/// ([`cleaned_baseline`] with the same `denoiser`), else made here.
 /// Returns the guide and how much of it (0 to 1) is the baseline on the source as it is.
 fn guide_positions(
     baseline: &Baseline,
@@ -476,6 +478,7 @@ fn guide_positions(
     choice: GuideChoice,
     clean_share: f64,
     denoiser: Option<&Denoiser<f32>>,
+    cleaned: Option<&Baseline>,
 ) -> anyhow::Result<(Vec<Positions>, f64)> {
     let raw = &baseline.retargeted.positions;
     let raw_share = match choice {
@@ -486,12 +489,17 @@ fn guide_positions(
     if raw_share >= 1.0 {
         return Ok((raw.clone(), 1.0));
     }
-    let filtered = cleaned_baseline(baseline, body, denoiser)?
-        .retargeted
-        .positions;
+    let made;
+    let filtered = match cleaned {
+        Some(cleaned) => &cleaned.retargeted.positions,
+        None => {
+            made = cleaned_baseline(baseline, body, denoiser)?;
+            &made.retargeted.positions
+        }
+    };
     let blend = raw
         .iter()
-        .zip(&filtered)
+        .zip(filtered)
         .map(|(r, f)| std::array::from_fn(|j| f[j] + raw_share * (r[j] - f[j])))
         .collect();
     Ok((blend, raw_share))
@@ -801,7 +809,14 @@ struct Guide {
 }
 
 impl Guide {
-    fn new(baseline: &Baseline, body: &Body, optimizer: &OptimizerArgs) -> anyhow::Result<Guide> {
+    /// The guide of `baseline` on `body`; `cleaned` is its cleaned baseline where the caller
+    /// has made it already ([`guide_positions`]).
+    fn new(
+        baseline: &Baseline,
+        body: &Body,
+        optimizer: &OptimizerArgs,
+        cleaned: Option<&Baseline>,
+    ) -> anyhow::Result<Guide> {
         let clean_share = source_fast_share(baseline);
         let (positions, raw_share) = guide_positions(
             baseline,
@@ -809,6 +824,7 @@ impl Guide {
             optimizer.guide,
             clean_share,
             optimizer.loaded_denoiser.as_deref(),
+            cleaned,
         )?;
         Ok(Guide {
             features: features(&positions),
@@ -819,12 +835,15 @@ impl Guide {
     }
 }
 
-/// Runs the network and the optimizer over the baseline's normalized clip.
+/// Runs the network and the optimizer over the baseline's normalized clip. `cleaned`: the
+/// baseline's [`cleaned_baseline`] with `optimizer`'s denoiser, where the caller has made it
+/// already (`eval` and `demo` measure it), so that a noisy source's guide is not made again.
 pub(crate) fn retarget_with_model(
     trained: &TrainedModel,
     baseline: &Baseline,
     body: &Body,
     optimizer: &OptimizerArgs,
+    cleaned: Option<&Baseline>,
     show_progress: bool,
 ) -> anyhow::Result<ModelRetarget> {
     optimizer.check()?;
@@ -851,7 +870,7 @@ pub(crate) fn retarget_with_model(
     let contacts = held_contacts(baseline);
     // The baseline's answer guides the optimizer (its pose for the pose term, its path for
     // the feet) and gives the output its path and slow posture (ARCHITECTURE.md).
-    let guide = Guide::new(baseline, body, optimizer)?;
+    let guide = Guide::new(baseline, body, optimizer, cleaned)?;
     let mut result = retarget_clip(
         &trained.model,
         &trained.stats,
@@ -909,8 +928,9 @@ pub(crate) fn refined_baseline(
     body: &Body,
     optimizer: &OptimizerArgs,
     refine_hz: f64,
+    cleaned: Option<&Baseline>,
 ) -> anyhow::Result<Motion> {
-    let guide = Guide::new(baseline, body, optimizer)?;
+    let guide = Guide::new(baseline, body, optimizer, cleaned)?;
     let contacts = held_contacts(baseline);
     Ok(guide_refitted(
         &guide, &contacts, body, optimizer, refine_hz,
@@ -1081,6 +1101,7 @@ mod tests {
             GuideChoice::Auto,
             source_fast_share(&clean),
             None,
+            None,
         )
         .unwrap();
         assert_eq!((guide, share), (clean.retargeted.positions.clone(), 1.0));
@@ -1095,6 +1116,7 @@ mod tests {
                 GuideChoice::Auto,
                 source_fast_share(&noisy),
                 None,
+                None,
             )
             .unwrap();
             let filtered = guide_positions(
@@ -1102,6 +1124,7 @@ mod tests {
                 &body,
                 GuideChoice::Filtered,
                 source_fast_share(&noisy),
+                None,
                 None,
             )
             .unwrap();
@@ -1130,6 +1153,7 @@ mod tests {
                 &body,
                 GuideChoice::Raw,
                 source_fast_share(&noisy),
+                None,
                 None,
             )
             .unwrap();
@@ -1229,7 +1253,7 @@ mod tests {
         let walk = crate::synthetic::synthetic_walk(4.0);
         let baseline = retarget_positions_onto(&walk, &body).unwrap();
         let optimizer = parse(&[]);
-        let guide = Guide::new(&baseline, &body, &optimizer).unwrap();
+        let guide = Guide::new(&baseline, &body, &optimizer, None).unwrap();
         let positions = guide_only_positions(&guide, &held_contacts(&baseline), &body, &optimizer);
         let velocity = root_velocity(&baseline.normalized.positions, 1.3);
         let context = MeasureContext {

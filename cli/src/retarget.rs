@@ -211,7 +211,7 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
     let fps = clip.mapped.motion.fps();
     let (motion, positions, method, optimizer) = match &trained {
         None if args.refine_hz > 0.0 => {
-            let motion = refined_baseline(&baseline, &body, &optimizer, args.refine_hz)?;
+            let motion = refined_baseline(&baseline, &body, &optimizer, args.refine_hz, None)?;
             (
                 motion.clone(),
                 body_positions(&motion),
@@ -234,7 +234,8 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
             serde_json::Value::Null,
         ),
         Some(trained) => {
-            let result = retarget_with_model(trained, &baseline, &body, &optimizer, !args.json)?;
+            let result =
+                retarget_with_model(trained, &baseline, &body, &optimizer, None, !args.json)?;
             let reports = &result.windows.reports;
             // Over the windows: the report's objective terms are each a window's mean.
             let mean = |f: fn(&mocap_latent_opt::Report) -> f64| {
