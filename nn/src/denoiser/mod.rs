@@ -390,20 +390,10 @@ impl<T: Scalar> Denoiser<T> {
         out
     }
 
-    /// The bank's answer for `standardized (batch, padded frames, channels)`: each window's
-    /// filters blended over time as [`Denoiser::bank_blends`] chooses, from the covariance
-    /// of the noise on the window ([`noise_covariance`], one per window) and its first
-    /// `real[w]` frames. Frozen weights, so it is computed off any tape.
-    pub fn bank_output(
-        &self,
-        standardized: &ArrayD<T>,
-        covariances: &[Array2<f64>],
-        real: &[usize],
-    ) -> ArrayD<T> {
-        self.bank_blends(standardized, covariances, real).0
-    }
-
-    /// [`Denoiser::bank_output`] and each window's blends: one [`BankBlend`] per stretch of
+    /// The bank's answer for `standardized (batch, padded frames, channels)`, its filters
+    /// blended over time from the covariance of the noise on each window
+    /// ([`noise_covariance`], one per window) and its first `real[w]` frames (frozen weights,
+    /// so it is computed off any tape), and each window's blends: one [`BankBlend`] per stretch of
     /// [`SURE_SEGMENT_FRAMES`] frames (overlapping by half, the last ending at the window's
     /// last real frame), with the frame it is centred on. Between two centres each filter's
     /// share is interpolated linearly, before the first and after the last it is held: a
@@ -416,7 +406,7 @@ impl<T: Scalar> Denoiser<T> {
         real: &[usize],
     ) -> (ArrayD<T>, Vec<Vec<(usize, BankBlend)>>) {
         let filters = self.config.levels.len();
-        assert!(filters > 0, "bank_output: this denoiser has one filter");
+        assert!(filters > 0, "bank_blends: this denoiser has one filter");
         let (batch, padded, channels) = (
             standardized.shape()[0],
             standardized.shape()[1],
