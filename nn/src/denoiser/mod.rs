@@ -439,14 +439,15 @@ impl<T: Scalar> Denoiser<T> {
                 }
                 running.push(next);
             }
-            let covariance = covariances[w].view();
+            let parts: Vec<PenaltyParts> = (0..filters)
+                .map(|f| self.noise_penalty_parts(f, covariances[w].view()))
+                .collect();
             let blends: Vec<(usize, BankBlend)> = sure_segments(real)
                 .into_iter()
                 .map(|(from, to)| {
                     let products = &running[to] - &running[from];
-                    let penalties: Vec<f64> = (0..filters)
-                        .map(|f| self.noise_penalty(f, covariance, from..to, frames))
-                        .collect();
+                    let penalties: Vec<f64> =
+                        parts.iter().map(|p| p.over(from..to, frames)).collect();
                     let blend = BankBlend::choose(&self.config.levels, products.view(), &penalties);
                     ((from + to) / 2, blend)
                 })
@@ -514,29 +515,28 @@ impl<T: Scalar> Denoiser<T> {
         stretch: std::ops::Range<usize>,
         frames: usize,
     ) -> f64 {
+        self.noise_penalty_parts(filter, covariance)
+            .over(stretch, frames)
+    }
+
+    /// [`Denoiser::noise_penalty`]'s three sums over the channels for filter `filter`, which
+    /// do not depend on the stretch: the centre tap's (a frame's own value), and the taps
+    /// before and after it (a window's first and last frame's copies in the padding).
+    fn noise_penalty_parts(&self, filter: usize, covariance: ArrayView2<'_, f64>) -> PenaltyParts {
         let weight = &self.params.tensors()[2 * filter];
         let channels = self.config.channels;
         let half = self.config.linear_kernel / 2;
-        let frame_count = stretch.len() as f64;
-        let (first, last) = (
-            stretch.start == 0,
-            stretch.end == frames && !stretch.is_empty(),
-        );
-        let mut total = 0.0;
+        let mut parts = PenaltyParts::default();
         for c in 0..channels {
             for from in 0..channels {
                 let tap = |k: usize| weight[[c, from, k]].to_f64();
-                let mut taps = frame_count * tap(half);
-                if first && !stretch.is_empty() {
-                    taps += (0..half).map(tap).sum::<f64>();
-                }
-                if last {
-                    taps += (half + 1..2 * half + 1).map(tap).sum::<f64>();
-                }
-                total += covariance[[from, c]] * taps / f64::from(self.std[from]);
+                let scale = covariance[[from, c]] / f64::from(self.std[from]);
+                parts.centre += scale * tap(half);
+                parts.before += scale * (0..half).map(tap).sum::<f64>();
+                parts.after += scale * (half + 1..2 * half + 1).map(tap).sum::<f64>();
             }
         }
-        total
+        parts
     }
 
     /// What [`Denoiser::forward`] reads for `noisy (batch, frames, channels)`, whose windows'
@@ -721,6 +721,32 @@ pub fn noise_estimate<T: Scalar>(values: ArrayView2<'_, T>) -> f64 {
     let middle = differences.len() / 2;
     let (_, median, _) = differences.select_nth_unstable_by(middle, f64::total_cmp);
     *median / 0.6745 / 70f64.sqrt()
+}
+
+/// A filter's noise penalty per frame ([`Denoiser::noise_penalty`]): through its centre tap,
+/// and at a window's first and last frame through the taps before and after it.
+#[derive(Debug, Clone, Copy, Default)]
+struct PenaltyParts {
+    centre: f64,
+    before: f64,
+    after: f64,
+}
+
+impl PenaltyParts {
+    /// The penalty over the frames `stretch` of a window of `frames`.
+    fn over(&self, stretch: std::ops::Range<usize>, frames: usize) -> f64 {
+        if stretch.is_empty() {
+            return 0.0;
+        }
+        let mut total = stretch.len() as f64 * self.centre;
+        if stretch.start == 0 {
+            total += self.before;
+        }
+        if stretch.end == frames {
+            total += self.after;
+        }
+        total
+    }
 }
 
 /// Frames over which [`BankBlend::choose`] weighs a bank's filters (2 s at 60 fps): long
