@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use mocap_dataset::filter::{EVAL_CUTOFF_HZ, low_pass};
+use mocap_dataset::filter::EVAL_CUTOFF_HZ;
 use mocap_dataset::measures::{
     MeasureContext, Measures, mean_joint_distance, measure, root_velocity,
 };
@@ -17,7 +17,7 @@ use serde_json::json;
 use crate::clip::{Clip, choose_map};
 use crate::model::{
     ModelRetarget, NetworkArgs, OptimizerArgs, TrainedModel, check_cutoff, cleaned_baseline,
-    refined_baseline, retarget_with_model,
+    filtered_baseline, refined_baseline, retarget_with_model,
 };
 use crate::output::print_result;
 use crate::prepare::collect_clips;
@@ -123,9 +123,8 @@ pub(crate) fn evaluate_clip(
     let clean = retarget_positions_onto(&positions, &body).with_context(what)?;
     let (noisy, filtered) = if jitter.cm > 0.0 {
         let noisy = jittered(&positions, jitter.cm, jitter.seed ^ name_hash(&what()));
-        let filtered = retarget_positions_onto(&low_pass(&noisy, jitter.filter_hz, 60.0), &body)
-            .with_context(what)?;
         let noisy = retarget_positions_onto(&noisy, &body).with_context(what)?;
+        let filtered = filtered_baseline(&noisy, &body, jitter.filter_hz).with_context(what)?;
         (Some(noisy), Some(filtered))
     } else {
         (None, None)

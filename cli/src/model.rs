@@ -6,7 +6,7 @@ use std::path::Path;
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use mocap_dataset::filter::{EVAL_CUTOFF_HZ, low_pass};
-use mocap_dataset::{Baseline, leg_ik, plant_feet_rolling_at, retarget_positions_onto};
+use mocap_dataset::{Baseline, Grounding, leg_ik, plant_feet_rolling_at, retarget_cleaned_onto};
 use mocap_ik::{IkReport, fit_body, fitting_ik};
 use mocap_latent_opt::{
     ClipResult, Inputs, LatentInit, ObjectiveWeights, OptimizeOptions, Solver, TrajectoryReference,
@@ -232,6 +232,18 @@ pub(crate) enum GuideChoice {
     Raw,
     /// The baseline on the source low-passed at 6 Hz.
     Filtered,
+}
+
+impl GuideChoice {
+    /// How much of the guide (0 to 1) is the baseline on the source as it is, given how clean
+    /// the source is ([`source_fast_share`]).
+    fn raw_share(self, clean_share: f64) -> f64 {
+        match self {
+            GuideChoice::Raw => 1.0,
+            GuideChoice::Filtered => 0.0,
+            GuideChoice::Auto => clean_share,
+        }
+    }
 }
 
 impl OptimizerArgs {
@@ -481,11 +493,7 @@ fn guide_positions(
     cleaned: Option<&Baseline>,
 ) -> anyhow::Result<(Vec<Positions>, f64)> {
     let raw = &baseline.retargeted.positions;
-    let raw_share = match choice {
-        GuideChoice::Raw => 1.0,
-        GuideChoice::Filtered => 0.0,
-        GuideChoice::Auto => clean_share,
-    };
+    let raw_share = choice.raw_share(clean_share);
     if raw_share >= 1.0 {
         return Ok((raw.clone(), 1.0));
     }
@@ -516,11 +524,24 @@ pub(crate) fn cleaned_baseline(
 ) -> anyhow::Result<Baseline> {
     match denoiser {
         Some(denoiser) => Ok(denoised_baseline(baseline, body, denoiser)?.0),
-        None => Ok(retarget_positions_onto(
-            &low_pass(&baseline.source, EVAL_CUTOFF_HZ, 60.0),
-            body,
-        )?),
+        None => Ok(filtered_baseline(baseline, body, EVAL_CUTOFF_HZ)?),
     }
+}
+
+/// The baseline on the source of `baseline` low-passed at `cutoff_hz` (`eval`'s filtered
+/// row), grounded on the floor read on the source before the low-pass: the low-passed feet
+/// keep the noise's slow part, whose lowest dip would sink the floor (ARCHITECTURE.md,
+/// mocap-dataset).
+pub(crate) fn filtered_baseline(
+    baseline: &Baseline,
+    body: &Body,
+    cutoff_hz: f64,
+) -> Result<Baseline, mocap_dataset::DatasetError> {
+    retarget_cleaned_onto(
+        &low_pass(&baseline.source, cutoff_hz, 60.0),
+        baseline.normalized.grounding(),
+        body,
+    )
 }
 
 /// The baseline on the normalized source of `baseline` cleaned by `denoiser`
@@ -531,7 +552,13 @@ pub(crate) fn denoised_baseline(
     denoiser: &Denoiser<f32>,
 ) -> anyhow::Result<(Baseline, DenoiseReport)> {
     let (cleaned, report) = denoise_positions(&baseline.normalized.positions, denoiser)?;
-    Ok((retarget_positions_onto(&cleaned, body)?, report))
+    // The cleaned clip is the normalized one, on the reference body with its floor at y = 0:
+    // read again on the cleaned clip, the floor would sink with the noise the denoiser leaves
+    // and alpha rise with the bones its smoothing shortens.
+    Ok((
+        retarget_cleaned_onto(&cleaned, Grounding::ON_REFERENCE, body)?,
+        report,
+    ))
 }
 
 /// How clean the source of `baseline` is, 0 to 1 ([`fast_hips_share`]), by the white noise
@@ -806,6 +833,9 @@ struct Guide {
     raw_share: f64,
     /// How clean the source is ([`source_fast_share`]), whichever guide was chosen.
     clean_share: f64,
+    /// The feet the optimizer and the planting hold ([`held_contacts`]): the source's, or
+    /// the denoised baseline's where that is the guide.
+    contacts: Vec<[bool; 4]>,
 }
 
 impl Guide {
@@ -818,17 +848,38 @@ impl Guide {
         cleaned: Option<&Baseline>,
     ) -> anyhow::Result<Guide> {
         let clean_share = source_fast_share(baseline);
+        let denoiser = optimizer.loaded_denoiser.as_deref();
+        let denoised = denoiser.is_some() && optimizer.guide.raw_share(clean_share) < 1.0;
+        let made;
+        let cleaned = match cleaned {
+            None if denoised => {
+                made = cleaned_baseline(baseline, body, denoiser)?;
+                Some(&made)
+            }
+            given => given,
+        };
         let (positions, raw_share) = guide_positions(
             baseline,
             body,
             optimizer.guide,
             clean_share,
-            optimizer.loaded_denoiser.as_deref(),
+            denoiser,
             cleaned,
         )?;
+        // A denoised guide holds the feet where the denoised baseline finds them: on the
+        // noisy source, low-passed, they stood further from the clean motion (1 cm of
+        // jitter, arms 0.8 / legs 1.3: the output 0.623 -> 0.588 cm from the clean baseline
+        // on 13 CMU clips, 0.460 -> 0.446 on 30 Bandai validation clips, 0.633 -> 0.627 on 24
+        // runs, at 3 to 10 % more skating, still under the filtered baseline's). The filtered
+        // guide's own contacts did not help (CMU 0.691 -> 0.694, skating 3.82 -> 4.50).
+        let contacts = match cleaned {
+            Some(cleaned) if denoised => held_contacts(cleaned),
+            _ => held_contacts(baseline),
+        };
         Ok(Guide {
             features: features(&positions),
             positions,
+            contacts,
             raw_share,
             clean_share,
         })
@@ -867,10 +918,10 @@ pub(crate) fn retarget_with_model(
         .progress_chars("=> "),
     );
     let tick = || bar.inc(1);
-    let contacts = held_contacts(baseline);
     // The baseline's answer guides the optimizer (its pose for the pose term, its path for
     // the feet) and gives the output its path and slow posture (ARCHITECTURE.md).
     let guide = Guide::new(baseline, body, optimizer, cleaned)?;
+    let contacts = guide.contacts.clone();
     let mut result = retarget_clip(
         &trained.model,
         &trained.stats,
@@ -931,9 +982,12 @@ pub(crate) fn refined_baseline(
     cleaned: Option<&Baseline>,
 ) -> anyhow::Result<Motion> {
     let guide = Guide::new(baseline, body, optimizer, cleaned)?;
-    let contacts = held_contacts(baseline);
     Ok(guide_refitted(
-        &guide, &contacts, body, optimizer, refine_hz,
+        &guide,
+        &guide.contacts,
+        body,
+        optimizer,
+        refine_hz,
     ))
 }
 
@@ -973,6 +1027,7 @@ fn guide_only_positions(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use mocap_dataset::retarget_positions_onto;
 
     /// The reference body's T-pose walking a curve: turned by `turn + a` and placed at
     /// `at(a)` on frame `t`, with `a = 0.01 t`.
@@ -1129,10 +1184,14 @@ mod tests {
             )
             .unwrap();
             assert_eq!((&guide, share), (&filtered.0, 0.0));
-            // It is `eval`'s filtered baseline, the source itself low-passed: the same
-            // positions to the last bit.
-            let eval_filtered =
-                retarget_positions_onto(&low_pass(&jittered, EVAL_CUTOFF_HZ, 60.0), &body).unwrap();
+            // It is `eval`'s filtered baseline, the source itself low-passed and grounded on
+            // the noisy source's floor: the same positions to the last bit.
+            let eval_filtered = retarget_cleaned_onto(
+                &low_pass(&jittered, EVAL_CUTOFF_HZ, 60.0),
+                noisy.normalized.grounding(),
+                &body,
+            )
+            .unwrap();
             assert_eq!(guide, eval_filtered.retargeted.positions);
             let (guided, copied) = (
                 mean_joint_distance(&guide, &clean.retargeted.positions),

@@ -7,7 +7,8 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use mocap_dataset::filter::low_pass;
 use mocap_dataset::{
-    FootSummary, copy_onto, name_hash, retarget_baseline_onto, retarget_positions_onto,
+    FootSummary, Grounding, NORMALIZE_WEIGHTS, copy_onto, floor_and_scale, name_hash,
+    retarget_baseline_onto, retarget_cleaned_onto, retarget_positions_onto,
 };
 use mocap_skeleton::{Body, BoneGroup, MappedClip, Ratios, body_positions};
 use serde_json::json;
@@ -189,9 +190,15 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
             positions = jittered(&positions, args.jitter, args.seed ^ name_hash(&path));
         }
         if args.low_pass > 0.0 {
-            positions = low_pass(&positions, args.low_pass, 60.0);
+            // Put on the reference body as the source before the low-pass is, as `eval`'s
+            // filtered row is.
+            let (floor, alpha) =
+                floor_and_scale(&positions, &Body::reference(), &NORMALIZE_WEIGHTS)?;
+            let low_passed = low_pass(&positions, args.low_pass, 60.0);
+            retarget_cleaned_onto(&low_passed, Grounding { floor, alpha }, &body)
+        } else {
+            retarget_positions_onto(&positions, &body)
         }
-        retarget_positions_onto(&positions, &body)
     } else {
         retarget_baseline_onto(&clip.mapped.motion, &clip.mapped.map, &body)
     }

@@ -6,7 +6,7 @@ use mocap_skeleton::nalgebra::Vector3;
 use mocap_skeleton::{Body, BoneGroup, JointMap, Motion, Positions, Ratios, foot_contacts};
 
 use crate::DatasetError;
-use crate::normalize::{NORMALIZE_WEIGHTS, Normalized, normalize};
+use crate::normalize::{Grounding, NORMALIZE_WEIGHTS, Normalized, normalize, normalize_on};
 use crate::plant::{leg_ik, plant_feet};
 
 /// A motion on a body of other proportions.
@@ -146,6 +146,25 @@ pub fn retarget_positions_onto(
     positions: &[Positions],
     body: &Body,
 ) -> Result<Baseline, DatasetError> {
+    retarget_grounded(positions, None, body)
+}
+
+/// [`retarget_positions_onto`] with the source's floor and scale given ([`normalize_on`]): for
+/// a clip cleaned of capture noise (low-passed, denoised), put on the reference body as the
+/// noisy clip it came from was ([`Normalized::grounding`]).
+pub fn retarget_cleaned_onto(
+    positions: &[Positions],
+    grounding: Grounding,
+    body: &Body,
+) -> Result<Baseline, DatasetError> {
+    retarget_grounded(positions, Some(grounding), body)
+}
+
+fn retarget_grounded(
+    positions: &[Positions],
+    grounding: Option<Grounding>,
+    body: &Body,
+) -> Result<Baseline, DatasetError> {
     if let Some((child, &length)) =
         (body.lengths().iter().enumerate().skip(1)).find(|(_, l)| !(l.is_finite() && **l > 0.0))
     {
@@ -153,7 +172,16 @@ pub fn retarget_positions_onto(
         return Err(DatasetError::BadBone { joint, length });
     }
     let reference = Body::reference();
-    let normalized = normalize(positions, &reference, &NORMALIZE_WEIGHTS, fitting_ik())?;
+    let normalized = match grounding {
+        Some(grounding) => normalize_on(
+            positions,
+            grounding,
+            &reference,
+            &NORMALIZE_WEIGHTS,
+            fitting_ik(),
+        )?,
+        None => normalize(positions, &reference, &NORMALIZE_WEIGHTS, fitting_ik())?,
+    };
     let contacts = foot_contacts(&normalized.positions);
     let retargeted = augment_onto(
         &normalized.motion,

@@ -127,6 +127,35 @@ pub fn white_noise_deviation(signal: &[f64], fps: f64) -> f64 {
     (power / white_share_above(butterworth(cutoff, fps))).sqrt()
 }
 
+/// The deviation of white noise on signals (one value per frame each), from the median
+/// absolute fourth difference of all of them together: white noise of deviation s gives
+/// fourth differences of deviation sqrt(70) s, and the median leaves out the fast steps of
+/// the motion itself, which [`white_noise_deviation`]'s power above a band does not. Zero
+/// where no signal has five frames.
+pub fn fourth_difference_noise(signals: &[Vec<f64>]) -> f64 {
+    let mut differences: Vec<f64> = (signals.iter())
+        .flat_map(|h| h.windows(5))
+        .map(|w| (w[0] - 4.0 * w[1] + 6.0 * w[2] - 4.0 * w[3] + w[4]).abs())
+        .collect();
+    if differences.is_empty() {
+        return 0.0;
+    }
+    let middle = differences.len() / 2;
+    let (_, median, _) = differences.select_nth_unstable_by(middle, f64::total_cmp);
+    // The median of |N(0, 1)| is 0.6745.
+    *median / (0.674_489_75 * 70f64.sqrt())
+}
+
+/// [`fourth_difference_noise`] of every coordinate of every joint of `positions`: the
+/// deviation (cm) of white capture noise on each coordinate.
+pub fn position_noise(positions: &[Positions]) -> f64 {
+    let signals: Vec<Vec<f64>> = (0..mocap_skeleton::JOINT_COUNT)
+        .flat_map(|j| (0..3).map(move |axis| (j, axis)))
+        .map(|(j, axis)| positions.iter().map(|p| p[j][axis]).collect())
+        .collect();
+    fourth_difference_noise(&signals)
+}
+
 /// `positions` with every coordinate of every joint moved by Gaussian noise of deviation
 /// `cm / sqrt(3)`: displacements of RMS length `cm`. `normal` draws standard normal values
 /// (a seeded generator), x, y, z of each joint in turn, frame by frame.

@@ -2,7 +2,11 @@
 //!
 //! - [`normalize`]: a clip (canonical joint positions at 60 fps, cm) onto the reference body:
 //!   weighted Procrustes between the T-poses gives the scale alpha, then IK fits the reference
-//!   body to the alpha-scaled positions, all 21 joints, warm-started frame by frame.
+//!   body to the alpha-scaled positions, all 21 joints, warm-started frame by frame. Capture
+//!   noise is reckoned with: the floor is [`capture_floor`] (the lowest foot height, less what
+//!   the noise's dips take from it) and each bone loses the length noise adds to it; a clip
+//!   cleaned of noise is put on the reference body with its noisy clip's [`Grounding`]
+//!   ([`normalize_on`], [`retarget_cleaned_onto`]).
 //! - [`augment`]: the normalized motion on the reference body scaled by five bone ratios,
 //!   rotations copied, root scaled by the leg ratio, leg IK keeping contact feet planted and
 //!   above the floor. [`retarget_baseline`] chains both for any rig: the baseline retargeter.
@@ -37,6 +41,7 @@
 mod augment;
 mod error;
 pub mod filter;
+mod floor;
 pub mod measures;
 mod moments;
 mod normalize;
@@ -47,12 +52,16 @@ mod read;
 
 pub use augment::{
     Augmented, Baseline, augment, augment_onto, copy_onto, copy_to_body, retarget_baseline,
-    retarget_baseline_onto, retarget_positions_onto,
+    retarget_baseline_onto, retarget_cleaned_onto, retarget_positions_onto,
 };
 pub use error::DatasetError;
+pub use floor::{
+    FLOOR_BIAS_DRAWS, STAND_IN_HALF_WIDTHS, STAND_IN_INTERVAL, capture_floor, stand_in,
+};
 pub use moments::Moments;
 pub use normalize::{
-    NORMALIZE_HIPS_WEIGHT, NORMALIZE_WEIGHTS, Normalized, floor_and_scale, normalize,
+    Grounding, NORMALIZE_HIPS_WEIGHT, NORMALIZE_WEIGHTS, Normalized, floor_and_scale, normalize,
+    normalize_on,
 };
 pub use plant::{
     CONTACT_BLEND_FRAMES, PLANT_CREEP_CM, PLANT_DROP_CM, PLANT_PITCH_CM, PLANT_PITCH_FOLLOW_HZ,

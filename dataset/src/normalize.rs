@@ -5,6 +5,8 @@ use mocap_skeleton::nalgebra::Vector3;
 use mocap_skeleton::{Body, JOINT_COUNT, Motion, Positions, body_positions, floor_height};
 
 use crate::DatasetError;
+use crate::filter::position_noise;
+use crate::floor::capture_floor;
 
 /// The weight of each canonical joint in normalization's Procrustes scale and IK fit
 /// (SPEC.md's w_j): the Hips [`NORMALIZE_HIPS_WEIGHT`], every other joint 1. What the
@@ -33,12 +35,35 @@ pub const NORMALIZE_WEIGHTS: [f64; JOINT_COUNT] = {
 /// moved 0.55 cm (CMU 0.05).
 pub const NORMALIZE_HIPS_WEIGHT: f64 = 3.0;
 
+/// How a clip is put on the reference body before its IK: `(x, y - floor, z) * alpha`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Grounding {
+    /// The source's floor (cm, in the source's heights), moved to y = 0.
+    pub floor: f64,
+    /// The Procrustes scale from the source's T-pose to the reference's.
+    pub alpha: f64,
+}
+
+impl Grounding {
+    /// The grounding of a clip already on the reference body, its floor at y = 0: a
+    /// normalized clip cleaned of noise, normalized again.
+    pub const ON_REFERENCE: Grounding = Grounding {
+        floor: 0.0,
+        alpha: 1.0,
+    };
+}
+
 /// A clip on the reference body.
 #[derive(Clone, Debug)]
 pub struct Normalized {
-    /// The Procrustes scale from the source's T-pose to the reference's.
+    /// The source's floor (cm, in the source's heights) that was moved to y = 0: its
+    /// [`capture_floor`], or the one [`normalize_on`] was given.
+    pub floor: f64,
+    /// The Procrustes scale from the source's T-pose to the reference's: measured, or the one
+    /// [`normalize_on`] was given.
     pub alpha: f64,
-    /// The source body (median bone lengths over the clip).
+    /// The source body (median bone lengths over the clip, less the capture noise's
+    /// lengthening).
     pub source_body: Body,
     /// The motion of the reference body's skeleton ([`Body::skeleton`]), 60 fps.
     pub motion: Motion,
@@ -51,6 +76,14 @@ pub struct Normalized {
 }
 
 impl Normalized {
+    /// The floor and scale this clip was put on the reference body with.
+    pub fn grounding(&self) -> Grounding {
+        Grounding {
+            floor: self.floor,
+            alpha: self.alpha,
+        }
+    }
+
     /// How far the fitted joints landed from the alpha-scaled source: mean and largest
     /// distance over every joint of every frame (cm).
     pub fn target_errors(&self) -> (f64, f64) {
@@ -66,23 +99,25 @@ impl Normalized {
 }
 
 /// How [`normalize`] puts a clip on `reference` before its IK: the clip's floor height
-/// ([`floor_height`]), so that `(x, y - floor, z) * alpha` are the IK's targets, and
+/// ([`capture_floor`]), so that `(x, y - floor, z) * alpha` are the IK's targets, and
 /// `alpha`, the weighted Procrustes scale from the source body's T-pose to the reference's.
 pub fn floor_and_scale(
     positions: &[Positions],
     reference: &Body,
     weights: &[f64; JOINT_COUNT],
 ) -> Result<(f64, f64), DatasetError> {
-    let (floor, _, _, alpha) = ground_and_scale(positions, reference, weights)?;
-    Ok((floor, alpha))
+    let (grounding, _, _) = ground_and_scale(positions, None, reference, weights)?;
+    Ok((grounding.floor, grounding.alpha))
 }
 
-/// The floor, the clip on it, the source body measured on it and alpha.
+/// The grounding (`given`, or the clip's [`capture_floor`] and measured alpha), the clip on
+/// its floor and the source body measured on it.
 fn ground_and_scale(
     positions: &[Positions],
+    given: Option<Grounding>,
     reference: &Body,
     weights: &[f64; JOINT_COUNT],
-) -> Result<(f64, Vec<Positions>, Body, f64), DatasetError> {
+) -> Result<(Grounding, Vec<Positions>, Body), DatasetError> {
     if positions.is_empty() {
         return Err(DatasetError::TooShort {
             frames: 0,
@@ -96,43 +131,100 @@ fn ground_and_scale(
     {
         return Err(DatasetError::NotFinite("source positions"));
     }
-    let floor = floor_height(positions);
+    let floor = given.map_or_else(|| capture_floor(positions), |g| g.floor);
     let grounded: Vec<Positions> = positions
         .iter()
         .map(|p| p.map(|q| Vector3::new(q.x, q.y - floor, q.z)))
         .collect();
-    let source_body = Body::measure_median(&grounded);
-    let scaled = mocap_procrustes::paper_scale(&source_body.tpose(), &reference.tpose(), weights)
-        .map_err(DatasetError::Procrustes)?;
-    Ok((floor, grounded, source_body, scaled.alpha))
+    let source_body =
+        without_noise_lengthening(&Body::measure_median(&grounded), position_noise(&grounded));
+    let alpha = match given {
+        Some(given) => given.alpha,
+        None => {
+            mocap_procrustes::paper_scale(&source_body.tpose(), &reference.tpose(), weights)
+                .map_err(DatasetError::Procrustes)?
+                .alpha
+        }
+    };
+    Ok((Grounding { floor, alpha }, grounded, source_body))
+}
+
+/// `body` measured on a clip with white noise of `deviation` (cm per coordinate) on every
+/// joint, with the noise's lengthening taken out of each bone. The noise moves a bone's two
+/// ends apart on average: a bone of length L measures about sqrt(L² + 4 s²), its ends' noise
+/// across it adding to its length and none of it subtracting. With 1 cm of jitter that
+/// lowered alpha 0.22 % on Bandai clips and the denoised baseline's hips stood 0.11 cm under
+/// the clean baseline's (ARCHITECTURE.md, mocap-dataset).
+fn without_noise_lengthening(body: &Body, deviation: f64) -> Body {
+    let noise = 4.0 * deviation * deviation;
+    Body::from_lengths(
+        body.lengths()
+            .map(|length| (length * length - noise).max(0.25 * length * length).sqrt()),
+    )
 }
 
 /// Puts a clip (canonical joint positions at 60 fps, cm) on `reference`.
 ///
-/// The floor ([`floor_height`]) is moved to y = 0. The source body is measured
+/// The floor ([`capture_floor`]: the lowest foot height, read so that capture noise does not
+/// lower it) is moved to y = 0. The source body is measured
 /// from the clip; weighted Procrustes between its T-pose and the reference's gives `alpha`;
 /// every frame's positions are scaled by `alpha` about the origin (so feet stay on the floor
 /// and strides shrink with the body); IK poses the reference body onto them, all 21 joints
 /// with `weights`, each frame warm-started from the last. Frame 0 starts from the T-pose
 /// turned to the clip's first facing direction. The fitted clip's lowest heel or toe is put
-/// back on the floor.
+/// back where the targets' is.
 pub fn normalize(
     positions: &[Positions],
     reference: &Body,
     weights: &[f64; JOINT_COUNT],
     ik: IkConfig,
 ) -> Result<Normalized, DatasetError> {
-    let (_, grounded, source_body, alpha) = ground_and_scale(positions, reference, weights)?;
+    normalize_grounded(positions, None, reference, weights, ik)
+}
+
+/// [`normalize`] with the source's floor and scale given instead of read from it: for a clip
+/// cleaned of capture noise, which is put on the reference body as the noisy clip it came
+/// from was ([`Normalized::grounding`]; [`Grounding::ON_REFERENCE`] for a normalized clip
+/// cleaned). Read again on the cleaned clip, both would move with what the cleaning leaves
+/// and takes: a low-passed clip's feet keep the noise's slow part, whose lowest dip sank the
+/// floor of 30 Bandai validation clips with 1 cm of jitter 0.37 cm even after a 6 Hz
+/// low-pass, and smoothing a noisy fitted clip shortens its bones, which raises alpha
+/// (ARCHITECTURE.md, mocap-dataset).
+pub fn normalize_on(
+    positions: &[Positions],
+    grounding: Grounding,
+    reference: &Body,
+    weights: &[f64; JOINT_COUNT],
+    ik: IkConfig,
+) -> Result<Normalized, DatasetError> {
+    if !(grounding.floor.is_finite() && grounding.alpha.is_finite() && grounding.alpha > 0.0) {
+        return Err(DatasetError::NotFinite("grounding"));
+    }
+    normalize_grounded(positions, Some(grounding), reference, weights, ik)
+}
+
+fn normalize_grounded(
+    positions: &[Positions],
+    given: Option<Grounding>,
+    reference: &Body,
+    weights: &[f64; JOINT_COUNT],
+    ik: IkConfig,
+) -> Result<Normalized, DatasetError> {
+    let (Grounding { floor, alpha }, grounded, source_body) =
+        ground_and_scale(positions, given, reference, weights)?;
     let targets: Vec<Positions> = grounded.iter().map(|p| p.map(|q| q * alpha)).collect();
     let (mut motion, reports) = fit_body(reference, &targets, weights, ik);
     // Where the reference body cannot take the source's proportions, IK leaves the feet a
-    // little off the targets, so the fitted clip gets its own floor at y = 0 again.
-    let fitted_floor = floor_height(&body_positions(&motion));
+    // little off the targets, so the fitted clip's floor is put where the targets' is. Both
+    // read by the same rule, so that the noise they share does not move the clip: the
+    // fitted clip's own floor alone sinks with the noise as the source's does.
+    let fitted_floor = floor_height(&body_positions(&motion)) - floor_height(&targets);
     for f in 0..motion.frame_count() {
         motion.translations_mut(f)[0].y -= fitted_floor;
     }
     let positions = body_positions(&motion);
     Ok(Normalized {
+        floor,
         alpha,
         source_body,
         motion,

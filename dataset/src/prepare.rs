@@ -336,7 +336,11 @@ pub fn name_hash(name: &str) -> u64 {
 
 /// [`name_hash`] mixed with a seed by splitmix64's finalizer, for decisions drawn from it.
 fn mixed_hash(name: &str, seed: u64) -> u64 {
-    let mut z = name_hash(name) ^ seed.wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    splitmix64_finish(name_hash(name) ^ seed.wrapping_mul(0x9e37_79b9_7f4a_7c15))
+}
+
+/// splitmix64's finalizer (Steele, Lea and Flood 2014): 64 well-mixed bits from any 64.
+pub(crate) fn splitmix64_finish(mut z: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     z ^ (z >> 31)

@@ -63,9 +63,18 @@ fn normalized_clips_have_the_reference_body_near_the_scaled_source() {
             mean <= mean_bound && max <= max_bound,
             "{clip}: mean {mean} cm, max {max} cm"
         );
-        // The clip stands on the floor.
-        let floor = mocap_skeleton::floor_height(&normalized.positions);
-        assert!(floor.abs() < 1e-9, "{clip}: floor at {floor}");
+        // The clip stands on the floor: the fitted clip's lowest foot where the targets' is,
+        // and the targets' floor at y = 0, within the little a clean clip's own noise lifts
+        // the capture floor above the lowest foot.
+        let fitted = mocap_skeleton::floor_height(&normalized.positions);
+        let targets = mocap_skeleton::floor_height(&normalized.targets);
+        assert!(
+            (fitted - targets).abs() < 1e-9,
+            "{clip}: floor at {fitted}, targets {targets}"
+        );
+        let capture = mocap_dataset::capture_floor(&normalized.targets);
+        assert!(capture.abs() < 1e-9, "{clip}: targets' floor at {capture}");
+        assert!(targets.abs() < 0.05, "{clip}: lowest foot at {targets} cm");
     }
 }
 
@@ -525,6 +534,35 @@ fn a_jittered_clip_keeps_nearly_its_clean_floor() {
                 "{clip}: floor {drop} cm lower, lowest point {dip}"
             );
         }
+        // The capture floor, over 8 draws: nearer the clean clip's than floor_height on
+        // average and on each draw (mean -0.07 against -0.30 cm on the CMU locomotion clip,
+        // -0.01 against -0.14 on the CMU walk, -0.23 against -0.41 on the Bandai walk, whose
+        // feet stand longest).
+        let clean_capture = mocap_dataset::capture_floor(&clean);
+        assert!(
+            (clean_capture - floor).abs() < 0.05,
+            "{clip}: clean capture floor {clean_capture} cm, floor_height {floor}"
+        );
+        let (mut raw, mut capture) = (Vec::new(), Vec::new());
+        for seed in 10..18 {
+            let mut rng = mocap_nn::Rng::new(seed);
+            let noisy = mocap_dataset::filter::jittered(&clean, 1.0, || rng.normal());
+            raw.push(mocap_skeleton::floor_height(&noisy) - floor);
+            capture.push(mocap_dataset::capture_floor(&noisy) - clean_capture);
+        }
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+        let rms = |v: &[f64]| (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt();
+        eprintln!(
+            "{clip}: with 1 cm of jitter floor_height {:+.3} cm (RMS {:.3}), capture_floor {:+.3} (RMS {:.3})",
+            mean(&raw),
+            rms(&raw),
+            mean(&capture),
+            rms(&capture)
+        );
+        assert!(
+            mean(&capture).abs() < 0.65 * mean(&raw).abs() && rms(&capture) < rms(&raw),
+            "{clip}: capture floor {capture:?} cm off, floor_height {raw:?}"
+        );
     }
 }
 
@@ -588,5 +626,83 @@ fn under_capture_noise_the_normalized_root_stays_where_the_clean_fit_puts_it() {
             weighted[2] < 0.8 * evenly[2],
             "{clip} seed {seed}: {weighted:?} against {evenly:?} evenly weighted"
         );
+    }
+}
+
+#[test]
+fn under_capture_noise_alpha_stays_the_clean_clips_and_a_cleaned_clip_keeps_its_grounding() {
+    let Some(data) = mocap_data::mocap_data(
+        "under_capture_noise_alpha_stays_the_clean_clips_and_a_cleaned_clip_keeps_its_grounding",
+    ) else {
+        return;
+    };
+    use mocap_dataset::{Grounding, floor_and_scale, normalize_on};
+    let reference = Body::reference();
+    for (clip, _, _) in CLIPS {
+        let clean = clip_positions(&data.join(clip), 1200);
+        let (_, clean_alpha) = floor_and_scale(&clean, &reference, &NORMALIZE_WEIGHTS).unwrap();
+        // The bones measured as they are, noise and all: the median of each bone's length.
+        let plain_alpha = |positions: &[Positions]| {
+            let body = Body::measure_median(positions);
+            mocap_procrustes::paper_scale(&body.tpose(), &reference.tpose(), &NORMALIZE_WEIGHTS)
+                .unwrap()
+                .alpha
+        };
+        let (mut plain, mut read) = (0.0, 0.0);
+        let draws = 16;
+        for seed in 0..draws {
+            let mut rng = mocap_nn::Rng::new(seed);
+            let noisy = mocap_dataset::filter::jittered(&clean, 1.0, || rng.normal());
+            let (_, alpha) = floor_and_scale(&noisy, &reference, &NORMALIZE_WEIGHTS).unwrap();
+            plain += (plain_alpha(&noisy) / plain_alpha(&clean) - 1.0) / draws as f64;
+            read += (alpha / clean_alpha - 1.0) / draws as f64;
+        }
+        eprintln!(
+            "{clip}: with 1 cm of jitter alpha {:+.3} % off (the bones as measured: {:+.3} %)",
+            100.0 * read,
+            100.0 * plain
+        );
+        // Noise lengthens the measured bones, which lowers alpha by about 0.2 %; with the
+        // lengthening taken out it stays within 0.05 % (the CMU locomotion clip +0.008, the
+        // CMU walk -0.039, the Bandai walk +0.048; over 16 draws, as the CMU walk is 162
+        // frames, whose medians move from draw to draw).
+        assert!(plain < -1e-3, "{clip}: the plain bones moved alpha {plain}");
+        assert!(
+            read.abs() < 0.3 * plain.abs(),
+            "{clip}: alpha {read} off, plain {plain}"
+        );
+
+        // A clip normalized on its own grounding is the clip normalized, to the last bit; a
+        // normalized clip normalized again on the reference stays where it is.
+        let normalized = normalize(&clean, &reference, &NORMALIZE_WEIGHTS, fitting_ik()).unwrap();
+        let again = normalize_on(
+            &clean,
+            normalized.grounding(),
+            &reference,
+            &NORMALIZE_WEIGHTS,
+            fitting_ik(),
+        )
+        .unwrap();
+        assert_eq!(again.positions, normalized.positions, "{clip}");
+        let on_reference = normalize_on(
+            &normalized.positions,
+            Grounding::ON_REFERENCE,
+            &reference,
+            &NORMALIZE_WEIGHTS,
+            fitting_ik(),
+        )
+        .unwrap();
+        let (mean, max) = on_reference.target_errors();
+        assert!(mean < 1e-3 && max < 1e-2, "{clip}: {mean} / {max} cm");
+        let moved = (on_reference.positions.iter().zip(&normalized.positions))
+            .flat_map(|(a, b)| (0..JOINT_COUNT).map(move |j| (a[j] - b[j]).norm()))
+            .fold(0.0, f64::max);
+        assert!(moved < 1e-2, "{clip}: moved {moved} cm");
+        // A grounding that is not one is refused.
+        let bad = Grounding {
+            floor: f64::NAN,
+            alpha: 1.0,
+        };
+        assert!(normalize_on(&clean, bad, &reference, &NORMALIZE_WEIGHTS, fitting_ik()).is_err());
     }
 }

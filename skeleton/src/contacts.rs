@@ -37,22 +37,33 @@ pub const FLOOR_SMOOTHING_FRAMES: usize = 9;
 /// capture the lowest single sample was the noise's deepest dip, and the whole clip, grounded
 /// on it, floated by that much (1 cm of jitter: 1.6 to 2 cm; ARCHITECTURE.md, session 15).
 pub fn floor_height(frames: &[Positions]) -> f64 {
-    let n = frames.len();
+    CONTACT_JOINTS
+        .iter()
+        .map(|&j| {
+            let heights: Vec<f64> = frames.iter().map(|frame| frame[j].y).collect();
+            lowest_average_height(&heights)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The lowest value of one contact point's heights (one per frame, 60 fps), each first
+/// averaged over [`FLOOR_SMOOTHING_FRAMES`] centred frames (fewer at the ends): the rule of
+/// [`floor_height`] for one point. Infinite for no frames.
+pub fn lowest_average_height(heights: &[f64]) -> f64 {
+    let n = heights.len();
     let half = FLOOR_SMOOTHING_FRAMES / 2;
-    let mut lowest = f64::INFINITY;
-    for &j in &CONTACT_JOINTS {
-        // Running sums of the point's heights: sums[t] = heights of frames 0..t.
-        let mut sums = Vec::with_capacity(n + 1);
-        sums.push(0.0);
-        for frame in frames {
-            sums.push(sums.last().copied().unwrap_or(0.0) + frame[j].y);
-        }
-        for t in 0..n {
-            let (from, to) = (t.saturating_sub(half), (t + half + 1).min(n));
-            lowest = lowest.min((sums[to] - sums[from]) / (to - from) as f64);
-        }
+    // Running sums of the heights: sums[t] = heights of frames 0..t.
+    let mut sums = Vec::with_capacity(n + 1);
+    sums.push(0.0);
+    for height in heights {
+        sums.push(sums.last().copied().unwrap_or(0.0) + height);
     }
-    lowest
+    (0..n)
+        .map(|t| {
+            let (from, to) = (t.saturating_sub(half), (t + half + 1).min(n));
+            (sums[to] - sums[from]) / (to - from) as f64
+        })
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Contact flags per frame (positions in cm at 60 fps): a point is in contact when it moves
