@@ -233,3 +233,47 @@ fn normalize_grounded(
         reports,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(12))]
+        /// A body of random proportions standing in its T-pose for 10 s under 1 cm of
+        /// jitter, over 8 draws: its bones measured as they are read it larger (alpha lower,
+        /// 0.1 to 0.3 %); with the noise's lengthening taken out, within a fifth of that.
+        /// (One draw is not enough: each bone's median over 600 frames moves by 0.04 cm from
+        /// draw to draw, as much as the noise lengthens it.)
+        #[test]
+        fn capture_noise_does_not_move_alpha(
+            arms in 0.7..1.4f64,
+            legs in 0.7..1.4f64,
+            spine in 0.7..1.4f64,
+            seed in 0..1000u64,
+        ) {
+            let reference = Body::reference();
+            let body = reference.scaled(&mocap_skeleton::symmetric_ratios(arms, legs, spine));
+            let clean = vec![body.tpose(); 600];
+            let alpha = |positions: &[Positions]| {
+                floor_and_scale(positions, &reference, &NORMALIZE_WEIGHTS).unwrap().1
+            };
+            let plain = |positions: &[Positions]| {
+                let measured = Body::measure_median(positions);
+                mocap_procrustes::paper_scale(&measured.tpose(), &reference.tpose(), &NORMALIZE_WEIGHTS)
+                    .unwrap()
+                    .alpha
+            };
+            let (mut read, mut as_measured) = (0.0, 0.0);
+            for draw in 0..8 {
+                let mut rng = mocap_nn::Rng::new(8 * seed + draw);
+                let noisy = crate::filter::jittered(&clean, 1.0, || rng.normal());
+                read += (alpha(&noisy) / alpha(&clean) - 1.0) / 8.0;
+                as_measured += (plain(&noisy) / plain(&clean) - 1.0) / 8.0;
+            }
+            prop_assert!(as_measured < -1e-3, "the plain bones moved alpha {as_measured}");
+            prop_assert!(read.abs() < 0.2 * as_measured.abs(), "alpha {read} off, plain {as_measured}");
+        }
+    }
+}
