@@ -5,6 +5,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
+use mocap_dataset::capture_floor;
+use mocap_dataset::filter::position_noise;
 use mocap_io::{Bvh, Channel};
 use mocap_skeleton::nalgebra::{UnitQuaternion, Vector3};
 use mocap_skeleton::{
@@ -134,6 +136,10 @@ fn pose_of(pose: &Option<OwnedPose>) -> Option<Pose<'_>> {
 struct Report {
     body: Body,
     contacts: Vec<[bool; 4]>,
+    /// White noise (cm per coordinate) on the mapped joints ([`position_noise`]).
+    noise: f64,
+    /// The clip's floor (cm, in its own heights; [`capture_floor`]).
+    floor: f64,
     /// The guess's reading of the rig, when the map is the guess (not a built-in or a file).
     guess: Option<MapDraft>,
 }
@@ -145,6 +151,8 @@ impl Report {
         Report {
             body: Body::measure_median(&positions),
             contacts: foot_contacts(&positions),
+            noise: position_noise(&positions),
+            floor: capture_floor(&positions),
             guess,
         }
     }
@@ -221,6 +229,17 @@ impl Report {
             self.body.hip_height(),
             ratio_text.join(", ")
         );
+        let _ = writeln!(
+            out,
+            "  capture    white noise about {:.2} cm a coordinate on the joints (clean capture reads under {NOISY_CAPTURE_CM}, its fastest motion highest){}; floor at {:.2} cm",
+            self.noise,
+            if self.noise > NOISY_CAPTURE_CM {
+                ": noisy, which `retarget --denoiser` or `--low-pass 6` clean"
+            } else {
+                ""
+            },
+            self.floor
+        );
         out.push_str(&contact_timeline(&self.contacts));
         out
     }
@@ -271,6 +290,11 @@ impl Report {
                 "hip_height_cm": self.body.hip_height(),
                 "ratios": BoneGroup::ALL.iter().map(|g| (g.name().to_string(), json!(ratios[*g as usize]))).collect::<serde_json::Map<_, _>>(),
             },
+            "capture": {
+                "noise_cm_per_coordinate": self.noise,
+                "noisy": self.noise > NOISY_CAPTURE_CM,
+                "floor_cm": self.floor,
+            },
             "contacts": {
                 "fps": 60,
                 "order": CONTACT_NAMES,
@@ -279,6 +303,12 @@ impl Report {
         })
     }
 }
+
+/// The white noise (cm per coordinate, [`position_noise`]) over which `inspect` calls a capture
+/// noisy. Clean capture read 0.001 to 0.075 cm on 30 Bandai validation clips and 13 CMU
+/// clips, 0.046 to 0.151 on 24 Bandai runs, whose fast motion the estimate does not all
+/// leave out; 0.3 cm of jitter (RMS per joint) is 0.17 a coordinate.
+const NOISY_CAPTURE_CM: f64 = 0.2;
 
 /// Frames per mark of the contact timeline (at 60 fps: 20 marks a second), and marks per row
 /// (5 seconds), so that each step of a walk shows as its own run of marks.

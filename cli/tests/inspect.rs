@@ -176,12 +176,60 @@ fn inspect_reports_map_frames_and_contacts_for_each_skeleton() {
         // Contacts are per frame at 60 fps.
         let expected_frames = ((frames - 1) as f64 * 60.0 / fps).floor() as usize + 1;
         assert_eq!(flags.len(), expected_frames, "{clip}");
+        // Clean capture: next to no white noise on its joints, and its floor under its feet.
+        let noise = report["capture"]["noise_cm_per_coordinate"]
+            .as_f64()
+            .unwrap();
+        assert!(noise < 0.1, "{clip}: {noise} cm of noise");
+        assert_eq!(report["capture"]["noisy"], false, "{clip}");
+        assert!(report["capture"]["floor_cm"].as_f64().unwrap().is_finite());
         let text = cli(&["inspect", path.to_str().unwrap()]);
         let text = String::from_utf8(text.stdout).unwrap();
-        for needle in ["frames", "joint map", "LeftToe", "contacts", "left heel"] {
+        for needle in [
+            "frames",
+            "joint map",
+            "LeftToe",
+            "contacts",
+            "left heel",
+            "white noise",
+        ] {
             assert!(text.contains(needle), "{clip}: no `{needle}` in\n{text}");
         }
     }
+}
+
+#[test]
+fn inspect_says_how_noisy_a_capture_is() {
+    let Some(data) = mocap_data::mocap_data("inspect_says_how_noisy_a_capture_is") else {
+        return;
+    };
+    // The CMU walk with 1 cm of jitter (0.58 cm a coordinate) on its joints, written back on
+    // its own rig; the fit onto the rig's bones keeps most of it.
+    let dir = scratch_dir("inspect-noisy");
+    let clip = data.join("cmu21/content/walk.bvh");
+    let noisy = dir.join("noisy.bvh");
+    let (clip, noisy) = (clip.to_str().unwrap(), noisy.to_str().unwrap());
+    let out = cli(&[
+        "retarget", clip, "--onto", clip, "--jitter", "1", "--out", noisy,
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = cli(&["inspect", noisy, "--json"]);
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let noise = report["capture"]["noise_cm_per_coordinate"]
+        .as_f64()
+        .unwrap();
+    assert!((0.35..0.7).contains(&noise), "{noise} cm of noise");
+    assert_eq!(report["capture"]["noisy"], true);
+    let text = String::from_utf8(cli(&["inspect", noisy]).stdout).unwrap();
+    assert!(
+        text.contains("noisy, which `retarget --denoiser`"),
+        "{text}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
 }
 
 /// A rig in Mixamo's naming (`mixamorig:` prefix, Spine2, finger joints): no built-in map
