@@ -15,7 +15,9 @@
 //! subtracts from the raw floor how far the draws moved the stand-in's floor. On a clean clip
 //! the estimated noise is next to nothing and the floor is [`floor_height`]'s.
 
-use mocap_skeleton::{CONTACT_JOINTS, Positions, floor_height, lowest_average_height};
+use mocap_skeleton::{
+    CONTACT_JOINTS, Positions, centred_means, floor_height, lowest_average_height,
+};
 
 use crate::filter::fourth_difference_noise;
 use crate::prepare::splitmix64_finish;
@@ -66,26 +68,20 @@ pub fn capture_floor(frames: &[Positions]) -> f64 {
 /// A low-pass (a 3 Hz Butterworth) did worse: it rings under a heel's strike, and that dip
 /// became the stand-in's floor (a CMU walk's right heel 1.2 cm under its clean floor).
 pub fn stand_in(signal: &[f64], deviation: f64) -> Vec<f64> {
+    let means = STAND_IN_HALF_WIDTHS.map(|half| centred_means(signal, half));
     let n = signal.len();
-    let mut sums = Vec::with_capacity(n + 1);
-    sums.push(0.0);
-    for value in signal {
-        sums.push(sums.last().copied().unwrap_or(0.0) + value);
-    }
     (0..n)
         .map(|t| {
             let (mut low, mut high) = (f64::NEG_INFINITY, f64::INFINITY);
             let mut chosen = signal[t];
-            for half in STAND_IN_HALF_WIDTHS {
-                let (from, to) = (t.saturating_sub(half), (t + half + 1).min(n));
-                let count = (to - from) as f64;
-                let mean = (sums[to] - sums[from]) / count;
+            for (half, mean) in STAND_IN_HALF_WIDTHS.iter().zip(&means) {
+                let count = ((t + half + 1).min(n) - t.saturating_sub(*half)) as f64;
                 let reach = STAND_IN_INTERVAL * deviation / count.sqrt();
-                (low, high) = (low.max(mean - reach), high.min(mean + reach));
+                (low, high) = (low.max(mean[t] - reach), high.min(mean[t] + reach));
                 if low > high {
                     break;
                 }
-                chosen = mean;
+                chosen = mean[t];
             }
             chosen
         })

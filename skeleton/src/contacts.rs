@@ -50,20 +50,27 @@ pub fn floor_height(frames: &[Positions]) -> f64 {
 /// averaged over [`FLOOR_SMOOTHING_FRAMES`] centred frames (fewer at the ends): the rule of
 /// [`floor_height`] for one point. Infinite for no frames.
 pub fn lowest_average_height(heights: &[f64]) -> f64 {
-    let n = heights.len();
-    let half = FLOOR_SMOOTHING_FRAMES / 2;
-    // Running sums of the heights: sums[t] = heights of frames 0..t.
+    centred_means(heights, FLOOR_SMOOTHING_FRAMES / 2)
+        .into_iter()
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Each value of `values` averaged with the `half` values either side of it (fewer at the
+/// ends), from running sums: linear in the length whatever `half`.
+pub fn centred_means(values: &[f64], half: usize) -> Vec<f64> {
+    let n = values.len();
+    // Running sums: sums[t] = values 0..t.
     let mut sums = Vec::with_capacity(n + 1);
     sums.push(0.0);
-    for height in heights {
-        sums.push(sums.last().copied().unwrap_or(0.0) + height);
+    for value in values {
+        sums.push(sums.last().copied().unwrap_or(0.0) + value);
     }
     (0..n)
         .map(|t| {
             let (from, to) = (t.saturating_sub(half), (t + half + 1).min(n));
             (sums[to] - sums[from]) / (to - from) as f64
         })
-        .fold(f64::INFINITY, f64::min)
+        .collect()
 }
 
 /// Contact flags per frame (positions in cm at 60 fps): a point is in contact when it moves

@@ -71,7 +71,7 @@ pub use canonical::{
 pub use clip::MappedClip;
 pub use contacts::{
     CONTACT_HEIGHT_CM, CONTACT_JOINTS, CONTACT_NAMES, CONTACT_STEP_CM, FLOOR_SMOOTHING_FRAMES,
-    floor_height, foot_contacts, lowest_average_height,
+    centred_means, floor_height, foot_contacts, lowest_average_height,
 };
 pub use error::{MissingJoint, SkeletonError};
 pub use features::{
