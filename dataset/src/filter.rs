@@ -106,7 +106,7 @@ pub const EVAL_CUTOFF_HZ: f64 = 6.0;
 const NOISE_BAND_SHARE: f64 = 1.0 / 3.0;
 
 /// An estimate of the deviation of white noise on `signal` (a value per frame at `fps`): its
-/// power above [`NOISE_BAND_SHARE`] of `fps` (what [`low_pass_signal`] at that cutoff takes
+/// power above `NOISE_BAND_SHARE` (a third) of `fps` (what [`low_pass_signal`] at that cutoff takes
 /// away), over the share of white noise's power the same filter takes away. The first and
 /// last sixth of a second are left out: there the filter starts from a standstill that a
 /// clip begun in motion does not have. 0 for a signal too short to have a middle.
