@@ -237,7 +237,7 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
         .context("the canonical map fits the walk")?
         .motion_positions(&motion);
     let clean = retarget_positions_onto(&clean_positions, &body)?;
-    let noisy_positions = jittered(&clean_positions, DEMO_JITTER_CM, 0);
+    let noisy_positions = jittered(&clean_positions, DEMO_JITTER_CM, 0.0, 0);
     let noisy = retarget_positions_onto(&noisy_positions, &body)?;
     let filtered = cleaned_baseline(&noisy, &body, None)?;
     let denoised = optimizer

@@ -42,6 +42,11 @@ pub(crate) struct EvalArgs {
     /// and trajectory it is measured on are the clean source's.
     #[arg(long, default_value_t = 0.0, value_name = "CM")]
     jitter: f64,
+    /// With --jitter: the noise low-passed at this many Hz (at 60 fps) and scaled back to the
+    /// same RMS size, as a capture smoothed on the way carries it (its noise where the
+    /// motion is); 0 leaves it white.
+    #[arg(long, default_value_t = 0.0, value_name = "HZ")]
+    jitter_hz: f64,
     /// Cutoff of the filtered baseline's low-pass (with --jitter), Hz at 60 fps; the default
     /// was chosen once on Bandai clips of the validation split (ARCHITECTURE.md).
     #[arg(long, default_value_t = EVAL_CUTOFF_HZ, value_name = "HZ")]
@@ -122,7 +127,8 @@ pub(crate) fn evaluate_clip(
     let what = || path.display().to_string();
     let clean = retarget_positions_onto(&positions, &body).with_context(what)?;
     let (noisy, filtered) = if jitter.cm > 0.0 {
-        let noisy = jittered(&positions, jitter.cm, jitter.seed ^ name_hash(&what()));
+        let seed = jitter.seed ^ name_hash(&what());
+        let noisy = jittered(&positions, jitter.cm, jitter.band_hz, seed);
         let noisy = retarget_positions_onto(&noisy, &body).with_context(what)?;
         let filtered = filtered_baseline(&noisy, &body, jitter.filter_hz).with_context(what)?;
         (Some(noisy), Some(filtered))
@@ -169,15 +175,22 @@ pub(crate) fn evaluate_clip(
 pub(crate) struct Jitter {
     /// RMS displacement, cm (0: clean sources).
     pub(crate) cm: f64,
+    /// The noise's band (Hz; 0: white), [`jittered`].
+    pub(crate) band_hz: f64,
     pub(crate) seed: u64,
     pub(crate) filter_hz: f64,
 }
 
-/// `positions` jittered by `cm` of RMS noise ([`mocap_dataset::filter::jittered`]), drawn
-/// from our generator seeded with `seed`.
-pub(crate) fn jittered(positions: &[Positions], cm: f64, seed: u64) -> Vec<Positions> {
+/// `positions` jittered by `cm` of RMS noise, white or low-passed at `band_hz`
+/// ([`mocap_dataset::filter::coloured_jitter`]), drawn from our generator seeded with `seed`.
+pub(crate) fn jittered(
+    positions: &[Positions],
+    cm: f64,
+    band_hz: f64,
+    seed: u64,
+) -> Vec<Positions> {
     let mut rng = Rng::new(seed);
-    mocap_dataset::filter::jittered(positions, cm, || rng.normal())
+    mocap_dataset::filter::coloured_jitter(positions, cm, band_hz, 60.0, || rng.normal())
 }
 
 /// What one clip's rows are measured from.
@@ -333,6 +346,7 @@ pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
     if !(args.jitter >= 0.0 && args.jitter.is_finite()) {
         bail!("--jitter must be a size in cm, 0 or more");
     }
+    check_cutoff("--jitter-hz", args.jitter_hz)?;
     if !(args.filter_hz > 0.0 && args.filter_hz < 30.0) {
         bail!("--filter-hz must be between 0 and 30 (half of 60 fps)");
     }
@@ -368,6 +382,7 @@ pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
             &optimizer,
             &Jitter {
                 cm: args.jitter,
+                band_hz: args.jitter_hz,
                 seed: args.seed,
                 filter_hz: args.filter_hz,
             },
@@ -403,6 +418,7 @@ pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
             "ratios": ratios,
             "model": args.network.model.as_ref().map(|p| p.display().to_string()),
             "jitter_cm": args.jitter,
+            "jitter_hz": args.jitter_hz,
             "denoiser": optimizer.denoiser.as_ref().map(|p| p.display().to_string()),
             "seed": args.seed,
             "methods": described,
@@ -428,8 +444,14 @@ pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
         out.push_str("  measured on canonical joint positions at 60 fps; contacts are the source's; traj against the source's root velocity times the leg ratio\n");
         if args.jitter > 0.0 {
             out.push_str(&format!(
-                "  each source jittered by {} cm RMS (seed {}); contacts and trajectory are the clean source's; vs baseline: the baseline on the same jittered source; vs clean: the baseline on the clean source\n",
-                args.jitter, args.seed
+                "  each source jittered by {} cm RMS ({}seed {}); contacts and trajectory are the clean source's; vs baseline: the baseline on the same jittered source; vs clean: the baseline on the clean source\n",
+                args.jitter,
+                if args.jitter_hz > 0.0 {
+                    format!("low-passed at {} Hz, ", args.jitter_hz)
+                } else {
+                    String::new()
+                },
+                args.seed
             ));
         }
         for (path, error) in &failures {

@@ -1163,7 +1163,7 @@ mod tests {
         // 1 cm of capture noise: the baseline on the low-passed source, which stands nearer
         // the clean baseline than the noisy baseline does.
         for seed in [1, 2] {
-            let jittered = crate::eval::jittered(&walk, 1.0, seed);
+            let jittered = crate::eval::jittered(&walk, 1.0, 0.0, seed);
             let noisy = retarget_positions_onto(&jittered, &body).unwrap();
             let (guide, share) = guide_positions(
                 &noisy,
@@ -1370,7 +1370,7 @@ mod tests {
             [1.0, 1.0, 1.0, 1.0, 1.5],
         ];
         for (cm, share) in [(0.0, Some(1.0)), (0.1, None), (0.3, Some(0.0))] {
-            let source = crate::eval::jittered(&walk, cm, 7);
+            let source = crate::eval::jittered(&walk, cm, 0.0, 7);
             let baselines: Vec<Baseline> = bodies
                 .iter()
                 .map(|ratios| {

@@ -57,6 +57,10 @@ pub(crate) struct RetargetArgs {
     /// same noise), to see what capture noise does to the baseline and to the network.
     #[arg(long, value_name = "CM", default_value_t = 0.0)]
     jitter: f64,
+    /// With --jitter: the noise low-passed at this many Hz and scaled back to the same size,
+    /// as `eval --jitter-hz` draws it; 0 leaves it white.
+    #[arg(long, value_name = "HZ", default_value_t = 0.0)]
+    jitter_hz: f64,
     /// Seed of --jitter (each clip's noise also depends on its path).
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -165,6 +169,7 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
     if !(args.jitter >= 0.0 && args.jitter.is_finite()) {
         bail!("--jitter must be a size in cm, 0 or more");
     }
+    check_cutoff("--jitter-hz", args.jitter_hz)?;
     check_cutoff("--low-pass", args.low_pass)?;
     check_cutoff("--refine-hz", args.refine_hz)?;
     choose_map(&args.map)?;
@@ -187,7 +192,8 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
         let mut positions = clip.mapped.positions_60fps();
         if args.jitter > 0.0 {
             let path = args.clip.display().to_string();
-            positions = jittered(&positions, args.jitter, args.seed ^ name_hash(&path));
+            let seed = args.seed ^ name_hash(&path);
+            positions = jittered(&positions, args.jitter, args.jitter_hz, seed);
         }
         if args.low_pass > 0.0 {
             // Put on the reference body as the source before the low-pass is, as `eval`'s

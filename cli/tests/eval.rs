@@ -76,6 +76,38 @@ fn the_copy_is_the_reference_and_jitter_is_measured_against_the_clean_source() {
     let other = eval(clip, &["--jitter", "1", "--seed", "4"]);
     let again = get(&other, "baseline", "clean_position_error_cm");
     assert!((again - off).abs() > 1e-9, "another seed gives other noise");
+
+    // Noise of the same size low-passed at 8 Hz (`--jitter-hz`), as a capture smoothed on
+    // the way carries it: it sits where the motion is, so the 6 Hz filter takes less of it,
+    // and the baseline's jerk (a third derivative, mostly white noise's) falls the most.
+    let smooth = eval(clip, &["--jitter", "1", "--seed", "3", "--jitter-hz", "8"]);
+    assert_eq!(smooth["jitter_hz"], 8.0);
+    let smooth_off = get(&smooth, "baseline", "clean_position_error_cm");
+    let smooth_filtered = get(&smooth, "filtered", "clean_position_error_cm");
+    assert!(smooth_off > 0.5, "{smooth}");
+    assert!(
+        smooth_filtered > 0.6 * smooth_off && smooth_filtered > 1.5 * filtered,
+        "filtered {smooth_filtered} against {smooth_off}; white noise filtered {filtered}"
+    );
+    assert!(
+        get(&smooth, "baseline", "jerk_cm_per_s3")
+            < 0.2 * get(&noisy, "baseline", "jerk_cm_per_s3")
+    );
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mocap"))
+        .args([
+            "eval",
+            clip,
+            "--legs",
+            "1.3",
+            "--jitter",
+            "1",
+            "--jitter-hz",
+            "30",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--jitter-hz"));
 }
 
 /// `--refine-hz` adds the `refined` row, the baseline refined with no network: the body's

@@ -156,6 +156,45 @@ pub fn position_noise(positions: &[Positions]) -> f64 {
     fourth_difference_noise(&signals)
 }
 
+/// [`jittered`] with noise that is not white in time: the same draws low-passed at `band_hz`
+/// (Hz at `fps`, a Butterworth run both ways) and scaled back to displacements of RMS length
+/// `cm` over the clip. The noise of a capture smoothed on the way (markers or a video pose
+/// estimate filtered in the capture software) is of this kind: its power sits where the
+/// motion's does. `band_hz` 0 (or below) is [`jittered`] itself.
+///
+/// # Panics
+/// When `band_hz` is above 0 and not under half of `fps`.
+pub fn coloured_jitter(
+    positions: &[Positions],
+    cm: f64,
+    band_hz: f64,
+    fps: f64,
+    normal: impl FnMut() -> f64,
+) -> Vec<Positions> {
+    if band_hz <= 0.0 {
+        return jittered(positions, cm, normal);
+    }
+    let still = vec![
+        [mocap_skeleton::nalgebra::Vector3::zeros(); mocap_skeleton::JOINT_COUNT];
+        positions.len()
+    ];
+    let noise = low_pass(&jittered(&still, cm, normal), band_hz, fps);
+    let count = (noise.len() * mocap_skeleton::JOINT_COUNT).max(1) as f64;
+    let rms = (noise
+        .iter()
+        .flatten()
+        .map(|v| v.norm_squared())
+        .sum::<f64>()
+        / count)
+        .sqrt();
+    let scale = if rms > 0.0 { cm / rms } else { 0.0 };
+    positions
+        .iter()
+        .zip(&noise)
+        .map(|(frame, shake)| std::array::from_fn(|j| frame[j] + shake[j] * scale))
+        .collect()
+}
+
 /// `positions` with every coordinate of every joint moved by Gaussian noise of deviation
 /// `cm / sqrt(3)`: displacements of RMS length `cm`. `normal` draws standard normal values
 /// (a seeded generator), x, y, z of each joint in turn, frame by frame.
@@ -204,6 +243,56 @@ fn white_share_above([b0, b1, b2, a1, a2]: [f64; 5]) -> f64 {
 mod tests {
     use super::*;
     use mocap_skeleton::nalgebra::Vector3;
+
+    #[test]
+    fn coloured_jitter_has_its_size_and_its_band() {
+        let clip = signal(1.0, 3000);
+        let shake = |band_hz: f64| -> Vec<Positions> {
+            let mut rng = mocap_nn::Rng::new(5);
+            let moved = coloured_jitter(&clip, 1.0, band_hz, 60.0, || rng.normal());
+            (moved.iter().zip(&clip))
+                .map(|(a, b)| std::array::from_fn(|j| a[j] - b[j]))
+                .collect()
+        };
+        let rms = |noise: &[Positions]| {
+            let count = (noise.len() * mocap_skeleton::JOINT_COUNT) as f64;
+            (noise
+                .iter()
+                .flatten()
+                .map(|v| v.norm_squared())
+                .sum::<f64>()
+                / count)
+                .sqrt()
+        };
+        // Band 0 is the white jitter, draw for draw.
+        let mut rng = mocap_nn::Rng::new(5);
+        assert_eq!(coloured_jitter(&clip, 1.0, 0.0, 60.0, || rng.normal()), {
+            let mut rng = mocap_nn::Rng::new(5);
+            jittered(&clip, 1.0, || rng.normal())
+        });
+        for band_hz in [4.0, 8.0, 12.0] {
+            let noise = shake(band_hz);
+            assert!(
+                (rms(&noise) - 1.0).abs() < 1e-9,
+                "{band_hz} Hz: {}",
+                rms(&noise)
+            );
+            // Next to nothing above twice the band (a second-order filter run both ways
+            // falls 24 dB an octave), where white noise has most of its power.
+            let above = rms(&(noise.iter().zip(low_pass(&noise, 2.0 * band_hz, 60.0)))
+                .map(|(n, l)| std::array::from_fn(|j| n[j] - l[j]))
+                .collect::<Vec<Positions>>());
+            assert!(
+                above < 0.15,
+                "{band_hz} Hz: {above} cm above twice the band"
+            );
+        }
+        let white = shake(0.0);
+        let above = rms(&(white.iter().zip(low_pass(&white, 16.0, 60.0)))
+            .map(|(n, l)| std::array::from_fn(|j| n[j] - l[j]))
+            .collect::<Vec<Positions>>());
+        assert!(above > 0.6, "white noise: {above} cm above 16 Hz");
+    }
 
     fn signal(frequency: f64, frames: usize) -> Vec<Positions> {
         (0..frames)
