@@ -567,9 +567,64 @@ pub(crate) fn denoised_baseline(
 /// until session 16, the root's scaling by the legs' ratio scaled the noise with it: a clean
 /// Bandai run read 0.091 cm on legs 1.3 and 0.056 on legs 0.8, and on the long legs its
 /// guide was 78 % the filtered baseline.)
+///
+/// Since session 20 also by the Hips' motion between [`HIPS_BAND_HZ`] ([`hips_band`]), where
+/// noise smoothed on the way shows that the white estimate does not see: the lower of the two
+/// shares ([`band_share`]).
 fn source_fast_share(baseline: &Baseline) -> f64 {
-    fast_hips_share(source_hips_noise(baseline))
+    fast_hips_share(source_hips_noise(baseline)).min(band_share(source_hips_band(baseline)))
 }
+
+/// Whether the noise on the source of `baseline` is white enough for the denoiser: its white
+/// estimate ([`fast_hips_share`]) calls the source at least as noisy as the band does
+/// ([`band_share`]). Noise low-passed before it reached the clip (under 15 Hz, say) shows in
+/// the band and hardly in the white estimate, and the denoiser, whose choice reads the same
+/// kind of estimate, leaves it (ARCHITECTURE.md, mocap-nn): the filter is the guide then.
+fn noise_is_white(baseline: &Baseline) -> bool {
+    fast_hips_share(source_hips_noise(baseline)) <= band_share(source_hips_band(baseline))
+}
+
+/// The RMS (cm, x and z pooled) of the Hips' motion across the floor between
+/// [`HIPS_BAND_HZ`]'s two cutoffs, on the normalized source in the features' frame, a sixth
+/// of a second at each end left out (where the filters start from a standstill).
+fn source_hips_band(baseline: &Baseline) -> f64 {
+    let frames = features(&baseline.normalized.positions);
+    let hips = 3 * (1 + joint::HIPS);
+    let edge = 10;
+    if frames.len() <= 2 * edge {
+        return 0.0;
+    }
+    let band = |axis: usize| -> f64 {
+        let signal: Vec<f64> = frames.iter().map(|f| f[hips + axis]).collect();
+        let [low, high] =
+            HIPS_BAND_HZ.map(|hz| mocap_dataset::filter::low_pass_signal(&signal, hz, 60.0));
+        let middle = edge..signal.len() - edge;
+        let power: f64 = middle.clone().map(|t| (high[t] - low[t]).powi(2)).sum();
+        power / middle.len() as f64
+    };
+    (0.5 * (band(0) + band(2))).sqrt()
+}
+
+/// How clean (0 to 1) the source is by [`source_hips_band`]: clean below
+/// [`HIPS_BAND_NOISE_CM`]'s first value, noisy above its second, linearly between.
+fn band_share(band: f64) -> f64 {
+    let [clean, noisy] = HIPS_BAND_NOISE_CM;
+    ((noisy - band) / (noisy - clean)).clamp(0.0, 1.0)
+}
+
+/// The band (Hz at 60 fps) of the Hips' motion that tells noise smoothed on the way from
+/// clean capture ([`source_hips_band`]): above most of the motion and below where such noise
+/// was cut.
+const HIPS_BAND_HZ: [f64; 2] = [8.0, 15.0];
+
+/// The Hips' motion in [`HIPS_BAND_HZ`] (cm) under which a source is clean by the band and
+/// over which it is noisy ([`band_share`]). Measured in session 20 on the clips of
+/// ARCHITECTURE.md (arms 0.8 / legs 1.3; the reference body's frame): clean capture 0.001 to
+/// 0.027 cm (30 Bandai validation clips), 0.013 to 0.044 (24 runs), 0.007 to 0.050 (13 CMU);
+/// 1 cm of jitter low-passed at 15 Hz 0.168 to 0.279, at 8 Hz 0.075 to 0.138; 0.3 cm at 15 Hz
+/// 0.051 to 0.094; white jitter of 1 cm 0.148 to 0.234 and of 0.3 cm 0.044 to 0.082, which
+/// the white estimate calls noisy already.
+const HIPS_BAND_NOISE_CM: [f64; 2] = [0.055, 0.085];
 
 /// The white noise (cm) on the Hips of the source of `baseline` as normalized onto the
 /// reference body ([`hips_noise`]).
@@ -848,10 +903,19 @@ impl Guide {
         cleaned: Option<&Baseline>,
     ) -> anyhow::Result<Guide> {
         let clean_share = source_fast_share(baseline);
-        let denoiser = optimizer.loaded_denoiser.as_deref();
-        let denoised = denoiser.is_some() && optimizer.guide.raw_share(clean_share) < 1.0;
+        // The denoiser where the noise is white; where it is not, the filter, whatever the
+        // caller made ([`noise_is_white`]).
+        let white = noise_is_white(baseline);
+        let loaded = optimizer.loaded_denoiser.as_deref();
+        let denoiser = loaded.filter(|_| white);
+        let noisy = optimizer.guide.raw_share(clean_share) < 1.0;
+        let denoised = denoiser.is_some() && noisy;
         let made;
         let cleaned = match cleaned {
+            _ if noisy && loaded.is_some() && !white => {
+                made = cleaned_baseline(baseline, body, None)?;
+                Some(&made)
+            }
             None if denoised => {
                 made = cleaned_baseline(baseline, body, denoiser)?;
                 Some(&made)
@@ -1217,6 +1281,39 @@ mod tests {
             )
             .unwrap();
             assert_eq!(raw, (noisy.retargeted.positions.clone(), 1.0));
+        }
+    }
+
+    #[test]
+    fn noise_smoothed_on_the_way_is_told_from_clean_capture_and_from_white_noise() {
+        let body = Body::reference().scaled(&[0.8, 0.8, 1.3, 1.3, 1.0]);
+        let walk = crate::synthetic::synthetic_walk(8.0);
+        let clean = retarget_positions_onto(&walk, &body).unwrap();
+        assert!(source_hips_band(&clean) < HIPS_BAND_NOISE_CM[0] / 3.0);
+        assert_eq!(source_fast_share(&clean).to_bits(), 1f64.to_bits());
+        for seed in [1, 2] {
+            // White: both estimates see it, and it is the denoiser's.
+            let white =
+                retarget_positions_onto(&crate::eval::jittered(&walk, 1.0, 0.0, seed), &body)
+                    .unwrap();
+            assert_eq!(source_fast_share(&white).to_bits(), 0f64.to_bits());
+            assert!(noise_is_white(&white));
+            // Low-passed at 15 Hz: the white estimate reads under its noisy threshold, the
+            // band over its own, and it is the filter's.
+            let smooth =
+                retarget_positions_onto(&crate::eval::jittered(&walk, 1.0, 15.0, seed), &body)
+                    .unwrap();
+            let white_estimate = source_hips_noise(&smooth);
+            assert!(
+                white_estimate < FAST_HIPS_NOISE_CM[1],
+                "seed {seed}: {white_estimate} cm"
+            );
+            assert!(
+                source_hips_band(&smooth) > HIPS_BAND_NOISE_CM[1],
+                "seed {seed}"
+            );
+            assert_eq!(source_fast_share(&smooth).to_bits(), 0f64.to_bits());
+            assert!(!noise_is_white(&smooth), "seed {seed}");
         }
     }
 
