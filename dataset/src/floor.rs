@@ -4,8 +4,9 @@
 //! lowest of each contact point's height averaged over 9 frames. On a clean clip that is the
 //! feet's own height. On noisy capture it is not: the lowest of many noisy averages is the
 //! noise's deepest dip, most of all where the feet stand still for long, and every clip
-//! grounded on it stands that much too high. With 1 cm of jitter it fell 0.43 cm on average
-//! on 30 Bandai validation clips (most stand in place), 0.18 on 24 runs, 0.08 on 13 CMU clips
+//! grounded on it stands that much too high. With 1 cm of jitter (20 draws a clip) it fell
+//! 0.45 cm on average on 30 Bandai validation clips (most stand in place), 0.18 on 24 runs,
+//! 0.14 on 13 CMU clips; [`capture_floor`] leaves 0.10, 0.04 and 0.01 of that
 //! (ARCHITECTURE.md, mocap-dataset).
 //!
 //! [`capture_floor`] takes that bias out, as a parametric bootstrap would: it estimates the
@@ -237,13 +238,11 @@ mod tests {
     #[test]
     fn capture_noise_does_not_sink_the_floor() {
         // The lowest noisy average is the noise's deepest dip, the more so the longer the feet
-        // stand: 0.61 cm under the truth standing, 0.56 walking. The capture floor takes half
-        // of that out (0.30 and 0.29 cm left) and is nearer the truth on each draw too (RMS
-        // 0.34 and 0.32 against 0.62 and 0.57). Feet that stand still are its hardest case:
-        // its stand-in for the clean heights keeps a tenth of the noise's power, whose own
-        // dips hide part of the bias. On real clips it takes out more: 60 % on Bandai
-        // validation clips (most stand in place), 85 % on runs, all of it on CMU clips
-        // (ARCHITECTURE.md, mocap-dataset).
+        // stand: 0.61 cm under the truth standing, 0.56 walking. The capture floor leaves
+        // 0.16 and 0.25 cm of it and is nearer the truth on each draw too (RMS 0.21 and 0.29
+        // against 0.62 and 0.57): the stand-in keeps some of the noise, whose own dips hide
+        // part of the bias. On real clips it leaves a fifth: Bandai validation clips 0.45 ->
+        // 0.10 cm, runs 0.18 -> 0.04, CMU 0.14 -> 0.01 below (ARCHITECTURE.md, mocap-dataset).
         for (name, heights, truth) in [
             ("standing", standing(10.0, 0.0), 3.0),
             ("walking", walking(10.0, 0.0), 3.0),
