@@ -13,7 +13,7 @@ use mocap_dataset::filter::{EVAL_CUTOFF_HZ, low_pass_signal};
 use mocap_dataset::{Dataset, NORMALIZE_WEIGHTS, floor_and_scale, pooled_statistics};
 use mocap_nn::{
     AdamConfig, CosineSchedule, Denoiser, DenoiserConfig, DenoiserTraining, Rng,
-    mean_joint_distance, noise_covariance,
+    mean_joint_distance, noise_covariance, noise_lag_covariances,
 };
 use mocap_skeleton::nalgebra::{Rotation3, Vector3};
 use mocap_skeleton::{Body, JOINT_COUNT, Positions, features_with_trajectory, trajectory};
@@ -426,9 +426,12 @@ pub(crate) fn load_denoiser(path: &std::path::Path) -> anyhow::Result<Denoiser<f
 /// What the denoiser did to a clip, for `retarget`'s report.
 #[derive(Debug, Clone)]
 pub(crate) struct DenoiseReport {
-    /// The noise estimated on the normalized source ([`noise_covariance`]): cm per
-    /// coordinate, the root mean square over the channels.
+    /// The noise estimated on the normalized source ([`noise_lag_covariances`] at lag 0,
+    /// white and smoothed over time together): cm per coordinate, the root mean square over
+    /// the channels.
     pub(crate) noise_cm_per_coordinate: f64,
+    /// Its white part alone ([`noise_covariance`], from fourth differences), the same way.
+    pub(crate) white_noise_cm_per_coordinate: f64,
     /// Each stretch's blend of the bank as the noise level it stands for (cm per
     /// coordinate; 0 is nothing done), in order; empty for a denoiser of one filter.
     pub(crate) stretch_levels_cm: Vec<f64>,
@@ -439,6 +442,7 @@ impl DenoiseReport {
     pub(crate) fn to_json(&self) -> serde_json::Value {
         json!({
             "noise_cm_per_coordinate": self.noise_cm_per_coordinate,
+            "white_noise_cm_per_coordinate": self.white_noise_cm_per_coordinate,
             "stretch_levels_cm": self.stretch_levels_cm,
         })
     }
@@ -456,8 +460,12 @@ impl DenoiseReport {
             _ => String::new(),
         };
         format!(
-            "  denoiser: noise estimated at {:.2} cm per coordinate on the normalized source{smoothing}\n",
-            self.noise_cm_per_coordinate
+            "  denoiser: noise estimated at {:.2} cm per coordinate on the normalized source (white {:.2}, smoothed over time {:.2}){smoothing}\n",
+            self.noise_cm_per_coordinate,
+            self.white_noise_cm_per_coordinate,
+            (self.noise_cm_per_coordinate.powi(2) - self.white_noise_cm_per_coordinate.powi(2))
+                .max(0.0)
+                .sqrt()
         )
     }
 }
@@ -484,10 +492,13 @@ pub(crate) fn denoise_positions(
     let local = Array2::from_shape_fn((features.len(), JOINT_CHANNELS.len()), |(t, c)| {
         features[t][JOINT_CHANNELS.start + c] as f32
     });
-    let covariance = noise_covariance(local.view());
+    let per_coordinate =
+        |covariance: &Array2<f64>| (covariance.diag().sum() / local.ncols().max(1) as f64).sqrt();
+    let lags = noise_lag_covariances(local.view(), 0);
     let (cleaned, blends) = model.denoise_explained(local.view());
     let report = DenoiseReport {
-        noise_cm_per_coordinate: (covariance.diag().sum() / local.ncols().max(1) as f64).sqrt(),
+        noise_cm_per_coordinate: per_coordinate(&lags[0]),
+        white_noise_cm_per_coordinate: per_coordinate(&noise_covariance(local.view())),
         stretch_levels_cm: blends.iter().map(|(_, blend)| blend.level).collect(),
     };
     let positions = (0..features.len())

@@ -133,8 +133,18 @@ fn a_trained_denoiser_cleans_a_jittered_clip_it_never_saw() {
     let noisy = report(&["--jitter", "1"]);
     let quiet = report(&[]);
     let noise = |r: &serde_json::Value| r["noise_cm_per_coordinate"].as_f64().unwrap();
+    let white = |r: &serde_json::Value| r["white_noise_cm_per_coordinate"].as_f64().unwrap();
     assert!((0.35..0.7).contains(&noise(&noisy)), "{noisy}");
+    assert!(
+        (noise(&noisy) - white(&noisy)).abs() < 0.05,
+        "white noise read as smoothed: {noisy}"
+    );
     assert!(noise(&quiet) < 0.15, "{quiet}");
+    // The same noise smoothed at 15 Hz on the way: its fourth differences see little of it,
+    // the spectrum most.
+    let smoothed = report(&["--jitter", "1", "--jitter-hz", "15"]);
+    assert!((0.3..0.7).contains(&noise(&smoothed)), "{smoothed}");
+    assert!(white(&smoothed) < 0.5 * noise(&smoothed), "{smoothed}");
     let levels: Vec<f64> = noisy["stretch_levels_cm"]
         .as_array()
         .unwrap()

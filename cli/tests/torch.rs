@@ -534,10 +534,30 @@ fn pytorch_runs_our_denoiser_to_our_answers() {
         levels: vec![],
         ..bank.clone()
     };
+    // White noise, a clip too short for the spectrum, a clean one, and noise smoothed over 3
+    // frames (binomial weights, as capture filtered on the way carries it), whose
+    // covariances over lags the bank's choice reads.
+    let smoothed = {
+        let mut clip = noisy_motion(600, channels, 0.0, 10);
+        let mut rng = Rng::new(12);
+        let white = ndarray::Array2::from_shape_fn((602, channels), |_| rng.normal());
+        for ((t, c), v) in clip.indexed_iter_mut() {
+            let smooth = white[[t, c]] + 2.0 * white[[t + 1, c]] + white[[t + 2, c]];
+            *v += (0.3 * smooth) as f32;
+        }
+        let lags = mocap_nn::noise_lag_covariances(clip.view(), 4);
+        let (at_0, at_1) = (lags[0].diag().sum(), lags[1].diag().sum());
+        assert!(
+            at_1 > 0.3 * at_0,
+            "the smoothed noise reads {at_1} at lag 1 of {at_0}"
+        );
+        clip
+    };
     let clips = [
         noisy_motion(300, channels, 0.5, 7),
         noisy_motion(50, channels, 0.2, 8),
         noisy_motion(700, channels, 0.0, 9),
+        smoothed,
     ];
     for (name, config) in [("bank", bank), ("deep", deep), ("one", one)] {
         let mut model = Denoiser::<f32>::new(config.clone(), mean.clone(), std.clone(), 4);

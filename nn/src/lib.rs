@@ -9,8 +9,9 @@
 //!   optimized with the weights frozen.
 //! - [`Denoiser`] (not in the paper): a learned denoiser of capture, a bank of multi-channel
 //!   filters solved by least squares per noise level, blended stretch by stretch by Stein's
-//!   unbiased risk estimate ([`BankBlend`], with the noise's [`noise_covariance`]), with an
-//!   optional deep branch trained by [`DenoiserTraining`].
+//!   unbiased risk estimate ([`BankBlend`], with the noise's covariances across channels and
+//!   over time, [`noise_lag_covariances`]), with an optional deep branch trained by
+//!   [`DenoiserTraining`].
 //! - [`Adam`], [`Trainer`] (shuffled batches, the paper's loss, exact resume) and
 //!   [`Checkpoint`] (`.safetensors` a PyTorch user opens; written atomically).
 //!
@@ -58,8 +59,9 @@ mod train;
 pub use adam::{Adam, AdamConfig};
 pub use checkpoint::{Checkpoint, FeatureStats};
 pub use denoiser::{
-    BankBlend, Denoiser, DenoiserConfig, DenoiserInputs, DenoiserTraining, NOISE_TRIM,
-    RecordedInputs, SURE_SEGMENT_FRAMES, mean_joint_distance, noise_covariance, noise_estimate,
+    BankBlend, Denoiser, DenoiserConfig, DenoiserInputs, DenoiserTraining, NOISE_BAND_FROM_HZ,
+    NOISE_HOLD_BANDS_HZ, NOISE_TRIM, RecordedInputs, SPECTRUM_SEGMENT_FRAMES, SURE_SEGMENT_FRAMES,
+    mean_joint_distance, noise_covariance, noise_estimate, noise_lag_covariances,
 };
 pub use model::{
     Layer, LayerKind, LossWeights, Model, ModelConfig, ModelVars, Parameters, training_loss,

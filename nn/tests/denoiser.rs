@@ -7,6 +7,7 @@
 use mocap_nn::{
     AdamConfig, BankBlend, Checkpoint, Denoiser, DenoiserConfig, DenoiserTraining, Model,
     ModelConfig, Parameters, Rng, Tape, mean_joint_distance, noise_covariance, noise_estimate,
+    noise_lag_covariances,
 };
 use ndarray::{Array2, ArrayD, IxDyn};
 
@@ -554,44 +555,74 @@ fn one_filter_of(bank: &Denoiser<f32>, filter: usize) -> Denoiser<f32> {
     Denoiser::from_params(config, params, bank.mean.clone(), bank.std.clone()).expect("one filter")
 }
 
-#[test]
-fn a_filters_noise_penalty_is_the_noise_times_the_derivative_of_its_answer() {
+/// E[n_a(s) n_b(t)] for noise of covariances `lags` (`lags[l][a][b]` = E[n_a(t + l)
+/// n_b(t)], zero beyond the last).
+fn together(lags: &[Array2<f64>], a: usize, s: usize, b: usize, t: usize) -> f64 {
+    let lag = s.abs_diff(t);
+    match lags.get(lag) {
+        Some(c) if s >= t => c[[a, b]],
+        Some(c) => c[[b, a]],
+        None => 0.0,
+    }
+}
+
+/// `noise_penalty` against its definition, for the noise of covariances `lags`: the answer
+/// is linear, so a unit step on one value moves it by that column of the derivative exactly,
+/// and the penalty sums each value's derivative times its covariance with the noise.
+fn check_penalty_against_derivatives(lags: &[Array2<f64>]) {
     let bank = fitted_bank();
     let frames = 40;
     let clean = fast_windows(1, frames, 6, 8, 2);
-    let covariance = {
-        let m = mixing(0.4, 6);
-        m.dot(&m.t())
-    };
     for filter in [0, 3, 6] {
         let one = one_filter_of(&bank, filter);
         let added = |x: &Array2<f32>| {
             let x64 = x.mapv(f64::from);
             one.cast::<f64>().denoise(x64.view()) - &x64
         };
-        // The answer is linear: a unit step on one value moves it by that column of the
-        // derivative exactly.
         let base = added(&clean);
         let mut by_frame = vec![0.0; frames];
-        for (t, sum) in by_frame.iter_mut().enumerate() {
+        for s in 0..frames {
             for from in 0..6 {
                 let mut moved = clean.clone();
-                moved[[t, from]] += 1.0;
+                moved[[s, from]] += 1.0;
                 let column = added(&moved) - &base;
-                for c in 0..6 {
-                    *sum += covariance[[from, c]] * column[[t, c]];
+                for (t, sum) in by_frame.iter_mut().enumerate() {
+                    for c in 0..6 {
+                        *sum += together(lags, from, s, c, t) * column[[t, c]];
+                    }
                 }
             }
         }
-        for stretch in [0..frames, 0..10, 10..30, 30..frames] {
+        for stretch in [0..frames, 0..10, 3..9, 10..30, 30..frames, 33..38] {
             let expected: f64 = by_frame[stretch.clone()].iter().sum();
-            let penalty = bank.noise_penalty(filter, covariance.view(), stretch.clone(), frames);
+            let penalty = bank.noise_penalty(filter, lags, stretch.clone(), frames);
             assert!(
                 (penalty - expected).abs() < 1e-6 * expected.abs().max(1.0),
-                "filter {filter}, frames {stretch:?}: {penalty} against {expected}"
+                "filter {filter}, frames {stretch:?}, {} lags: {penalty} against {expected}",
+                lags.len()
             );
         }
     }
+}
+
+#[test]
+fn a_filters_noise_penalty_is_the_noise_times_the_derivative_of_its_answer() {
+    let m = mixing(0.4, 6);
+    check_penalty_against_derivatives(&[m.dot(&m.t())]);
+}
+
+#[test]
+fn a_filters_noise_penalty_holds_for_noise_correlated_over_frames() {
+    // Covariances at lags 0 to 4, not symmetric beyond lag 0, and the last beyond the
+    // half kernel of 7 (which the filter never reaches).
+    let m = mixing(0.4, 6);
+    let mut rng = Rng::new(77);
+    let mut lags = vec![m.dot(&m.t())];
+    for l in 1..=8 {
+        let a = Array2::from_shape_fn((6, 6), |_| rng.uniform_in(-1.0, 1.0) / l as f64);
+        lags.push(m.dot(&a).dot(&m.t()));
+    }
+    check_penalty_against_derivatives(&lags);
 }
 
 #[test]
@@ -608,7 +639,8 @@ fn a_filters_risk_estimate_is_on_average_the_squared_error_of_its_answer() {
     for (speed, filter) in [(1, 4), (3, 2), (3, 6)] {
         let clean = fast_windows(1, frames, 6, 31, speed);
         let one = one_filter_of(&bank, filter);
-        let penalty = bank.noise_penalty(filter, covariance.view(), 0..frames, frames);
+        let penalty =
+            bank.noise_penalty(filter, std::slice::from_ref(&covariance), 0..frames, frames);
         let draws = 400;
         let (misses, errors): (Vec<f64>, Vec<f64>) = (0..draws)
             .map(|draw| {
@@ -636,6 +668,205 @@ fn a_filters_risk_estimate_is_on_average_the_squared_error_of_its_answer() {
             "speed {speed}, filter {filter}: the estimate misses by {miss} on average (standard error {standard_error})"
         );
     }
+}
+
+/// A low-pass FIR at `cutoff` cycles a frame: a Hann-windowed sinc of `taps` (odd), its
+/// gain 1 at 0 Hz.
+fn low_pass_taps(cutoff: f64, taps: usize) -> Vec<f64> {
+    let half = (taps / 2) as f64;
+    let raw: Vec<f64> = (0..taps)
+        .map(|k| {
+            let x = k as f64 - half;
+            let sinc = if x == 0.0 {
+                2.0 * cutoff
+            } else {
+                (std::f64::consts::TAU * cutoff * x).sin() / (std::f64::consts::PI * x)
+            };
+            let hann = 0.5 + 0.5 * (std::f64::consts::PI * x / (half + 1.0)).cos();
+            sinc * hann
+        })
+        .collect();
+    let sum: f64 = raw.iter().sum();
+    raw.into_iter().map(|h| h / sum).collect()
+}
+
+/// Noise mixed across channels by `mixing` and smoothed over time by `taps`, scaled so that
+/// its covariance at lag 0 is `mixing * mixing^T`; with its covariances at lags 0 to
+/// `max_lag`.
+fn with_coloured_noise(
+    clean: &Array2<f32>,
+    mixing: &Array2<f64>,
+    taps: &[f64],
+    seed: u64,
+    max_lag: usize,
+) -> (Array2<f32>, Vec<Array2<f64>>) {
+    let (frames, channels) = clean.dim();
+    let norm = taps.iter().map(|h| h * h).sum::<f64>().sqrt();
+    let mut rng = Rng::new(seed);
+    let white = Array2::from_shape_fn((frames + taps.len(), channels), |_| rng.normal());
+    let mut noisy = clean.clone();
+    for t in 0..frames {
+        let z: Vec<f64> = (0..channels)
+            .map(|k| {
+                taps.iter()
+                    .enumerate()
+                    .map(|(m, h)| h * white[[t + m, k]])
+                    .sum::<f64>()
+                    / norm
+            })
+            .collect();
+        for c in 0..channels {
+            noisy[[t, c]] += (0..channels).map(|k| mixing[[c, k]] * z[k]).sum::<f64>() as f32;
+        }
+    }
+    let covariance = mixing.dot(&mixing.t());
+    let lags = (0..=max_lag)
+        .map(|l| {
+            let r: f64 = (0..taps.len().saturating_sub(l))
+                .map(|m| taps[m] * taps[m + l])
+                .sum();
+            &covariance * (r / (norm * norm))
+        })
+        .collect();
+    (noisy, lags)
+}
+
+#[test]
+fn a_filters_risk_estimate_holds_for_noise_correlated_over_frames() {
+    // Stein's identity as above, for noise smoothed at 15 Hz before it is added (capture
+    // filtered on the way), with the penalty of its covariances over lags.
+    let bank = fitted_bank();
+    let frames = 960;
+    let m = mixing(0.4, 6);
+    let taps = low_pass_taps(0.25, 21);
+    let (_, lags) = with_coloured_noise(&Array2::zeros((1, 6)), &m, &taps, 0, 7);
+    let noise_total = frames as f64 * lags[0].diag().sum();
+    for (speed, filter) in [(1, 4), (3, 6)] {
+        let clean = fast_windows(1, frames, 6, 31, speed);
+        let one = one_filter_of(&bank, filter);
+        let penalty = bank.noise_penalty(filter, &lags, 0..frames, frames);
+        let white_penalty = bank.noise_penalty(filter, &lags[..1], 0..frames, frames);
+        let draws = 400;
+        let (misses, errors): (Vec<f64>, Vec<f64>) = (0..draws)
+            .map(|draw| {
+                let (noisy, _) = with_coloured_noise(&clean, &m, &taps, 500 + draw, 0);
+                let out = one.denoise(noisy.view());
+                let added: f64 = (&out - &noisy).iter().map(|&v| f64::from(v).powi(2)).sum();
+                let error: f64 = (&out - &clean).iter().map(|&v| f64::from(v).powi(2)).sum();
+                (added + 2.0 * penalty + noise_total - error, error)
+            })
+            .unzip();
+        let n = draws as f64;
+        let miss = misses.iter().sum::<f64>() / n;
+        let error = errors.iter().sum::<f64>() / n;
+        let spread = (misses.iter().map(|m| (m - miss).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let standard_error = spread / n.sqrt();
+        // Taken for white, the same noise's estimate misses by twice the difference of the
+        // penalties: what the bank's choice got wrong before the lags were read.
+        let white_miss = miss + 2.0 * (white_penalty - penalty);
+        eprintln!(
+            "speed {speed}, filter {filter}: error {error}, mean miss {miss} (standard error {standard_error}), as white {white_miss}"
+        );
+        assert!(
+            standard_error < 0.02 * error,
+            "too few draws: {standard_error} of {error}"
+        );
+        assert!(
+            miss.abs() < 3.0 * standard_error,
+            "speed {speed}, filter {filter}: misses by {miss} on average (standard error {standard_error})"
+        );
+        assert!(
+            white_miss.abs() > 10.0 * standard_error,
+            "as white it missed by {white_miss} only"
+        );
+    }
+}
+
+/// A mixing of `points` points' noise (x, y, z each): each point's own random 3 x 3 of the
+/// same size, as world noise on every joint is, put in its facing.
+fn per_point_mixing(sigma: f64, points: usize) -> Array2<f64> {
+    let mut rng = Rng::new(0xFACE);
+    let mut out = Array2::zeros((3 * points, 3 * points));
+    for p in 0..points {
+        for r in 0..3 {
+            for c in 0..=r {
+                out[[3 * p + r, 3 * p + c]] = sigma * rng.uniform_in(0.3, 1.0);
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn noise_smoothed_over_time_is_read_at_every_lag_and_white_noise_at_lag_0_alone() {
+    let (points, channels) = (9, 27);
+    let clean = shared_windows(1, 3600, channels, 5);
+    let m = per_point_mixing(0.5, points);
+    let trace = |c: &Array2<f64>| c.diag().sum();
+    // Smoothed at 15 Hz (0.25 cycles a frame): flat below, none of it above 18.
+    let taps = low_pass_taps(0.25, 41);
+    let (noisy, truth) = with_coloured_noise(&clean, &m, &taps, 3, 8);
+    let estimate = noise_lag_covariances(noisy.view(), 8);
+    assert_eq!(estimate.len(), 9);
+    let total = trace(&truth[0]);
+    for (l, (e, t)) in estimate.iter().zip(&truth).enumerate() {
+        eprintln!("lag {l}: {} against {}", trace(e), trace(t));
+        assert!(
+            (trace(e) - trace(t)).abs() < 0.1 * total,
+            "lag {l}: {} against {} (of {total})",
+            trace(e),
+            trace(t)
+        );
+    }
+    let norm = |a: &Array2<f64>| a.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let spread_error = norm(&(&estimate[0] - &truth[0])) / norm(&truth[0]);
+    assert!(spread_error < 0.2, "across channels {spread_error} off");
+    // White: the fourth differences' floor at lag 0, next to nothing beyond.
+    let white_noisy = with_noise(&clean, &m, 9);
+    let white = noise_lag_covariances(white_noisy.view(), 8);
+    let floor = trace(&white[0]);
+    assert!(
+        (floor / total - 1.0).abs() < 0.1,
+        "white floor {floor} of {total}"
+    );
+    for (l, c) in white.iter().enumerate().skip(1) {
+        assert!(
+            trace(c).abs() < 0.03 * floor,
+            "white noise at lag {l}: {}",
+            trace(c)
+        );
+    }
+    // The motion alone (under 2 Hz) reads nothing, nor does one point buzzing at 10 Hz (a
+    // foot striking); a clip shorter than a stretch gets its white floor alone.
+    let still = noise_lag_covariances(clean.view(), 8);
+    assert!(
+        still.iter().all(|c| trace(c).abs() < 1e-3 * total),
+        "motion read as noise"
+    );
+    let mut buzzing = clean.clone();
+    for t in 0..buzzing.nrows() {
+        let buzz = (std::f64::consts::TAU * 10.0 * t as f64 / 60.0).sin();
+        for c in 0..3 {
+            buzzing[[t, c]] += (2.0 * buzz) as f32;
+        }
+    }
+    // (Its fourth differences read it as white noise of 0.17 cm on its three channels, as
+    // they always did; nothing more is added.)
+    let buzz = noise_lag_covariances(buzzing.view(), 8);
+    let buzz_floor = noise_covariance(buzzing.view());
+    assert!(
+        (trace(&buzz[0]) - trace(&buzz_floor)).abs() < 1e-3 * total,
+        "a buzzing point read as noise: {} over its floor {}",
+        trace(&buzz[0]),
+        trace(&buzz_floor)
+    );
+    assert!(
+        buzz[1..].iter().all(|c| trace(c).abs() < 1e-3 * total),
+        "a buzzing point read as noise over frames"
+    );
+    let short = clean.slice_axis(ndarray::Axis(0), ndarray::Slice::from(..100));
+    let short = noise_lag_covariances(short, 8);
+    assert!(short[1..].iter().all(|c| c.iter().all(|&v| v == 0.0)));
 }
 
 #[test]

@@ -359,6 +359,72 @@ def noise_covariance(values):
     return kept.T @ kept / (70.0 * max(kept.shape[0], 1))
 
 
+SPECTRUM_SEGMENT_FRAMES = 128  # mocap_nn::SPECTRUM_SEGMENT_FRAMES
+NOISE_BAND_FROM_HZ = 8.0  # mocap_nn::NOISE_BAND_FROM_HZ
+NOISE_HOLD_BANDS_HZ = (8.0, 10.0, 12.0, 14.0)  # mocap_nn::NOISE_HOLD_BANDS_HZ
+
+
+def _bin_of(hz):
+    return int(math.floor(hz * SPECTRUM_SEGMENT_FRAMES / 60.0 + 0.5))
+
+
+def noise_lag_covariances(values, max_lag):
+    """mocap_nn::noise_lag_covariances: the noise's covariance across channels at lags 0 to
+    `max_lag` (`lags[l][a, b]` = E[n_a(t + l) n_b(t)], cm^2): the white floor at lag 0, plus
+    the excess over it of Welch's spectrum of the first differences above NOISE_BAND_FROM_HZ
+    (stretches of SPECTRUM_SEGMENT_FRAMES every half of that, Hann-windowed, those whose band
+    is over NOISE_TRIM times the median power left out; each bin's level the median point's
+    times the points), held under the band at the least mean excess of NOISE_HOLD_BANDS_HZ,
+    spread across channels as the band's power beyond the floor."""
+    white = noise_covariance(values)
+    frames, channels = values.shape
+    lags = [white] + [torch.zeros(channels, channels, dtype=torch.float64) for _ in range(max_lag)]
+    n = SPECTRUM_SEGMENT_FRAMES
+    if frames < n + 1:
+        return lags
+    v = values.double()
+    d = v[1:] - v[:-1]
+    t = torch.arange(n, dtype=torch.float64)
+    hann = 0.5 - 0.5 * torch.cos(2 * math.pi * t / n)
+    energy = float((hann * hann).sum())
+    lo = _bin_of(NOISE_BAND_FROM_HZ)
+    w = 2 * math.pi * torch.arange(lo, n // 2 + 1, dtype=torch.float64) / n
+    scale = torch.sqrt(energy * (2 - 2 * torch.cos(w)))
+    cos_basis = hann[None] * torch.cos(w[:, None] * t[None]) / scale[:, None]
+    sin_basis = hann[None] * torch.sin(w[:, None] * t[None]) / scale[:, None]
+    starts = [i * (n // 2) for i in range(frames) if i * (n // 2) + n < frames]
+    stretches = torch.stack([d[s:s + n] for s in starts])
+    re = torch.einsum("bt,stc->sbc", cos_basis, stretches)
+    im = torch.einsum("bt,stc->sbc", sin_basis, stretches)
+    powers = (re * re + im * im).sum(dim=(1, 2))
+    keep = powers <= NOISE_TRIM * _upper_median(powers)
+    re, im = re[keep], im[keep]
+    count = re.shape[0]
+    bins = re.shape[1]
+    power = (re * re + im * im).sum(dim=0) / count
+    cross = (torch.einsum("sbc,sbd->cd", re, re) + torch.einsum("sbc,sbd->cd", im, im)) / count
+    width = 3 if channels % 3 == 0 else 1
+    points = channels // width
+    by_point = power.view(bins, points, width).sum(dim=2)
+    level = torch.stack([_upper_median(row) for row in by_point]) * points
+    excess = torch.clamp(level - torch.trace(white), min=0.0)
+    held = min(float(excess[_bin_of(a) - lo:_bin_of(b) - lo].mean())
+               for a, b in zip(NOISE_HOLD_BANDS_HZ[:-1], NOISE_HOLD_BANDS_HZ[1:]))
+    excess_cross = cross - white * bins
+    total = float(torch.trace(excess_cross))
+    if bool((excess <= 0).all()) or total <= 0:
+        return lags
+    spread = excess_cross / total
+    full = torch.cat([torch.full((lo,), held, dtype=torch.float64), excess])
+    k = torch.arange(n // 2 + 1, dtype=torch.float64)
+    weight = torch.full_like(k, 2.0)
+    weight[0] = weight[-1] = 1.0
+    for l in range(max_lag + 1):
+        c = float((weight * full * torch.cos(2 * math.pi * k * l / n)).sum()) / n
+        lags[l] = lags[l] + c * spread
+    return lags
+
+
 def sure_segments(real):
     """The stretches (from, to) on which a bank's blend is chosen: SURE_SEGMENT_FRAMES long,
     every half of that, the last ending at `real`."""
@@ -435,20 +501,41 @@ class Denoiser(nn.Module):
         bias = torch.cat([f.bias for f in self.linear])
         answers = nn.functional.conv1d(standardized.T[None], weight, bias, padding=half)[0].T
         by_filter = answers.view(-1, filters, channels)
-        covariance = noise_covariance(noisy)
+        lags = noise_lag_covariances(noisy, half)
         inner = by_filter[reach:reach + frames].double()
         running = torch.cat([torch.zeros(1, filters, filters, dtype=torch.float64),
                              torch.einsum("tfc,tgc->tfg", inner, inner).cumsum(0)])
         std = self.std.double()
 
+        kernel = 2 * half + 1
+
+        def penalty_table(f):
+            """table[k][j]: how tap k's share of a frame's answer moves with the noise on the
+            value j - half frames from that frame (mocap_nn's PenaltyParts)."""
+            w = self.linear[f].weight.double() / std[None, :, None]  # (out c, in from, kernel)
+            table = torch.zeros(kernel, kernel, dtype=torch.float64)
+            for j in range(kernel):
+                lag = j - half
+                if abs(lag) >= len(lags):
+                    continue
+                # E[n_from(t + lag) n_c(t)], indexed [from, c].
+                together = lags[lag] if lag >= 0 else lags[-lag].T
+                table[:, j] = (w * together.T[:, :, None]).sum(dim=(0, 1))
+            return table
+
+        tables = [penalty_table(f) for f in range(filters)]
+
         def penalty(f, start, end):
-            w = self.linear[f].weight.double()  # (out c, in from, kernel)
-            taps = (end - start) * w[:, :, half]
-            if start == 0 and end > start:
-                taps = taps + w[:, :, :half].sum(dim=2)
-            if end == frames and end > start:
-                taps = taps + w[:, :, half + 1:].sum(dim=2)
-            return float((covariance.T * taps / std[None, :]).sum())
+            table = tables[f]
+            interior = float(torch.diagonal(table).sum())
+            total = 0.0
+            for t in range(start, end):
+                if half <= t < frames - half:
+                    total += interior
+                else:
+                    total += float(sum(table[k, min(max(t + k - half, 0), frames - 1) - t + half]
+                                       for k in range(kernel)))
+            return total
 
         blends = []
         for start, end in sure_segments(frames):

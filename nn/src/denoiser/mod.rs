@@ -50,8 +50,12 @@
 
 mod file;
 mod filters;
+mod spectrum;
 mod training;
 
+pub use spectrum::{
+    NOISE_BAND_FROM_HZ, NOISE_HOLD_BANDS_HZ, SPECTRUM_SEGMENT_FRAMES, noise_lag_covariances,
+};
 pub use training::DenoiserTraining;
 
 use crate::model::Parameters;
@@ -375,10 +379,16 @@ impl<T: Scalar> Denoiser<T> {
         per_window(noisy, real, noise_estimate)
     }
 
-    /// Each window's [`noise_covariance`] over its first `real[w]` frames, of `noisy
-    /// (batch, frames, channels)`.
-    pub fn window_noise_covariances(&self, noisy: &ArrayD<T>, real: &[usize]) -> Vec<Array2<f64>> {
-        per_window(noisy, real, noise_covariance)
+    /// Each window's noise covariances at the lags its filters reach
+    /// ([`noise_lag_covariances`]) over its first `real[w]` frames, of `noisy (batch, frames,
+    /// channels)`.
+    pub fn window_noise_covariances(
+        &self,
+        noisy: &ArrayD<T>,
+        real: &[usize],
+    ) -> Vec<Vec<Array2<f64>>> {
+        let reach = self.config.linear_kernel / 2;
+        per_window(noisy, real, |values| noise_lag_covariances(values, reach))
     }
 
     /// `levels` as a channel of `frames` values per window, `(batch, frames, 1)`.
@@ -391,8 +401,9 @@ impl<T: Scalar> Denoiser<T> {
     }
 
     /// The bank's answer for `standardized (batch, padded frames, channels)`, its filters
-    /// blended over time from the covariance of the noise on each window
-    /// ([`noise_covariance`], one per window) and its first `real[w]` frames (frozen weights,
+    /// blended over time from the covariances of the noise on each window at the lags its
+    /// filters reach ([`noise_lag_covariances`], one list per window) and its first `real[w]`
+    /// frames (frozen weights,
     /// so it is computed off any tape), and each window's blends: one [`BankBlend`] per stretch of
     /// [`SURE_SEGMENT_FRAMES`] frames (overlapping by half, the last ending at the window's
     /// last real frame), with the frame it is centred on. Between two centres each filter's
@@ -402,7 +413,7 @@ impl<T: Scalar> Denoiser<T> {
     pub fn bank_blends(
         &self,
         standardized: &ArrayD<T>,
-        covariances: &[Array2<f64>],
+        covariances: &[Vec<Array2<f64>>],
         real: &[usize],
     ) -> (ArrayD<T>, Vec<Vec<(usize, BankBlend)>>) {
         let filters = self.config.levels.len();
@@ -440,7 +451,7 @@ impl<T: Scalar> Denoiser<T> {
                 running.push(next);
             }
             let parts: Vec<PenaltyParts> = (0..filters)
-                .map(|f| self.noise_penalty_parts(f, covariances[w].view()))
+                .map(|f| self.noise_penalty_parts(f, &covariances[w]))
                 .collect();
             let blends: Vec<(usize, BankBlend)> = sure_segments(real)
                 .into_iter()
@@ -501,42 +512,59 @@ impl<T: Scalar> Denoiser<T> {
     }
 
     /// How much filter `filter`'s answer (what it adds to the noisy values) over the frames
-    /// `stretch` of a window of `frames` moves with the noise on those frames, of covariance
-    /// `covariance` across channels (cm², white over time): the trace of the covariance times
-    /// the answer's derivative by the values, summed over the stretch's frames (for white
-    /// noise of variance s² on every channel, s² times the divergence). [`BankBlend::choose`]
-    /// needs it. A frame's answer moves with its own value through the centre tap, and at a
-    /// window's first or last frame through the taps before or after it too, which read its
-    /// copies in the padding ([`Denoiser::pad`]).
+    /// `stretch` of a window of `frames` moves with the noise on the frames it reads, of
+    /// covariance `lags[l]` across channels at lag `l` (cm², `lags[l][a][b]` = E[n_a(t + l)
+    /// n_b(t)], zero beyond the last; one entry for white noise): the trace of the noise's
+    /// covariance with the values times the answer's derivative by them, summed over the
+    /// stretch's frames (for white noise of variance s² on every channel, s² times the
+    /// divergence). [`BankBlend::choose`] needs it. A frame's answer reads the frames its
+    /// taps reach, and at a window's first or last frames the copies of its first or last
+    /// frame in the padding ([`Denoiser::pad`]).
     pub fn noise_penalty(
         &self,
         filter: usize,
-        covariance: ArrayView2<'_, f64>,
+        lags: &[Array2<f64>],
         stretch: std::ops::Range<usize>,
         frames: usize,
     ) -> f64 {
-        self.noise_penalty_parts(filter, covariance)
-            .over(stretch, frames)
+        self.noise_penalty_parts(filter, lags).over(stretch, frames)
     }
 
-    /// [`Denoiser::noise_penalty`]'s three sums over the channels for filter `filter`, which
-    /// do not depend on the stretch: the centre tap's (a frame's own value), and the taps
-    /// before and after it (a window's first and last frame's copies in the padding).
-    fn noise_penalty_parts(&self, filter: usize, covariance: ArrayView2<'_, f64>) -> PenaltyParts {
+    /// [`Denoiser::noise_penalty`]'s sums over the channels for filter `filter`, which do not
+    /// depend on the stretch: for each tap, how its answer moves with the noise at each lag
+    /// within the kernel.
+    fn noise_penalty_parts(&self, filter: usize, lags: &[Array2<f64>]) -> PenaltyParts {
         let weight = &self.params.tensors()[2 * filter];
         let channels = self.config.channels;
-        let half = self.config.linear_kernel / 2;
-        let mut parts = PenaltyParts::default();
-        for c in 0..channels {
-            for from in 0..channels {
-                let tap = |k: usize| weight[[c, from, k]].to_f64();
-                let scale = covariance[[from, c]] / f64::from(self.std[from]);
-                parts.centre += scale * tap(half);
-                parts.before += scale * (0..half).map(tap).sum::<f64>();
-                parts.after += scale * (half + 1..2 * half + 1).map(tap).sum::<f64>();
+        let kernel = self.config.linear_kernel;
+        let half = kernel / 2;
+        let mut table = vec![vec![0.0; kernel]; kernel];
+        for (k, row) in table.iter_mut().enumerate() {
+            for (j, slot) in row.iter_mut().enumerate() {
+                // The tap reads a value `lag` frames from the answer's frame.
+                let lag = j as isize - half as isize;
+                let Some(covariance) = lags.get(lag.unsigned_abs()) else {
+                    continue;
+                };
+                if lag != 0 && covariance.iter().all(|&v| v == 0.0) {
+                    continue;
+                }
+                let mut sum = 0.0;
+                for c in 0..channels {
+                    for from in 0..channels {
+                        // E[n_from(t + lag) n_c(t)].
+                        let together = if lag >= 0 {
+                            covariance[[from, c]]
+                        } else {
+                            covariance[[c, from]]
+                        };
+                        sum += weight[[c, from, k]].to_f64() * together / f64::from(self.std[from]);
+                    }
+                }
+                *slot = sum;
             }
         }
-        parts
+        PenaltyParts { table }
     }
 
     /// What [`Denoiser::forward`] reads for `noisy (batch, frames, channels)`, whose windows'
@@ -723,27 +751,43 @@ pub fn noise_estimate<T: Scalar>(values: ArrayView2<'_, T>) -> f64 {
     *median / 0.6745 / 70f64.sqrt()
 }
 
-/// A filter's noise penalty per frame ([`Denoiser::noise_penalty`]): through its centre tap,
-/// and at a window's first and last frame through the taps before and after it.
-#[derive(Debug, Clone, Copy, Default)]
+/// A filter's noise penalty ([`Denoiser::noise_penalty`]) by tap and lag: `table[k][j]` is
+/// how tap `k`'s share of a frame's answer moves with the noise on the value `j - half`
+/// frames from that frame.
+#[derive(Debug, Clone, Default)]
 struct PenaltyParts {
-    centre: f64,
-    before: f64,
-    after: f64,
+    table: Vec<Vec<f64>>,
 }
 
 impl PenaltyParts {
+    /// The penalty at frame `t` of a window of `frames`: tap `k` reads frame `t + k - half`,
+    /// held at the window's first and last frame (the padding's copies).
+    fn at(&self, t: usize, frames: usize) -> f64 {
+        let half = self.table.len() / 2;
+        self.table
+            .iter()
+            .enumerate()
+            .map(|(k, row)| {
+                let read = (t + k).saturating_sub(half).min(frames - 1);
+                row[read + half - t]
+            })
+            .sum()
+    }
+
     /// The penalty over the frames `stretch` of a window of `frames`.
     fn over(&self, stretch: std::ops::Range<usize>, frames: usize) -> f64 {
         if stretch.is_empty() {
             return 0.0;
         }
-        let mut total = stretch.len() as f64 * self.centre;
-        if stretch.start == 0 {
-            total += self.before;
-        }
-        if stretch.end == frames {
-            total += self.after;
+        let half = self.table.len() / 2;
+        let inner = half..frames.saturating_sub(half).max(half);
+        let interior: f64 = (0..self.table.len()).map(|k| self.table[k][k]).sum();
+        let inside = stretch.start.max(inner.start)..stretch.end.min(inner.end);
+        let mut total = inside.len() as f64 * interior;
+        for t in stretch {
+            if !inside.contains(&t) {
+                total += self.at(t, frames);
+            }
         }
         total
     }
@@ -807,9 +851,10 @@ fn interpolated_shares(blends: &[(usize, BankBlend)], t: usize, filters: usize) 
 /// unbiased risk estimate (SURE; Stein 1981, the rule of Donoho and Johnstone's SureShrink,
 /// 1995).
 ///
-/// Under Gaussian noise of a known covariance (white over time), the squared error of a
-/// denoiser f at the noisy values x is estimated without the clean values by
-/// |f(x) - x|^2 + 2 tr(covariance x df/dx) - tr(covariance), in expectation exactly. A
+/// Under Gaussian noise of a known covariance (across channels and, since session 21, over
+/// time: [`noise_lag_covariances`]), the squared error of a denoiser f at the noisy values x
+/// is estimated without the clean values by |f(x) - x|^2 + 2 tr(covariance x df/dx) -
+/// tr(covariance), in expectation exactly. A
 /// filter's answer is linear in x, so each blend's estimate is a quadratic in its share,
 /// minimized in closed form; the blend with the least estimate is the stretch's. The noise
 /// level alone ([`noise_estimate`], until session 19) chose the filter solved for that
