@@ -575,15 +575,6 @@ fn source_fast_share(baseline: &Baseline) -> f64 {
     fast_hips_share(source_hips_noise(baseline)).min(band_share(source_hips_band(baseline)))
 }
 
-/// Whether the noise on the source of `baseline` is white enough for the denoiser: its white
-/// estimate ([`fast_hips_share`]) calls the source at least as noisy as the band does
-/// ([`band_share`]). Noise low-passed before it reached the clip (under 15 Hz, say) shows in
-/// the band and hardly in the white estimate, and the denoiser, whose choice reads the same
-/// kind of estimate, leaves it (ARCHITECTURE.md, mocap-nn): the filter is the guide then.
-fn noise_is_white(baseline: &Baseline) -> bool {
-    fast_hips_share(source_hips_noise(baseline)) <= band_share(source_hips_band(baseline))
-}
-
 /// The RMS (cm, x and z pooled) of the Hips' motion across the floor between
 /// [`HIPS_BAND_HZ`]'s two cutoffs, on the normalized source in the features' frame, a sixth
 /// of a second at each end left out (where the filters start from a standstill).
@@ -903,19 +894,14 @@ impl Guide {
         cleaned: Option<&Baseline>,
     ) -> anyhow::Result<Guide> {
         let clean_share = source_fast_share(baseline);
-        // The denoiser where the noise is white; where it is not, the filter, whatever the
-        // caller made ([`noise_is_white`]).
-        let white = noise_is_white(baseline);
-        let loaded = optimizer.loaded_denoiser.as_deref();
-        let denoiser = loaded.filter(|_| white);
+        // The denoiser, white noise or smoothed on the way: since session 21 its choice reads
+        // the noise over time too, and for noise under 15 Hz the denoised guide stood nearer
+        // the clean motion than the filtered one (ARCHITECTURE.md, mocap-nn).
+        let denoiser = optimizer.loaded_denoiser.as_deref();
         let noisy = optimizer.guide.raw_share(clean_share) < 1.0;
         let denoised = denoiser.is_some() && noisy;
         let made;
         let cleaned = match cleaned {
-            _ if noisy && loaded.is_some() && !white => {
-                made = cleaned_baseline(baseline, body, None)?;
-                Some(&made)
-            }
             None if denoised => {
                 made = cleaned_baseline(baseline, body, denoiser)?;
                 Some(&made)
@@ -1292,14 +1278,17 @@ mod tests {
         assert!(source_hips_band(&clean) < HIPS_BAND_NOISE_CM[0] / 3.0);
         assert_eq!(source_fast_share(&clean).to_bits(), 1f64.to_bits());
         for seed in [1, 2] {
-            // White: both estimates see it, and it is the denoiser's.
+            // White: both estimates see it.
             let white =
                 retarget_positions_onto(&crate::eval::jittered(&walk, 1.0, 0.0, seed), &body)
                     .unwrap();
             assert_eq!(source_fast_share(&white).to_bits(), 0f64.to_bits());
-            assert!(noise_is_white(&white));
+            assert!(
+                source_hips_band(&white) > HIPS_BAND_NOISE_CM[1],
+                "seed {seed}"
+            );
             // Low-passed at 15 Hz: the white estimate reads under its noisy threshold, the
-            // band over its own, and it is the filter's.
+            // band over its own.
             let smooth =
                 retarget_positions_onto(&crate::eval::jittered(&walk, 1.0, 15.0, seed), &body)
                     .unwrap();
@@ -1313,7 +1302,6 @@ mod tests {
                 "seed {seed}"
             );
             assert_eq!(source_fast_share(&smooth).to_bits(), 0f64.to_bits());
-            assert!(!noise_is_white(&smooth), "seed {seed}");
         }
     }
 
