@@ -625,6 +625,34 @@ fn a_filters_noise_penalty_holds_for_noise_correlated_over_frames() {
     check_penalty_against_derivatives(&lags);
 }
 
+/// Stein's identity over `draws` noisy copies of `clean` (`noisy(draw)`): the mean over the
+/// draws of how far `one`'s risk estimate (its answer's change squared, plus twice
+/// `penalty`, plus the noise's total) misses its squared error, that error's mean, and the
+/// miss's standard error.
+fn stein_misses(
+    one: &Denoiser<f32>,
+    clean: &Array2<f32>,
+    penalty: f64,
+    noise_total: f64,
+    draws: u64,
+    noisy: impl Fn(u64) -> Array2<f32>,
+) -> (f64, f64, f64) {
+    let (misses, errors): (Vec<f64>, Vec<f64>) = (0..draws)
+        .map(|draw| {
+            let noisy = noisy(draw);
+            let out = one.denoise(noisy.view());
+            let added: f64 = (&out - &noisy).iter().map(|&v| f64::from(v).powi(2)).sum();
+            let error: f64 = (&out - clean).iter().map(|&v| f64::from(v).powi(2)).sum();
+            (added + 2.0 * penalty + noise_total - error, error)
+        })
+        .unzip();
+    let n = draws as f64;
+    let miss = misses.iter().sum::<f64>() / n;
+    let error = errors.iter().sum::<f64>() / n;
+    let spread = (misses.iter().map(|m| (m - miss).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    (miss, error, spread / n.sqrt())
+}
+
 #[test]
 fn a_filters_risk_estimate_is_on_average_the_squared_error_of_its_answer() {
     // Stein's identity, the ground of the bank's choice: |g|^2 + 2 penalty + the noise's
@@ -641,21 +669,10 @@ fn a_filters_risk_estimate_is_on_average_the_squared_error_of_its_answer() {
         let one = one_filter_of(&bank, filter);
         let penalty =
             bank.noise_penalty(filter, std::slice::from_ref(&covariance), 0..frames, frames);
-        let draws = 400;
-        let (misses, errors): (Vec<f64>, Vec<f64>) = (0..draws)
-            .map(|draw| {
-                let noisy = with_noise(&clean, &m, 100 + draw);
-                let out = one.denoise(noisy.view());
-                let added: f64 = (&out - &noisy).iter().map(|&v| f64::from(v).powi(2)).sum();
-                let error: f64 = (&out - &clean).iter().map(|&v| f64::from(v).powi(2)).sum();
-                (added + 2.0 * penalty + noise_total - error, error)
-            })
-            .unzip();
-        let n = draws as f64;
-        let miss = misses.iter().sum::<f64>() / n;
-        let error = errors.iter().sum::<f64>() / n;
-        let spread = (misses.iter().map(|m| (m - miss).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-        let standard_error = spread / n.sqrt();
+        let (miss, error, standard_error) =
+            stein_misses(&one, &clean, penalty, noise_total, 400, |draw| {
+                with_noise(&clean, &m, 100 + draw)
+            });
         eprintln!(
             "speed {speed}, filter {filter}: error {error}, mean miss {miss} (standard error {standard_error}; noise {noise_total})"
         );
@@ -746,21 +763,10 @@ fn a_filters_risk_estimate_holds_for_noise_correlated_over_frames() {
         let one = one_filter_of(&bank, filter);
         let penalty = bank.noise_penalty(filter, &lags, 0..frames, frames);
         let white_penalty = bank.noise_penalty(filter, &lags[..1], 0..frames, frames);
-        let draws = 400;
-        let (misses, errors): (Vec<f64>, Vec<f64>) = (0..draws)
-            .map(|draw| {
-                let (noisy, _) = with_coloured_noise(&clean, &m, &taps, 500 + draw, 0);
-                let out = one.denoise(noisy.view());
-                let added: f64 = (&out - &noisy).iter().map(|&v| f64::from(v).powi(2)).sum();
-                let error: f64 = (&out - &clean).iter().map(|&v| f64::from(v).powi(2)).sum();
-                (added + 2.0 * penalty + noise_total - error, error)
-            })
-            .unzip();
-        let n = draws as f64;
-        let miss = misses.iter().sum::<f64>() / n;
-        let error = errors.iter().sum::<f64>() / n;
-        let spread = (misses.iter().map(|m| (m - miss).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-        let standard_error = spread / n.sqrt();
+        let (miss, error, standard_error) =
+            stein_misses(&one, &clean, penalty, noise_total, 400, |draw| {
+                with_coloured_noise(&clean, &m, &taps, 500 + draw, 0).0
+            });
         // Taken for white, the same noise's estimate misses by twice the difference of the
         // penalties: what the bank's choice got wrong before the lags were read.
         let white_miss = miss + 2.0 * (white_penalty - penalty);
