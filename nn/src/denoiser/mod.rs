@@ -403,10 +403,9 @@ impl<T: Scalar> Denoiser<T> {
     /// The bank's answer for `standardized (batch, padded frames, channels)`, its filters
     /// blended over time from the covariances of the noise on each window at the lags its
     /// filters reach ([`noise_lag_covariances`], one list per window) and its first `real[w]`
-    /// frames (frozen weights,
-    /// so it is computed off any tape), and each window's blends: one [`BankBlend`] per stretch of
-    /// [`SURE_SEGMENT_FRAMES`] frames (overlapping by half, the last ending at the window's
-    /// last real frame), with the frame it is centred on. Between two centres each filter's
+    /// frames (frozen weights, so it is computed off any tape), and each window's blends: one
+    /// [`BankBlend`] per stretch of [`SURE_SEGMENT_FRAMES`] frames (overlapping by half, the
+    /// last ending at the window's last real frame), with the frame it is centred on. Between two centres each filter's
     /// share is interpolated linearly, before the first and after the last it is held: a
     /// clip that stands still and then runs gets a strong filter where it stands and a weak
     /// one where it runs.
@@ -854,15 +853,14 @@ fn interpolated_shares(blends: &[(usize, BankBlend)], t: usize, filters: usize) 
 /// Under Gaussian noise of a known covariance (across channels and, since session 21, over
 /// time: [`noise_lag_covariances`]), the squared error of a denoiser f at the noisy values x
 /// is estimated without the clean values by |f(x) - x|^2 + 2 tr(covariance x df/dx) -
-/// tr(covariance), in expectation exactly. A
-/// filter's answer is linear in x, so each blend's estimate is a quadratic in its share,
-/// minimized in closed form; the blend with the least estimate is the stretch's. The noise
-/// level alone ([`noise_estimate`], until session 19) chose the filter solved for that
-/// level, which suits motion like the training set's; elsewhere it blurred, since a filter
-/// leans on its prior, Bandai's slow actions. With 1 cm of jitter, by `eval` (cm from the
-/// clean baseline, first body): the held-out runs 0.768 by the level, 0.665 by SURE (the
-/// 6 Hz filter 0.871); CMU 0.726 and 0.551 (the filter 0.644); Bandai validation 0.586 and
-/// 0.584.
+/// tr(covariance), in expectation exactly. A filter's answer is linear in x, so each
+/// blend's estimate is a quadratic in its share, minimized in closed form; the blend with
+/// the least estimate is the stretch's. The noise level alone ([`noise_estimate`], until
+/// session 19) chose the filter solved for that level, which suits motion like the training
+/// set's; elsewhere it blurred, since a filter leans on its prior, Bandai's slow actions.
+/// With 1 cm of jitter, by `eval` (cm from the clean baseline, first body): the held-out
+/// runs 0.768 by the level, 0.665 by SURE (the 6 Hz filter 0.871); CMU 0.726 and 0.551 (the
+/// filter 0.644); Bandai validation 0.586 and 0.584.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BankBlend {
     /// The lower filter of the blend, `None` for nothing (the noisy values as they are).

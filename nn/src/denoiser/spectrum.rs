@@ -9,8 +9,8 @@
 //! floor is taken for noise, and held at its level there down to 0 Hz, where noise cannot be
 //! told from motion.
 //!
-//! Two guards keep clean motion out of it, each chosen by `eval` on clips never solved on
-//! (ARCHITECTURE.md, mocap-nn, session 21):
+//! Two guards keep clean motion out of it, each chosen by `eval` on clips the filters were
+//! never solved on (ARCHITECTURE.md, mocap-nn, session 21):
 //! - each bin's level is the median point's (x, y and z together) times the points: noise is
 //!   on every joint, a clean clip's fast motion (a foot striking, a hand's swing) on a few;
 //! - the level held under the band is the least of its means over
