@@ -948,16 +948,22 @@ pub fn noise_covariance<T: Scalar>(values: ArrayView2<'_, T>) -> Array2<f64> {
         .into_iter()
         .map(|row| row.dot(&row).sqrt())
         .collect();
-    let mut sorted = lengths.clone();
-    let middle = sorted.len() / 2;
-    let (_, median, _) = sorted.select_nth_unstable_by(middle, f64::total_cmp);
-    let limit = NOISE_TRIM * *median;
+    let limit = trim_limit(&lengths);
     let kept: Vec<usize> = (0..lengths.len())
         .filter(|&t| lengths[t] <= limit)
         .collect();
     let rows = differences.select(Axis(0), &kept);
     crate::matmul::product_into(1.0, rows.t(), rows.view(), 0.0, covariance.view_mut());
     covariance / (70.0 * kept.len().max(1) as f64)
+}
+
+/// [`NOISE_TRIM`] times the median of `sizes` (the upper one of an even count): what a frame's
+/// or a stretch's size may be and still count as noise.
+fn trim_limit(sizes: &[f64]) -> f64 {
+    let mut sorted = sizes.to_vec();
+    let middle = sorted.len() / 2;
+    let (_, median, _) = sorted.select_nth_unstable_by(middle, f64::total_cmp);
+    NOISE_TRIM * *median
 }
 
 /// How many times the median length a frame's fourth difference may be and still count as

@@ -164,10 +164,7 @@ impl BandSpectrum {
             .iter()
             .map(|(re, im)| re.iter().chain(im.iter()).map(|v| v * v).sum())
             .collect();
-        let mut sorted = powers.clone();
-        let middle = sorted.len() / 2;
-        let (_, median, _) = sorted.select_nth_unstable_by(middle, f64::total_cmp);
-        let limit = super::NOISE_TRIM * *median;
+        let limit = super::trim_limit(&powers);
         let kept: Vec<&(Array2<f64>, Array2<f64>)> = transforms
             .iter()
             .zip(&powers)
