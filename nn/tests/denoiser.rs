@@ -627,16 +627,18 @@ fn a_filters_noise_penalty_holds_for_noise_correlated_over_frames() {
 
 /// Stein's identity over `draws` noisy copies of `clean` (`noisy(draw)`): the mean over the
 /// draws of how far `one`'s risk estimate (its answer's change squared, plus twice
-/// `penalty`, plus the noise's total) misses its squared error, that error's mean, and the
-/// miss's standard error.
+/// `penalty`, plus the noise's total) misses its squared error, and the miss's standard
+/// error. Asserts that the draws are enough to tell (a standard error under 2 % of the
+/// error) and that the mean miss lies within three standard errors of zero.
 fn stein_misses(
+    what: &str,
     one: &Denoiser<f32>,
     clean: &Array2<f32>,
     penalty: f64,
     noise_total: f64,
     draws: u64,
     noisy: impl Fn(u64) -> Array2<f32>,
-) -> (f64, f64, f64) {
+) -> (f64, f64) {
     let (misses, errors): (Vec<f64>, Vec<f64>) = (0..draws)
         .map(|draw| {
             let noisy = noisy(draw);
@@ -650,7 +652,19 @@ fn stein_misses(
     let miss = misses.iter().sum::<f64>() / n;
     let error = errors.iter().sum::<f64>() / n;
     let spread = (misses.iter().map(|m| (m - miss).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-    (miss, error, spread / n.sqrt())
+    let standard_error = spread / n.sqrt();
+    eprintln!(
+        "{what}: error {error}, mean miss {miss} (standard error {standard_error}; noise {noise_total})"
+    );
+    assert!(
+        standard_error < 0.02 * error,
+        "{what}: too few draws to tell: {standard_error} of {error}"
+    );
+    assert!(
+        miss.abs() < 3.0 * standard_error,
+        "{what}: the estimate misses by {miss} on average (standard error {standard_error})"
+    );
+    (miss, standard_error)
 }
 
 #[test]
@@ -669,21 +683,10 @@ fn a_filters_risk_estimate_is_on_average_the_squared_error_of_its_answer() {
         let one = one_filter_of(&bank, filter);
         let penalty =
             bank.noise_penalty(filter, std::slice::from_ref(&covariance), 0..frames, frames);
-        let (miss, error, standard_error) =
-            stein_misses(&one, &clean, penalty, noise_total, 400, |draw| {
-                with_noise(&clean, &m, 100 + draw)
-            });
-        eprintln!(
-            "speed {speed}, filter {filter}: error {error}, mean miss {miss} (standard error {standard_error}; noise {noise_total})"
-        );
-        assert!(
-            standard_error < 0.02 * error,
-            "too few draws to tell: {standard_error} of {error}"
-        );
-        assert!(
-            miss.abs() < 3.0 * standard_error,
-            "speed {speed}, filter {filter}: the estimate misses by {miss} on average (standard error {standard_error})"
-        );
+        let what = format!("speed {speed}, filter {filter}");
+        stein_misses(&what, &one, &clean, penalty, noise_total, 400, |draw| {
+            with_noise(&clean, &m, 100 + draw)
+        });
     }
 }
 
@@ -763,27 +766,18 @@ fn a_filters_risk_estimate_holds_for_noise_correlated_over_frames() {
         let one = one_filter_of(&bank, filter);
         let penalty = bank.noise_penalty(filter, &lags, 0..frames, frames);
         let white_penalty = bank.noise_penalty(filter, &lags[..1], 0..frames, frames);
-        let (miss, error, standard_error) =
-            stein_misses(&one, &clean, penalty, noise_total, 400, |draw| {
+        let what = format!("smoothed noise, speed {speed}, filter {filter}");
+        let (miss, standard_error) =
+            stein_misses(&what, &one, &clean, penalty, noise_total, 400, |draw| {
                 with_coloured_noise(&clean, &m, &taps, 500 + draw, 0).0
             });
         // Taken for white, the same noise's estimate misses by twice the difference of the
         // penalties: what the bank's choice got wrong before the lags were read.
         let white_miss = miss + 2.0 * (white_penalty - penalty);
-        eprintln!(
-            "speed {speed}, filter {filter}: error {error}, mean miss {miss} (standard error {standard_error}), as white {white_miss}"
-        );
-        assert!(
-            standard_error < 0.02 * error,
-            "too few draws: {standard_error} of {error}"
-        );
-        assert!(
-            miss.abs() < 3.0 * standard_error,
-            "speed {speed}, filter {filter}: misses by {miss} on average (standard error {standard_error})"
-        );
+        eprintln!("{what}: taken for white, the estimate misses by {white_miss}");
         assert!(
             white_miss.abs() > 10.0 * standard_error,
-            "as white it missed by {white_miss} only"
+            "{what}: as white it missed by {white_miss} only"
         );
     }
 }
