@@ -526,13 +526,17 @@ class Denoiser(nn.Module):
         tables = [penalty_table(f) for f in range(filters)]
 
         def penalty(f, start, end):
+            """mocap_nn's PenaltyParts::over: the frames whose taps all read inside the window
+            at once, the others one by one (their taps reading the padding's copies)."""
+            if end <= start:
+                return 0.0
             table = tables[f]
             interior = float(torch.diagonal(table).sum())
-            total = 0.0
+            inner_start, inner_end = half, max(frames - half, half)
+            inside = range(max(start, inner_start), min(end, inner_end))
+            total = len(inside) * interior
             for t in range(start, end):
-                if half <= t < frames - half:
-                    total += interior
-                else:
+                if t not in inside:
                     total += float(sum(table[k, min(max(t + k - half, 0), frames - 1) - t + half]
                                        for k in range(kernel)))
             return total
