@@ -175,7 +175,7 @@ pub(crate) const POSE_WEIGHT: f64 = 3.0;
 /// 4.30 on the first body at all three. On 13 CMU clips 9.24, 8.76, 9.94 -> 8.43, 8.04, 9.16
 /// (10) -> 8.04, 7.72, 8.78 (30), skating 4.90, 3.40, 4.04 -> 5.49, 3.88, 4.60 -> 6.01,
 /// 4.27, 5.05, the filter's 5.77, 3.73, 4.68: 30 skates more than the filter there, 10 on one
-/// body by 4 % (the feet's roll followed at 1.5 Hz; at [`OUTPUT_PITCH_FOLLOW_HZ`]'s 1 Hz, 10
+/// body by 4 % (the feet's roll followed at 1.5 Hz; at [`NETWORK_PITCH_FOLLOW_HZ`]'s 1 Hz, 10
 /// skates 5.24, 3.70, 4.39, under the filter on all three).
 pub(crate) const NOISY_POSE_WEIGHT: f64 = 10.0;
 
@@ -192,11 +192,22 @@ pub(crate) const CONTACT_WEIGHT: f64 = 200.0;
 /// decoder's 6-12 Hz wavering in the hands (CMU: 96 k against 49 k at 8 Hz).
 pub(crate) const SMOOTH_HZ: f64 = 8.0;
 
-/// The default `--posture-hz`: the lowest cutoff (of 0.5, 1, 2, 3, 4 and 6 Hz) at which the
-/// output stood under 3 cm (the bound) from the baseline's joints on every set of
-/// clips never trained on and every body (session 16; ARCHITECTURE.md). The network keeps the
-/// motion above it: the steps' and swings' fast shape, what its denoising acts on.
-pub(crate) const POSTURE_HZ: f64 = 2.0;
+/// The default `--posture-hz`: the output's pose is its guide's, the baseline's answer, under
+/// 12 Hz, as a noisy source's is ([`NOISY_POSTURE_HZ`]), and of the network's answer, already
+/// low-passed at [`SMOOTH_HZ`], little passes above it. The bound for clean capture is
+/// the output nearer the baseline than the filter's blur (the baseline on the source
+/// low-passed at 6 Hz), and the network's motion above any lower cutoff stood further from
+/// the baseline than that. Measured in session 22 (session 21's hour model, arms 0.8 / legs
+/// 1.3, clean clips never trained on; Bandai validation / runs / CMU; distance to the
+/// baseline in cm, skating in cm/s; the feet's roll at 2 Hz, [`GUIDE_PITCH_FOLLOW_HZ`]):
+/// 12 Hz 0.107 / 0.224 / 0.234, skating 2.06 / 7.06 / 3.39 (the baseline's 2.52 / 8.02 /
+/// 4.70), jerk 29 / 85 / 50 k cm/s³ (59 / 238 / 80); the filter's blur 0.147 / 0.552 / 0.374.
+/// With the roll at 4 Hz: 6 Hz 0.166 / 0.561 / 0.412, 12 Hz 0.078 / 0.218 / 0.203, 20 Hz 0.062
+/// / 0.168 / 0.164. Session 16's 2 Hz (the lowest cutoff at which every set stood under the
+/// issue's 3 cm; the network kept the steps' and swings' fast shape) left the output 0.676 /
+/// 2.313 / 1.622 cm from the baseline, smoother than the capture (jerk 34 / 102 / 58 k) and
+/// further from it than the filter: `--posture-hz 2` still gives it (ARCHITECTURE.md).
+pub(crate) const POSTURE_HZ: f64 = 12.0;
 
 /// The default `--noisy-posture-hz`, twice the filtered baseline's cutoff: on a noisy source
 /// the output's pose is, in effect, its filtered guide's, low-passed once more at 12 Hz; of
@@ -287,6 +298,24 @@ impl OptimizerArgs {
             _ if clean == 0.0 || noisy == 0.0 => 0.0,
             share => share * clean + (1.0 - share) * noisy,
         }
+    }
+
+    /// How fast (Hz) a held foot of the output follows its motion's roll, for a guide of which
+    /// `raw_share` (0 to 1) is the baseline on the source as it is: where a side's posture
+    /// cutoff (`--posture-hz`, `--noisy-posture-hz`) leaves the network its posture (0, or
+    /// under [`GUIDE_FEET_POSTURE_HZ`]), its feet pitch to and fro and the roll is followed at
+    /// [`NETWORK_PITCH_FOLLOW_HZ`], else at [`GUIDE_PITCH_FOLLOW_HZ`]; the two sides blended
+    /// as the guide blends the two baselines.
+    fn pitch_follow_hz(&self, raw_share: f64) -> f64 {
+        let side = |cutoff: f64| {
+            if cutoff == 0.0 || cutoff < GUIDE_FEET_POSTURE_HZ {
+                NETWORK_PITCH_FOLLOW_HZ
+            } else {
+                GUIDE_PITCH_FOLLOW_HZ
+            }
+        };
+        let share = raw_share.clamp(0.0, 1.0);
+        share * side(self.posture_hz) + (1.0 - share) * side(self.noisy_posture_hz)
     }
 
     /// The optimizer's options for a guide of which `raw_share` (0 to 1, [`guide_positions`])
@@ -683,7 +712,8 @@ const HIPS_PATH_CUTOFF_HZ: f64 = 6.0;
 const HIPS_FIT_WEIGHT: f64 = 10.0;
 
 /// The low-pass (Hz at 60 fps) of the heel-to-toe extent that a foot of the network's output
-/// held at heel and toe follows when it is planted: lower than the baseline's
+/// held at heel and toe follows when it is planted, where the output keeps the network's
+/// posture (a posture cutoff under [`GUIDE_FEET_POSTURE_HZ`]): lower than the baseline's
 /// (`PLANT_PITCH_FOLLOW_HZ`, 4 Hz), because the network's feet pitch to and fro while they
 /// stand and the planting's following of that was the whole of the output's extra skating
 /// (session 13, 30 Bandai validation clips never trained on, arms 0.8 / legs 1.3: heel and
@@ -700,17 +730,27 @@ const HIPS_FIT_WEIGHT: f64 = 10.0;
 /// times its, 1.5 Hz 0.95-1.04). Two runs of one recipe left 1.5 Hz from 3 % under the
 /// bound to 1 % under it; 1 Hz keeps a margin on both. A held foot's real roll still ends
 /// where the motion's does (`plant.rs`'s tests).
-const OUTPUT_PITCH_FOLLOW_HZ: f64 = 1.0;
+const NETWORK_PITCH_FOLLOW_HZ: f64 = 1.0;
 
-/// The same where the guide is a noisy source's cleaned baseline (blended with
-/// [`OUTPUT_PITCH_FOLLOW_HZ`] as the guide is, [`guide_positions`]). 1 Hz holds a noisy
-/// source's feet harder than the clean baseline's own are held, and the distance it costs
-/// is in the knees and the hips' sink (ARCHITECTURE.md, session 17). Measured in session
-/// 18 with the denoised guide (1 cm of jitter, 30 Bandai validation clips, arms 0.8 / legs
-/// 1.3, session 14's hour model): 1 Hz 0.653 cm from the clean baseline, skating 2.10 cm/s;
-/// 2 Hz 0.610, 2.55; 4 Hz 0.603, 2.98 (the filtered baseline 0.618, 4.02). 2 Hz takes most
-/// of the distance at two thirds of the filter's skating.
-const NOISY_PITCH_FOLLOW_HZ: f64 = 2.0;
+/// The same where the output's posture is its guide's ([`OptimizerArgs::pitch_follow_hz`]):
+/// the feet then pitch as the guide's do, not to and fro as the network's, and a roll this
+/// slow only bends the knees and sinks the hips away from the baseline's. Measured with the
+/// denoised guide in session 18 (1 cm of jitter, 30 Bandai validation clips, arms 0.8 / legs
+/// 1.3, session 14's hour model; from the clean baseline): 1 Hz 0.653 cm, skating 2.10 cm/s;
+/// 2 Hz 0.610, 2.55; 4 Hz 0.603, 2.98 (the filtered baseline 0.618, 4.02). In session 22 on
+/// clean clips with the posture the guide's under 12 Hz (the same body, Bandai validation /
+/// runs / CMU; from the baseline): 1 Hz 0.185 / 0.261 / 0.292 cm, skating 1.69 / 5.25 /
+/// 3.13; 2 Hz 0.107 / 0.224 / 0.234, 2.06 / 7.06 / 3.39; 4 Hz 0.078 / 0.218 / 0.203, 2.33 /
+/// 7.94 / 3.72 (the baseline's skating 2.52 / 8.02 / 4.70). 2 Hz keeps most of the
+/// distance's fall with the feet at 0.72 to 0.88 times the baseline's skating.
+const GUIDE_PITCH_FOLLOW_HZ: f64 = 2.0;
+
+/// The posture cutoff (Hz) from which the output's feet are its guide's rather than the
+/// network's ([`OptimizerArgs::pitch_follow_hz`]). Measured in session 22 with the roll at 4
+/// Hz (clean, the bodies and clips of [`GUIDE_PITCH_FOLLOW_HZ`]; skating over the
+/// baseline's): posture 2 Hz 1.13 / 1.09 / 1.01, 6 Hz 0.98 / 1.04 / 0.87, 12 Hz 0.92 / 0.99
+/// / 0.79; at 2 Hz the roll at 1 Hz kept it at 0.83 / 0.79 / 0.83.
+const GUIDE_FEET_POSTURE_HZ: f64 = 6.0;
 
 /// The low-pass (Hz at 60 fps) of the source whose feet the network's path holds in contact
 /// (not in the paper, which takes the source's as they are). On 30 Bandai validation clips
@@ -850,8 +890,7 @@ fn fitted_and_planted(
             motion,
             contacts,
             leg_ik(),
-            guide.raw_share * OUTPUT_PITCH_FOLLOW_HZ
-                + (1.0 - guide.raw_share) * NOISY_PITCH_FOLLOW_HZ,
+            optimizer.pitch_follow_hz(guide.raw_share),
         )
         .motion;
     }
@@ -1309,7 +1348,9 @@ mod tests {
     fn the_slow_posture_is_the_guides_and_the_motion_above_it_stays_the_networks() {
         // The guide walks a curve; the network's answer stands off it by a random posture
         // (a constant and a 0.2 Hz sway per coordinate, up to 5 cm each), moves with a 8 Hz
-        // motion of its own (1 cm) and has root velocities of its own.
+        // motion of its own (1 cm) and has root velocities of its own. The cutoff lies between
+        // the two (session 16's default; since session 22's the network keeps less).
+        const CUTOFF_HZ: f64 = 2.0;
         let guide = features(&walking_a_curve(300, 0.4, |a| {
             Vector3::new(50.0 * a, 0.0, 10.0 * a)
         }));
@@ -1333,7 +1374,7 @@ mod tests {
                     })
                 })
                 .collect();
-            let out = with_posture_of(&network, &guide, POSTURE_HZ);
+            let out = with_posture_of(&network, &guide, CUTOFF_HZ);
             for t in 0..300 {
                 for c in 0..FEATURE_COUNT {
                     match c {
@@ -1356,7 +1397,7 @@ mod tests {
                 }
             }
             // Frames past the guide's end keep their own pose.
-            let shorter = with_posture_of(&network, &guide[..200], POSTURE_HZ);
+            let shorter = with_posture_of(&network, &guide[..200], CUTOFF_HZ);
             assert_eq!(&shorter[200..], &network[200..]);
             // A constant posture goes at every frame, the ends too (the filter starts from the
             // first frame's difference); with no difference the answer is the network's own.
@@ -1364,7 +1405,7 @@ mod tests {
                 .iter()
                 .map(|g| std::array::from_fn(|c| g[c] + posture[c][0]))
                 .collect();
-            let moved = with_posture_of(&offset, &guide, POSTURE_HZ);
+            let moved = with_posture_of(&offset, &guide, CUTOFF_HZ);
             for (t, (m, g)) in moved.iter().zip(&guide).enumerate() {
                 for c in 3..66 {
                     assert!(
@@ -1373,7 +1414,7 @@ mod tests {
                     );
                 }
             }
-            assert_eq!(with_posture_of(&guide, &guide, POSTURE_HZ), guide);
+            assert_eq!(with_posture_of(&guide, &guide, CUTOFF_HZ), guide);
         }
     }
 
@@ -1423,13 +1464,46 @@ mod tests {
     }
 
     #[test]
+    fn held_feet_roll_slowly_only_where_the_output_keeps_the_networks_posture() {
+        let same = |a: f64, b: f64| assert!((a - b).abs() < 1e-12, "{a} Hz, not {b}");
+        // The defaults: the guide's posture on both sides, so the guide's roll whatever the
+        // source's noise.
+        let defaults = parse(&[]);
+        for share in [0.0, 0.3, 1.0] {
+            same(defaults.pitch_follow_hz(share), GUIDE_PITCH_FOLLOW_HZ);
+        }
+        // Session 16's clean posture (the network's above 2 Hz): the network's slow roll on a
+        // clean source, the guide's on a noisy one, blended between.
+        let network = parse(&["--posture-hz", "2"]);
+        same(network.pitch_follow_hz(1.0), NETWORK_PITCH_FOLLOW_HZ);
+        same(network.pitch_follow_hz(0.0), GUIDE_PITCH_FOLLOW_HZ);
+        same(
+            network.pitch_follow_hz(0.5),
+            0.5 * (NETWORK_PITCH_FOLLOW_HZ + GUIDE_PITCH_FOLLOW_HZ),
+        );
+        // 0 is the network's whole posture; the threshold itself is the guide's.
+        same(
+            parse(&["--noisy-posture-hz", "0"]).pitch_follow_hz(0.0),
+            NETWORK_PITCH_FOLLOW_HZ,
+        );
+        let at = GUIDE_FEET_POSTURE_HZ.to_string();
+        same(
+            parse(&["--posture-hz", &at]).pitch_follow_hz(1.0),
+            GUIDE_PITCH_FOLLOW_HZ,
+        );
+    }
+
+    #[test]
     fn the_posture_cutoff_is_the_clean_guides_or_the_filtered_ones_and_blends_between() {
         let same = |a: f64, b: f64| assert!((a - b).abs() < 1e-12, "{a} Hz, not {b}");
         let defaults = parse(&[]);
         same(defaults.posture_hz(1.0), POSTURE_HZ);
         same(defaults.posture_hz(0.0), NOISY_POSTURE_HZ);
-        let half = 0.5 * (POSTURE_HZ + NOISY_POSTURE_HZ);
-        same(defaults.posture_hz(0.5), half);
+        // Since session 22 the two defaults are one cutoff; two others blend.
+        let apart = parse(&["--posture-hz", "2", "--noisy-posture-hz", "12"]);
+        same(apart.posture_hz(1.0), 2.0);
+        same(apart.posture_hz(0.0), 12.0);
+        same(apart.posture_hz(0.25), 9.5);
         // 0 is the network's own posture where that flag's guide is: `--posture-hz 0` on a
         // clean source and between (a noisy one keeps `--noisy-posture-hz`), and back.
         let own = parse(&["--posture-hz", "0"]);

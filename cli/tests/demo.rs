@@ -298,9 +298,9 @@ fn optimizer_options_do_what_their_help_says(walk: &Path, model: &Path, dir: &Pa
         (mean, d.iter().copied().fold(0.0, f64::max))
     };
     let (own_apart, source_apart) = (apart(&own), apart(&follows));
-    // By default the output's posture under 2 Hz is the baseline's: its joints stand nearer
-    // the baseline's than with the network's whole pose (`--posture-hz 0`). Measured: 0.84
-    // against 5.9 cm (on real clips never trained on, 0.3 and 0.18 times: README).
+    // By default the output's posture under 12 Hz is the baseline's: its joints stand nearer
+    // the baseline's than with the network's whole pose (`--posture-hz 0`). Measured: 0.02
+    // against 5.9 cm (session 16's 2 Hz: 0.84).
     let joints = |path: &Path| {
         mocap_skeleton::MappedClip::read(path, None)
             .unwrap()

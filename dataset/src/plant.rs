@@ -807,7 +807,7 @@ mod tests {
     fn a_lower_roll_cutoff_holds_a_foot_that_pitches_to_and_fro_stiller() {
         // The motion's heel rocks 0 to 4 cm up at 2.5 Hz for 4 s, as the network's standing
         // feet do: at the baseline's cutoff the held points follow part of it, at the 1 Hz
-        // of the network's output (mocap's OUTPUT_PITCH_FOLLOW_HZ) under a third as far.
+        // of the network's output (mocap's NETWORK_PITCH_FOLLOW_HZ) under a third as far.
         let heel_up: Vec<f64> = (0..240)
             .map(|t| 2.0 - 2.0 * (2.0 * std::f64::consts::PI * 2.5 * t as f64 / 60.0).cos())
             .collect();
