@@ -207,7 +207,7 @@ pub(crate) fn rows_times_transposed<T: Scalar>(
 }
 
 /// A dot product in 16 running sums, which the compiler keeps in vector registers.
-fn dot<T: Scalar>(a: &[T], b: &[T]) -> T {
+pub(crate) fn dot<T: Scalar>(a: &[T], b: &[T]) -> T {
     const LANES: usize = 16;
     let mut sums = [T::zero(); LANES];
     let (a_body, b_body) = (a.chunks_exact(LANES), b.chunks_exact(LANES));

@@ -537,30 +537,45 @@ impl<T: Scalar> Denoiser<T> {
         let channels = self.config.channels;
         let kernel = self.config.linear_kernel;
         let half = kernel / 2;
-        let mut table = vec![vec![0.0; kernel]; kernel];
-        for (k, row) in table.iter_mut().enumerate() {
-            for (j, slot) in row.iter_mut().enumerate() {
-                // The tap reads a value `lag` frames from the answer's frame.
-                let lag = j as isize - half as isize;
-                let Some(covariance) = lags.get(lag.unsigned_abs()) else {
-                    continue;
-                };
-                if lag != 0 && covariance.iter().all(|&v| v == 0.0) {
-                    continue;
-                }
-                let mut sum = 0.0;
+        // Each entry is a sum over (answer channel c, read channel from) of a tap's weight, in
+        // the standardized units it reads, times the noise's covariance at the tap's lag: an
+        // inner product of two contiguous rows, laid out once (strided, through ndarray's
+        // indexing, it had been 44 % of `train-denoiser`'s time).
+        let taps: Vec<Vec<f64>> = (0..kernel)
+            .map(|k| {
+                let mut row = Vec::with_capacity(channels * channels);
                 for c in 0..channels {
                     for from in 0..channels {
-                        // E[n_from(t + lag) n_c(t)].
-                        let together = if lag >= 0 {
+                        row.push(weight[[c, from, k]].to_f64() / f64::from(self.std[from]));
+                    }
+                }
+                row
+            })
+            .collect();
+        let mut table = vec![vec![0.0; kernel]; kernel];
+        for j in 0..kernel {
+            // The tap reads a value `lag` frames from the answer's frame.
+            let lag = j as isize - half as isize;
+            let Some(covariance) = lags.get(lag.unsigned_abs()) else {
+                continue;
+            };
+            if lag != 0 && covariance.iter().all(|&v| v == 0.0) {
+                continue;
+            }
+            // E[n_from(t + lag) n_c(t)] at (c, from).
+            let together: Vec<f64> = (0..channels)
+                .flat_map(|c| {
+                    (0..channels).map(move |from| {
+                        if lag >= 0 {
                             covariance[[from, c]]
                         } else {
                             covariance[[c, from]]
-                        };
-                        sum += weight[[c, from, k]].to_f64() * together / f64::from(self.std[from]);
-                    }
-                }
-                *slot = sum;
+                        }
+                    })
+                })
+                .collect();
+            for (row, tap) in table.iter_mut().zip(&taps) {
+                row[j] = crate::matmul::dot(tap, &together);
             }
         }
         PenaltyParts { table }
