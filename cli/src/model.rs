@@ -128,7 +128,8 @@ pub(crate) struct OptimizerArgs {
     /// it the network's (not in the paper: 0 leaves the whole pose to the network; a noisy
     /// source's is `--noisy-posture-hz`). The network's answer stands furthest from the
     /// baseline in its slow posture, most on rigs unlike its training data: on CMU clips 9.1
-    /// cm with the whole pose, 1.5 with this default (ARCHITECTURE.md).
+    /// cm with the whole pose, 1.6 at 2 Hz, 0.23 with this default, under a 6 Hz filter's blur
+    /// (ARCHITECTURE.md).
     #[arg(long, default_value_t = POSTURE_HZ, value_name = "HZ")]
     pub(crate) posture_hz: f64,
     /// The same cutoff where the guide is the filtered baseline (a noisy source, `--guide`;
