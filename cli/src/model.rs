@@ -309,7 +309,8 @@ impl OptimizerArgs {
     /// as the guide blends the two baselines.
     fn pitch_follow_hz(&self, raw_share: f64) -> f64 {
         let side = |cutoff: f64| {
-            if cutoff == 0.0 || cutoff < GUIDE_FEET_POSTURE_HZ {
+            // 0 (the network's whole posture) is under it too.
+            if cutoff < GUIDE_FEET_POSTURE_HZ {
                 NETWORK_PITCH_FOLLOW_HZ
             } else {
                 GUIDE_PITCH_FOLLOW_HZ
