@@ -13,7 +13,7 @@ use mocap_dataset::filter::{EVAL_CUTOFF_HZ, low_pass_signal};
 use mocap_dataset::{Dataset, NORMALIZE_WEIGHTS, floor_and_scale, pooled_statistics};
 use mocap_nn::{
     AdamConfig, CosineSchedule, Denoiser, DenoiserConfig, DenoiserTraining, Rng,
-    mean_joint_distance, noise_covariance, noise_lag_covariances,
+    mean_joint_distance, noise_covariance,
 };
 use mocap_skeleton::nalgebra::{Rotation3, Vector3};
 use mocap_skeleton::{Body, JOINT_COUNT, Positions, features_with_trajectory, trajectory};
@@ -426,9 +426,9 @@ pub(crate) fn load_denoiser(path: &std::path::Path) -> anyhow::Result<Denoiser<f
 /// What the denoiser did to a clip, for `retarget`'s report.
 #[derive(Debug, Clone)]
 pub(crate) struct DenoiseReport {
-    /// The noise estimated on the normalized source ([`noise_lag_covariances`] at lag 0,
-    /// white and smoothed over time together): cm per coordinate, the root mean square over
-    /// the channels.
+    /// The noise estimated on the normalized source (the bank's own reading,
+    /// [`mocap_nn::Denoised::noise_lags`], at lag 0, white and smoothed over time together):
+    /// cm per coordinate, the root mean square over the channels.
     pub(crate) noise_cm_per_coordinate: f64,
     /// Its white part alone ([`noise_covariance`], from fourth differences), the same way.
     pub(crate) white_noise_cm_per_coordinate: f64,
@@ -494,13 +494,17 @@ pub(crate) fn denoise_positions(
     });
     let per_coordinate =
         |covariance: &Array2<f64>| (covariance.diag().sum() / local.ncols().max(1) as f64).sqrt();
-    let lags = noise_lag_covariances(local.view(), 0);
-    let (cleaned, blends) = model.denoise_explained(local.view());
+    let denoised = model.denoise_explained(local.view());
     let report = DenoiseReport {
-        noise_cm_per_coordinate: per_coordinate(&lags[0]),
+        noise_cm_per_coordinate: per_coordinate(&denoised.noise_lags[0]),
         white_noise_cm_per_coordinate: per_coordinate(&noise_covariance(local.view())),
-        stretch_levels_cm: blends.iter().map(|(_, blend)| blend.level).collect(),
+        stretch_levels_cm: denoised
+            .blends
+            .iter()
+            .map(|(_, blend)| blend.level)
+            .collect(),
     };
+    let cleaned = denoised.cleaned;
     let positions = (0..features.len())
         .map(|t| {
             let to_world = Rotation3::from_axis_angle(&Vector3::y_axis(), path.facing[t]);

@@ -59,9 +59,10 @@ mod train;
 pub use adam::{Adam, AdamConfig};
 pub use checkpoint::{Checkpoint, FeatureStats};
 pub use denoiser::{
-    BankBlend, Denoiser, DenoiserConfig, DenoiserInputs, DenoiserTraining, NOISE_BAND_FROM_HZ,
-    NOISE_HOLD_BANDS_HZ, NOISE_TRIM, RecordedInputs, SPECTRUM_SEGMENT_FRAMES, SURE_SEGMENT_FRAMES,
-    mean_joint_distance, noise_covariance, noise_estimate, noise_lag_covariances,
+    BankBlend, Denoised, Denoiser, DenoiserConfig, DenoiserInputs, DenoiserTraining,
+    NOISE_BAND_FROM_HZ, NOISE_HOLD_BANDS_HZ, NOISE_TRIM, RecordedInputs, SPECTRUM_SEGMENT_FRAMES,
+    SURE_SEGMENT_FRAMES, mean_joint_distance, noise_covariance, noise_estimate,
+    noise_lag_covariances,
 };
 pub use model::{
     Layer, LayerKind, LossWeights, Model, ModelConfig, ModelVars, Parameters, training_loss,

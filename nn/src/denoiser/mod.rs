@@ -596,12 +596,12 @@ impl<T: Scalar> Denoiser<T> {
             (Some(levels), true) => Some(self.level_channel(levels, padded_frames)),
             _ => None,
         };
-        let (bank, blends) = if self.config.levels.is_empty() {
-            (None, Vec::new())
+        let (bank, blends, noise_lags) = if self.config.levels.is_empty() {
+            (None, Vec::new(), Vec::new())
         } else {
             let covariances = self.window_noise_covariances(noisy, real);
             let (bank, blends) = self.bank_blends(&standardized, &covariances, real);
-            (Some(bank), blends)
+            (Some(bank), blends, covariances)
         };
         let detrended = (self.config.detrend && self.config.layers > 0)
             .then(|| detrended(&standardized, self.config.linear_kernel / 2));
@@ -611,6 +611,7 @@ impl<T: Scalar> Denoiser<T> {
             level,
             bank,
             blends,
+            noise_lags,
             detrended,
         }
     }
@@ -658,19 +659,21 @@ impl<T: Scalar> Denoiser<T> {
     /// One clip's values `(frames, channels)` cleaned, whole (no windows: the network has no
     /// pooling, so any length runs).
     pub fn denoise(&self, noisy: ArrayView2<'_, T>) -> Array2<T> {
-        self.denoise_explained(noisy).0
+        self.denoise_explained(noisy).cleaned
     }
 
-    /// [`Denoiser::denoise`] and how its bank blended its filters over the clip (each
-    /// stretch's [`BankBlend`] with the frame it is centred on; empty without a bank).
-    pub fn denoise_explained(
-        &self,
-        noisy: ArrayView2<'_, T>,
-    ) -> (Array2<T>, Vec<(usize, BankBlend)>) {
+    /// [`Denoiser::denoise`], how its bank blended its filters over the clip and the noise it
+    /// read there ([`Denoised`]).
+    pub fn denoise_explained(&self, noisy: ArrayView2<'_, T>) -> Denoised<T> {
         let (frames, channels) = noisy.dim();
         assert_eq!(channels, self.config.channels, "denoise: channel count");
+        let reach = self.config.linear_kernel / 2;
         if frames == 0 {
-            return (Array2::zeros((0, channels)), Vec::new());
+            return Denoised {
+                cleaned: Array2::zeros((0, channels)),
+                blends: Vec::new(),
+                noise_lags: vec![Array2::zeros((channels, channels)); reach + 1],
+            };
         }
         let batch = noisy
             .to_owned()
@@ -678,6 +681,11 @@ impl<T: Scalar> Denoiser<T> {
             .expect("one window");
         let mut inputs = self.inputs(&batch, &[frames]);
         let blends = inputs.blends.pop().unwrap_or_default();
+        // The bank's own reading; a denoiser without a bank reads none, so it is read here.
+        let noise_lags = inputs
+            .noise_lags
+            .pop()
+            .unwrap_or_else(|| noise_lag_covariances(noisy, reach));
         let mut tape = Tape::new();
         let vars = self.record(&mut tape, false);
         let recorded = inputs.record(&mut tape);
@@ -687,7 +695,11 @@ impl<T: Scalar> Denoiser<T> {
             .to_owned()
             .into_shape_with_order((frames, channels))
             .expect("one window");
-        (cleaned, blends)
+        Denoised {
+            cleaned,
+            blends,
+            noise_lags,
+        }
     }
 
     /// The same denoiser in another scalar type (f64 to check gradients, f32 to run).
@@ -1003,6 +1015,20 @@ pub fn mean_joint_distance(a: ArrayView2<'_, f32>, b: ArrayView2<'_, f32>) -> f6
     total / (frames * joints).max(1) as f64
 }
 
+/// One clip cleaned ([`Denoiser::denoise_explained`]), and what the cleaning read.
+#[derive(Debug, Clone)]
+pub struct Denoised<T> {
+    /// The cleaned values, `(frames, channels)`.
+    pub cleaned: Array2<T>,
+    /// How the bank blended its filters over the clip: each stretch's [`BankBlend`] with the
+    /// frame it is centred on; empty without a bank.
+    pub blends: Vec<(usize, BankBlend)>,
+    /// The noise's covariances across channels at lags 0 to the filters' reach
+    /// ([`noise_lag_covariances`]): the bank's reading, read for it alone where there is no
+    /// bank.
+    pub noise_lags: Vec<Array2<f64>>,
+}
+
 /// What [`Denoiser::forward`] reads, as arrays ([`Denoiser::inputs`]).
 #[derive(Debug, Clone)]
 pub struct DenoiserInputs<T> {
@@ -1017,6 +1043,9 @@ pub struct DenoiserInputs<T> {
     /// How the bank blended its filters, per window ([`Denoiser::bank_blends`]); empty
     /// without a bank.
     pub blends: Vec<Vec<(usize, BankBlend)>>,
+    /// The noise's covariances by lag that the bank read on each window
+    /// ([`Denoiser::window_noise_covariances`]); empty without a bank.
+    pub noise_lags: Vec<Vec<Array2<f64>>>,
     /// The standardized values less their local mean, if the deep branch reads them.
     pub detrended: Option<ArrayD<T>>,
 }
