@@ -21,11 +21,13 @@ use mocap_nn::{
 use mocap_skeleton::{Body, JOINT_COUNT, JointMap, Ratios, symmetric_ratios};
 use serde_json::json;
 
-use crate::eval::{METHODS, Stages, jittered, measure_stages, table};
-use crate::model::{OptimizerArgs, REFINE_HZ, TrainedModel, cleaned_baseline, retarget_with_model};
+use mocap_pipeline::{TrainedModel, cleaned_baseline, jittered, predict};
+use mocap_skeleton::synthetic_walk;
+
+use crate::eval::{METHODS, Stages, measure_stages, table};
+use crate::model::{MethodArgs, window_bar};
 use crate::output::{print_result, write_output};
 use crate::render::{Drawing, render_files};
-use crate::synthetic::synthetic_walk;
 use crate::train::{feature_stats, input_noise, model_config, open_datasets, split};
 
 /// Arguments of `demo`.
@@ -43,8 +45,16 @@ pub(crate) struct DemoArgs {
     /// Training epochs of the small network.
     #[arg(long, default_value_t = 60)]
     epochs: usize,
-    #[command(flatten)]
-    optimizer: OptimizerArgs,
+    /// The network-guided pipeline's configuration (TOML, as `retarget --config` reads it).
+    #[arg(long, value_name = "FILE.toml")]
+    config: Option<PathBuf>,
+    /// Iterations of the kinematic optimizer per window.
+    #[arg(long)]
+    iterations: Option<u64>,
+    /// A learned denoiser (`train-denoiser`): it guides the jittered walk and gets its
+    /// `denoised` row.
+    #[arg(long, value_name = "DENOISER")]
+    denoiser: Option<PathBuf>,
     /// Replace what an earlier demo wrote.
     #[arg(long)]
     force: bool,
@@ -125,9 +135,16 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
     if args.seconds < 4.0 {
         bail!("--seconds must be at least 4, one training window");
     }
-    // A denoiser given (`--denoiser`) guides the jittered walk and gets its `denoised` row.
-    let mut optimizer = args.optimizer.clone();
-    optimizer.load_denoiser()?;
+    // The model is the demo's own (or `--model`'s): read below, not by the method flags.
+    let loaded = MethodArgs {
+        method: Some(mocap_pipeline::Method::NetworkGuided),
+        model: None,
+        denoiser: args.denoiser.clone(),
+        config: args.config.clone(),
+        iterations: args.iterations,
+    }
+    .load_without_model()?;
+    let (config, denoiser) = (&loaded.config, loaded.denoiser.as_ref());
     // 1. The motion.
     let positions = synthetic_walk(args.seconds);
     let (motion, _) = fit_body(
@@ -194,9 +211,13 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
             true,
         )?;
         let body = Body::reference().scaled(&ratios);
-        let result = retarget_with_model(&trained, &baseline, &body, &optimizer, None, true)?;
-        let guide_only = result.guide_only(&body, &optimizer);
-        let refined = result.refined(&body, &optimizer, REFINE_HZ);
+        let (bar, progress) = window_bar(true);
+        let result = predict(
+            &trained, &baseline, &body, config, denoiser, None, &progress,
+        )?;
+        bar.finish_and_clear();
+        let guide_only = result.guide_only(&body, config);
+        let refined = result.refined(&body, config);
         let model_path = out.join(format!("{name}.bvh"));
         write_output(
             &model_path,
@@ -219,6 +240,7 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
                 source: &baseline,
                 filtered: None,
                 denoised: None,
+                paper: None,
                 network: Some(&result),
                 guide_only: Some(&guide_only),
                 refined: Some(&refined),
@@ -240,15 +262,23 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
     let noisy_positions = jittered(&clean_positions, DEMO_JITTER_CM, 0.0, 0);
     let noisy = retarget_positions_onto(&noisy_positions, &body)?;
     let filtered = cleaned_baseline(&noisy, &body, None)?;
-    let denoised = optimizer
-        .loaded_denoiser
-        .as_deref()
+    let denoised = denoiser
         .map(|denoiser| cleaned_baseline(&noisy, &body, Some(denoiser)))
         .transpose()?;
     let cleaned = denoised.as_ref().unwrap_or(&filtered);
-    let result = retarget_with_model(&trained, &noisy, &body, &optimizer, Some(cleaned), true)?;
-    let guide_only = result.guide_only(&body, &optimizer);
-    let refined = result.refined(&body, &optimizer, REFINE_HZ);
+    let (bar, progress) = window_bar(true);
+    let result = predict(
+        &trained,
+        &noisy,
+        &body,
+        config,
+        denoiser,
+        Some(cleaned),
+        &progress,
+    )?;
+    bar.finish_and_clear();
+    let guide_only = result.guide_only(&body, config);
+    let refined = result.refined(&body, config);
     let (noisy_base_path, noisy_model_path) = (
         out.join(format!("{name}-jittered-baseline.bvh")),
         out.join(format!("{name}-jittered.bvh")),
@@ -279,6 +309,7 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
             source: &noisy,
             filtered: Some(&filtered),
             denoised: denoised.as_ref(),
+            paper: None,
             network: Some(&result),
             guide_only: Some(&guide_only),
             refined: Some(&refined),

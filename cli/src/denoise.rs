@@ -1,7 +1,6 @@
-//! The learned denoiser of capture ([`mocap_nn::Denoiser`]): `train-denoiser` solves its
+//! `train-denoiser`: the learned denoiser of capture ([`mocap_nn::Denoiser`]) solves its
 //! filters (and with `--layers` trains a deep branch) on the normalized sources of a prepared
-//! dataset, and [`denoise_positions`] runs it on a clip's normalized joint positions before
-//! the baseline retargets them, where `eval`'s `filtered` row low-passes the source instead.
+//! dataset; [`mocap_pipeline::denoise_positions`] runs it on a clip.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -10,22 +9,18 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use mocap_dataset::filter::{EVAL_CUTOFF_HZ, low_pass_signal};
-use mocap_dataset::{Dataset, NORMALIZE_WEIGHTS, floor_and_scale, pooled_statistics};
+use mocap_dataset::{Dataset, pooled_statistics};
 use mocap_nn::{
     AdamConfig, CosineSchedule, Denoiser, DenoiserConfig, DenoiserTraining, Rng,
-    mean_joint_distance, noise_covariance,
+    mean_joint_distance,
 };
-use mocap_skeleton::nalgebra::{Rotation3, Vector3};
-use mocap_skeleton::{Body, JOINT_COUNT, Positions, features_with_trajectory, trajectory};
-use ndarray::{Array2, Array3, Axis, Slice};
+use ndarray::{Array3, Axis, Slice};
 use serde_json::json;
+
+use mocap_pipeline::JOINT_CHANNELS;
 
 use crate::output::print_result;
 use crate::train::open_datasets;
-
-/// The joints' channels of a feature frame: points 1 to 21 (point 0, the reference point,
-/// is always zero, and the velocities are the path's).
-const JOINT_CHANNELS: std::ops::Range<usize> = 3..3 + 3 * JOINT_COUNT;
 
 /// Gaussian smoothing of this many frames halves a signal's amplitude at 6 Hz (60 fps):
 /// exp(-2 pi² sigma² f²) = 1/2 at f = 0.1 cycles a frame, as `eval`'s filter does there.
@@ -406,114 +401,4 @@ pub(crate) fn run(args: &TrainDenoiserArgs) -> anyhow::Result<ExitCode> {
     };
     print_result(&text)?;
     Ok(ExitCode::SUCCESS)
-}
-
-/// Loads a denoiser written by `train-denoiser`, saying which file failed.
-pub(crate) fn load_denoiser(path: &std::path::Path) -> anyhow::Result<Denoiser<f32>> {
-    let (model, _) =
-        Denoiser::load(path).with_context(|| format!("reading the denoiser {}", path.display()))?;
-    if model.config.channels != JOINT_CHANNELS.len() {
-        bail!(
-            "{}: a denoiser of {} channels; clips have {}",
-            path.display(),
-            model.config.channels,
-            JOINT_CHANNELS.len()
-        );
-    }
-    Ok(model)
-}
-
-/// What the denoiser did to a clip, for `retarget`'s report.
-#[derive(Debug, Clone)]
-pub(crate) struct DenoiseReport {
-    /// The noise estimated on the normalized source (the bank's own reading,
-    /// [`mocap_nn::Denoised::noise_lags`], at lag 0, white and smoothed over time together):
-    /// cm per coordinate, the root mean square over the channels.
-    pub(crate) noise_cm_per_coordinate: f64,
-    /// Its white part alone ([`noise_covariance`], from fourth differences), the same way.
-    pub(crate) white_noise_cm_per_coordinate: f64,
-    /// Each stretch's blend of the bank as the noise level it stands for (cm per
-    /// coordinate; 0 is nothing done), in order; empty for a denoiser of one filter.
-    pub(crate) stretch_levels_cm: Vec<f64>,
-}
-
-impl DenoiseReport {
-    /// The report as `retarget --json` writes it.
-    pub(crate) fn to_json(&self) -> serde_json::Value {
-        json!({
-            "noise_cm_per_coordinate": self.noise_cm_per_coordinate,
-            "white_noise_cm_per_coordinate": self.white_noise_cm_per_coordinate,
-            "stretch_levels_cm": self.stretch_levels_cm,
-        })
-    }
-
-    /// One line: the noise, and how hard the stretches were smoothed.
-    pub(crate) fn line(&self) -> String {
-        let mut levels = self.stretch_levels_cm.clone();
-        levels.sort_by(f64::total_cmp);
-        let smoothing = match (levels.first(), levels.last()) {
-            (Some(low), Some(high)) => format!(
-                "; its {} stretches of 2 s smoothed as for {low:.2} to {high:.2} cm of noise (median {:.2})",
-                levels.len(),
-                levels[levels.len() / 2]
-            ),
-            _ => String::new(),
-        };
-        format!(
-            "  denoiser: noise estimated at {:.2} cm per coordinate on the normalized source (white {:.2}, smoothed over time {:.2}){smoothing}\n",
-            self.noise_cm_per_coordinate,
-            self.white_noise_cm_per_coordinate,
-            (self.noise_cm_per_coordinate.powi(2) - self.white_noise_cm_per_coordinate.powi(2))
-                .max(0.0)
-                .sqrt()
-        )
-    }
-}
-
-/// `positions` (canonical joints at 60 fps, cm) cleaned by `model`, in the frame it was
-/// learnt in: the clip put on the floor and scaled by normalization's alpha (the reference
-/// body's size, as the dataset's X is), each joint relative to the clip's reference point
-/// in its facing (SPEC.md's features, whose path is already smoothed), cleaned, and put
-/// back on the same path, floor and scale. The pipeline passes the normalized source (the
-/// reference body already, alpha near 1): on a raw source of other proportions the filters,
-/// which know the reference body's rigid relations, pulled the joints towards them
-/// (ARCHITECTURE.md, mocap-nn).
-pub(crate) fn denoise_positions(
-    positions: &[Positions],
-    model: &Denoiser<f32>,
-) -> anyhow::Result<(Vec<Positions>, DenoiseReport)> {
-    let (floor, alpha) = floor_and_scale(positions, &Body::reference(), &NORMALIZE_WEIGHTS)?;
-    let scaled: Vec<Positions> = positions
-        .iter()
-        .map(|p| p.map(|q| Vector3::new(q.x, q.y - floor, q.z) * alpha))
-        .collect();
-    let path = trajectory(&scaled);
-    let features = features_with_trajectory(&scaled, &path);
-    let local = Array2::from_shape_fn((features.len(), JOINT_CHANNELS.len()), |(t, c)| {
-        features[t][JOINT_CHANNELS.start + c] as f32
-    });
-    let per_coordinate =
-        |covariance: &Array2<f64>| (covariance.diag().sum() / local.ncols().max(1) as f64).sqrt();
-    let denoised = model.denoise_explained(local.view());
-    let report = DenoiseReport {
-        noise_cm_per_coordinate: per_coordinate(&denoised.noise_lags[0]),
-        white_noise_cm_per_coordinate: per_coordinate(&noise_covariance(local.view())),
-        stretch_levels_cm: denoised
-            .blends
-            .iter()
-            .map(|(_, blend)| blend.level)
-            .collect(),
-    };
-    let cleaned = denoised.cleaned;
-    let positions = (0..features.len())
-        .map(|t| {
-            let to_world = Rotation3::from_axis_angle(&Vector3::y_axis(), path.facing[t]);
-            std::array::from_fn(|j| {
-                let c = |k: usize| f64::from(cleaned[[t, 3 * j + k]]);
-                let world = path.points[t] + to_world * Vector3::new(c(0), c(1), c(2));
-                world / alpha + Vector3::new(0.0, floor, 0.0)
-            })
-        })
-        .collect();
-    Ok((positions, report))
 }

@@ -10,15 +10,16 @@ use mocap_dataset::measures::{
     MeasureContext, Measures, mean_joint_distance, measure, root_velocity,
 };
 use mocap_dataset::{Baseline, copy_onto, name_hash, retarget_positions_onto};
-use mocap_nn::Rng;
 use mocap_skeleton::{Body, Positions, Ratios, body_positions};
 use serde_json::json;
 
 use crate::clip::{Clip, choose_map};
-use crate::model::{
-    ModelRetarget, NetworkArgs, OptimizerArgs, TrainedModel, check_cutoff, cleaned_baseline,
-    filtered_baseline, refined_baseline, retarget_with_model,
+use mocap_pipeline::{
+    Prediction, RetargetConfig, TrainedModel, check_cutoff, cleaned_baseline, filtered_baseline,
+    jittered, predict, refined_baseline,
 };
+
+use crate::model::MethodArgs;
 use crate::output::print_result;
 use crate::prepare::collect_clips;
 use crate::retarget::BodyArgs;
@@ -35,7 +36,7 @@ pub(crate) struct EvalArgs {
     #[command(flatten)]
     body: BodyArgs,
     #[command(flatten)]
-    network: NetworkArgs,
+    method: MethodArgs,
     /// Corrupt each source before retargeting it: every joint at every frame moved by
     /// Gaussian noise whose RMS length is this many cm (independent per coordinate). Every
     /// method then also gets its distance to the clean source's baseline, and the contacts
@@ -54,19 +55,14 @@ pub(crate) struct EvalArgs {
     /// Seed of the jitter (each clip's noise also depends on its path).
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Also measure the baseline refined by the output's steps with no network at this
-    /// cutoff (Hz), as `retarget --refine-hz` writes it: the `refined` row. 0 leaves it out.
-    #[arg(long, default_value_t = 0.0, value_name = "HZ")]
-    refine_hz: f64,
     /// Print the results as JSON.
     #[arg(long)]
     json: bool,
 }
 
 /// The methods compared, in the order of the table (`filtered` with `--jitter` only,
-/// `denoised` with `--denoiser` only, the network's four with a model only, `refined` with
-/// `--refine-hz` only).
-pub(crate) const METHODS: [(&str, &str); 9] = [
+/// `denoised` with `--denoiser` only, the network's five with a model only).
+pub(crate) const METHODS: [(&str, &str); 10] = [
     (
         "copy",
         "plain scaled copy: the normalized rotations on the body, the root scaled by the legs, no IK (each figure's reference)",
@@ -84,6 +80,10 @@ pub(crate) const METHODS: [(&str, &str); 9] = [
         "IK baseline on the normalized source cleaned by the learned denoiser first (--denoiser; `train-denoiser`): the filter's place in the pipeline, learned",
     ),
     (
+        "paper",
+        "the paper's prediction (`--method paper`): network + kinematic optimizer on the network's own path, the body fitted by IK, nothing after",
+    ),
+    (
         "network",
         "the network's first answer, positions rebuilt from its features",
     ),
@@ -93,7 +93,7 @@ pub(crate) const METHODS: [(&str, &str); 9] = [
     ),
     (
         "output",
-        "network + optimizer, its slow posture (under --posture-hz) the guide's, the target body fitted by IK (its feet planted, unless --no-plant-feet; its root on the guide's path unless --root network); the guide is the baseline, on a noisy source the filtered baseline (the denoised one with --denoiser): what `retarget --model` writes",
+        "network + optimizer, its slow posture (under --posture-hz) the guide's, the target body fitted by IK (its feet planted, unless --no-plant-feet; its root on the guide's path unless --root network); the guide is the baseline, on a noisy source the filtered baseline (the denoised one with --denoiser): what `retarget --method network-guided` writes",
     ),
     (
         "guide-only",
@@ -101,25 +101,26 @@ pub(crate) const METHODS: [(&str, &str); 9] = [
     ),
     (
         "refined",
-        "the baseline refined by the output's steps with no network (--refine-hz): its joints low-passed about its path, the body fitted, the feet planted again; on a noisy source the filtered (or with --denoiser the denoised) baseline refined: what `retarget --refine-hz` writes",
+        "the baseline refined by the output's steps with no network (the config's refine_hz): its joints low-passed about its path, the body fitted, the feet planted again; on a noisy source the filtered (or with --denoiser the denoised) baseline refined: what `retarget --method refined-baseline` writes",
     ),
 ];
 
 pub(crate) struct ClipEval {
     pub(crate) name: String,
     pub(crate) rows: Vec<(&'static str, Measures)>,
+    /// The network-guided output's mean joint distance (cm) from `guide-only`, and the
+    /// frames it is over: how far the network moved the output.
+    pub(crate) network_share: Option<(f64, usize)>,
 }
 
-/// The measures of one clip for the copy, the baseline and, with a model, the network's
+/// The measures of one clip for the copy, the baselines and, with a model, the network's
 /// stages; with `jitter` (cm) above zero, on a corrupted source, with the filtered baseline.
 pub(crate) fn evaluate_clip(
     path: &std::path::Path,
     map: &str,
     ratios: &Ratios,
-    trained: Option<&TrainedModel>,
-    optimizer: &OptimizerArgs,
+    run: &Run<'_>,
     jitter: &Jitter,
-    refine_hz: f64,
 ) -> anyhow::Result<ClipEval> {
     let clip = Clip::load(path, map)?;
     let body = Body::reference().scaled(ratios);
@@ -136,9 +137,8 @@ pub(crate) fn evaluate_clip(
         (None, None)
     };
     let source = noisy.as_ref().unwrap_or(&clean);
-    let denoised = optimizer
-        .loaded_denoiser
-        .as_deref()
+    let denoised = run
+        .denoiser
         .map(|denoiser| cleaned_baseline(source, &body, Some(denoiser)).with_context(what))
         .transpose()?;
     // A noisy source's guide is the baseline cleaned as a row above already is: the denoised
@@ -147,28 +147,81 @@ pub(crate) fn evaluate_clip(
     let cleaned = denoised
         .as_ref()
         .or(filtered.as_ref().filter(|_| same_cutoff));
-    let result = trained
-        .map(|trained| retarget_with_model(trained, source, &body, optimizer, cleaned, false))
-        .transpose()?;
-    let guide_only = result.as_ref().map(|r| r.guide_only(&body, optimizer));
-    let refined = match (&result, refine_hz > 0.0) {
-        (_, false) => None,
-        (Some(result), true) => Some(result.refined(&body, optimizer, refine_hz)),
-        (None, true) => Some(body_positions(&refined_baseline(
-            source, &body, optimizer, refine_hz, cleaned,
-        )?)),
+    let config = run.config;
+    let quiet = |_| {};
+    let network = run
+        .model
+        .map(|model| predict(model, source, &body, config, run.denoiser, cleaned, &quiet))
+        .transpose()
+        .with_context(what)?;
+    let paper = run
+        .model
+        .map(|model| predict(model, source, &body, &run.paper, None, None, &quiet))
+        .transpose()
+        .with_context(what)?;
+    let guide_only = network.as_ref().map(|r| r.guide_only(&body, config));
+    let refined = match &network {
+        Some(result) => result.refined(&body, config),
+        None => body_positions(
+            &refined_baseline(source, &body, config, run.denoiser, cleaned).with_context(what)?,
+        ),
     };
     let rows = measure_stages(&Stages {
         clean: &clean,
         source,
         filtered: filtered.as_ref(),
         denoised: denoised.as_ref(),
-        network: result.as_ref(),
+        paper: paper.as_ref(),
+        network: network.as_ref(),
         guide_only: guide_only.as_deref(),
-        refined: refined.as_deref(),
+        refined: Some(&refined),
         ratios,
     });
-    Ok(ClipEval { name: what(), rows })
+    let network_share = network
+        .as_ref()
+        .zip(guide_only.as_ref())
+        .map(|(network, guide)| (mean_joint_distance(&network.positions, guide), guide.len()));
+    Ok(ClipEval {
+        name: what(),
+        rows,
+        network_share,
+    })
+}
+
+impl<'a> Run<'a> {
+    pub(crate) fn new(
+        config: &'a RetargetConfig,
+        model: Option<&'a TrainedModel>,
+        denoiser: Option<&'a mocap_nn::Denoiser<f32>>,
+    ) -> Run<'a> {
+        let mut paper = RetargetConfig::paper();
+        paper.optimizer.iterations = config.optimizer.iterations;
+        paper.optimizer.solver = config.optimizer.solver;
+        Run {
+            config,
+            paper,
+            model,
+            denoiser,
+        }
+    }
+}
+
+/// How far the network moved the network-guided output: its mean joint distance (cm,
+/// frame-weighted over the clips) from the same steps with the network left out
+/// (`guide-only`), where a model was measured.
+fn network_share(clips: &[ClipEval]) -> Option<f64> {
+    let shares: Vec<(f64, usize)> = clips.iter().filter_map(|c| c.network_share).collect();
+    let frames: usize = shares.iter().map(|s| s.1).sum();
+    (frames > 0).then(|| shares.iter().map(|(d, n)| d * *n as f64).sum::<f64>() / frames as f64)
+}
+
+/// What every clip is evaluated with.
+pub(crate) struct Run<'a> {
+    pub(crate) config: &'a RetargetConfig,
+    /// The paper's preset with `config`'s iterations and solver: the `paper` row.
+    pub(crate) paper: RetargetConfig,
+    pub(crate) model: Option<&'a TrainedModel>,
+    pub(crate) denoiser: Option<&'a mocap_nn::Denoiser<f32>>,
 }
 
 /// How sources are corrupted for `eval --jitter`, and the filtered baseline's cutoff.
@@ -181,18 +234,6 @@ pub(crate) struct Jitter {
     pub(crate) filter_hz: f64,
 }
 
-/// `positions` jittered by `cm` of RMS noise, white or low-passed at `band_hz`
-/// ([`mocap_dataset::filter::coloured_jitter`]), drawn from our generator seeded with `seed`.
-pub(crate) fn jittered(
-    positions: &[Positions],
-    cm: f64,
-    band_hz: f64,
-    seed: u64,
-) -> Vec<Positions> {
-    let mut rng = Rng::new(seed);
-    mocap_dataset::filter::coloured_jitter(positions, cm, band_hz, 60.0, || rng.normal())
-}
-
 /// What one clip's rows are measured from.
 pub(crate) struct Stages<'a> {
     /// The baseline on the clean source: its contacts and trajectory are the measures'.
@@ -203,9 +244,11 @@ pub(crate) struct Stages<'a> {
     pub(crate) filtered: Option<&'a Baseline>,
     /// The baseline on the source (clean or jittered) cleaned by the learned denoiser.
     pub(crate) denoised: Option<&'a Baseline>,
-    /// The network's result on `source`.
-    pub(crate) network: Option<&'a ModelRetarget>,
-    /// The output's steps without the network on `source` ([`ModelRetarget::guide_only`]).
+    /// The paper's prediction on `source`.
+    pub(crate) paper: Option<&'a Prediction>,
+    /// The network-guided result on `source`.
+    pub(crate) network: Option<&'a Prediction>,
+    /// The output's steps without the network on `source` ([`Prediction::guide_only`]).
     pub(crate) guide_only: Option<&'a [Positions]>,
     /// The baseline on `source` refined ([`refined_baseline`]).
     pub(crate) refined: Option<&'a [Positions]>,
@@ -248,16 +291,19 @@ pub(crate) fn measure_stages(stages: &Stages<'_>) -> Vec<(&'static str, Measures
     if let Some(denoised) = stages.denoised {
         rows.push((METHODS[3].0, row(&denoised.retargeted.positions)));
     }
+    if let Some(result) = stages.paper {
+        rows.push((METHODS[4].0, row(&result.positions)));
+    }
     if let Some(result) = stages.network {
-        rows.push((METHODS[4].0, row(&result.first_positions)));
-        rows.push((METHODS[5].0, row(&result.optimized_positions)));
-        rows.push((METHODS[6].0, row(&result.positions)));
+        rows.push((METHODS[5].0, row(&result.first_positions)));
+        rows.push((METHODS[6].0, row(&result.optimized_positions)));
+        rows.push((METHODS[7].0, row(&result.positions)));
     }
     if let Some(positions) = stages.guide_only {
-        rows.push((METHODS[7].0, row(positions)));
+        rows.push((METHODS[8].0, row(positions)));
     }
     if let Some(positions) = stages.refined {
-        rows.push((METHODS[8].0, row(positions)));
+        rows.push((METHODS[9].0, row(positions)));
     }
     rows
 }
@@ -350,11 +396,13 @@ pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
     if !(args.filter_hz > 0.0 && args.filter_hz < 30.0) {
         bail!("--filter-hz must be between 0 and 30 (half of 60 fps)");
     }
-    check_cutoff("--refine-hz", args.refine_hz)?;
     choose_map(&args.map)?;
-    let trained = args.network.load()?;
-    let mut optimizer = args.network.optimizer.clone();
-    optimizer.load_denoiser()?;
+    let loaded = args.method.load()?;
+    let run = Run::new(
+        &loaded.config,
+        loaded.model.as_ref(),
+        loaded.denoiser.as_ref(),
+    );
     let paths = collect_clips(&args.inputs)?;
     if paths.is_empty() {
         bail!("no .bvh files in {:?}", args.inputs);
@@ -378,15 +426,13 @@ pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
             path,
             &args.map,
             &ratios,
-            trained.as_ref(),
-            &optimizer,
+            &run,
             &Jitter {
                 cm: args.jitter,
                 band_hz: args.jitter_hz,
                 seed: args.seed,
                 filter_hz: args.filter_hz,
             },
-            args.refine_hz,
         ) {
             Ok(clip) => clips.push(clip),
             Err(error) => failures.push((path.display().to_string(), format!("{error:#}"))),
@@ -416,10 +462,12 @@ pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
         };
         serde_json::to_string_pretty(&json!({
             "ratios": ratios,
-            "model": args.network.model.as_ref().map(|p| p.display().to_string()),
+            "model": args.method.model.as_ref().map(|p| p.display().to_string()),
             "jitter_cm": args.jitter,
             "jitter_hz": args.jitter_hz,
-            "denoiser": optimizer.denoiser.as_ref().map(|p| p.display().to_string()),
+            "denoiser": args.method.denoiser.as_ref().map(|p| p.display().to_string()),
+            "config": loaded.config,
+            "network_share_cm": network_share(&clips),
             "seed": args.seed,
             "methods": described,
             "measured_on": "canonical joint positions at 60 fps, cm; contacts of the normalized source; trajectory against the source's root velocity scaled by the mean leg ratio; position error against the baseline's output",
@@ -440,6 +488,11 @@ pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
         ));
         for (method, what) in METHODS.iter().filter(|(m, _)| present(m)) {
             out.push_str(&format!("  {method}: {what}\n"));
+        }
+        if let Some(share) = network_share(&clips) {
+            out.push_str(&format!(
+                "  the network's share: the output stands {share:.3} cm from the same steps without the network (guide-only)\n"
+            ));
         }
         out.push_str("  measured on canonical joint positions at 60 fps; contacts are the source's; traj against the source's root velocity times the leg ratio\n");
         if args.jitter > 0.0 {

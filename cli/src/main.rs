@@ -18,7 +18,6 @@ mod prepare;
 mod render;
 mod retarget;
 mod sheet;
-mod synthetic;
 mod trace;
 mod train;
 

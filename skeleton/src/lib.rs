@@ -58,6 +58,7 @@ mod guess;
 mod joint_map;
 mod motion;
 mod skeleton;
+mod synthetic;
 
 /// Random bodies, skeletons and poses for property tests (feature `proptest`).
 #[cfg(feature = "proptest")]
@@ -83,6 +84,7 @@ pub use guess::{MapDraft, Pose};
 pub use joint_map::{JointMap, MappedPoint, ResolvedMap, SourcePoint, Unit, estimate_unit};
 pub use motion::{JUMP_TURN_RADIANS, Motion};
 pub use skeleton::Skeleton;
+pub use synthetic::synthetic_walk;
 
 /// nalgebra, whose types appear in this crate's signatures.
 pub use nalgebra;

@@ -6,8 +6,8 @@
 //! forward by two-link IK, arms swing against the legs. The reference body is then fitted to
 //! these points by IK, which makes every bone its exact length.
 
-use mocap_skeleton::nalgebra::Vector3;
-use mocap_skeleton::{Body, Positions, joint};
+use crate::{Body, Positions, joint};
+use nalgebra::Vector3;
 
 /// Seconds of one gait cycle (two steps).
 const CYCLE_SECONDS: f64 = 1.1;
@@ -34,8 +34,9 @@ fn knee(
     hip + thigh * (cos * u + cos.acos().sin() * w)
 }
 
-/// A walk along +Z of `seconds` at 60 fps: canonical joint positions per frame, cm.
-pub(crate) fn synthetic_walk(seconds: f64) -> Vec<Positions> {
+/// A walk along +Z of `seconds` at 60 fps: canonical joint positions per frame, cm. A
+/// motion the project makes itself, for demos and tests that need no data.
+pub fn synthetic_walk(seconds: f64) -> Vec<Positions> {
     let body = Body::reference();
     let tpose = body.tpose();
     let lengths = body.lengths();

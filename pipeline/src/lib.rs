@@ -1,0 +1,67 @@
+//! The retargeting methods end to end, from a clip's baseline to the target body's motion:
+//! what `mocap retarget` and `mocap eval` run, for a program to call.
+//!
+//! A method is chosen by name ([`Method`]): the IK baseline, the refined baseline, the
+//! denoised baseline, the paper's prediction (network + kinematic optimizer, Jang et al.
+//! 2018), and the network-guided pipeline (the network and the optimizer guided by the
+//! baseline, then the steps of [`OutputConfig`]). Every tuned value on the path is a field of
+//! [`RetargetConfig`], whose `Default` holds the measured defaults and [`RetargetConfig::paper`]
+//! the paper's prediction phase exactly; it serializes, so a TOML file can set any of it.
+//!
+//! Positions are canonical joints (SPEC.md's 21) in cm at 60 fps, y up; a [`Motion`] is the
+//! target body's skeleton with its rotations. Noise is judged by one rule ([`NoiseRule`]).
+//!
+//! ```
+//! use mocap_dataset::retarget_positions_onto;
+//! use mocap_pipeline::{Method, RetargetConfig, Retargeter};
+//! use mocap_skeleton::{Body, synthetic_walk};
+//!
+//! // Four seconds of the project's synthetic walk, onto long legs and short arms.
+//! let body = Body::reference().scaled(&[0.8, 0.8, 1.3, 1.3, 1.0]);
+//! let baseline = retarget_positions_onto(&synthetic_walk(4.0), &body)?;
+//! let retargeter = Retargeter {
+//!     config: RetargetConfig::with_method(Method::RefinedBaseline),
+//!     model: None,
+//!     denoiser: None,
+//! };
+//! let out = retargeter.retarget(&baseline, &body, &|_| {})?;
+//! // Every bone of the output is the body's own length.
+//! let lengths = body.lengths();
+//! for frame in &out.positions {
+//!     for (child, parent) in mocap_skeleton::PARENTS.iter().enumerate() {
+//!         if let Some(parent) = *parent {
+//!             let length = (frame[child] - frame[parent]).norm();
+//!             assert!((length - lengths[child]).abs() < 1e-6);
+//!         }
+//!     }
+//! }
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+#![warn(missing_docs)]
+
+mod cleaned;
+mod config;
+mod error;
+mod guide;
+mod jitter;
+mod model;
+mod noise;
+mod predict;
+mod retarget;
+mod steps;
+
+pub use cleaned::{
+    DenoiseReport, cleaned_baseline, denoise_positions, denoised_baseline, filtered_baseline,
+};
+pub use config::{
+    GuideChoice, Method, NoiseRule, OptimizerConfig, OutputConfig, RetargetConfig, RootPath,
+    SolverChoice, check_cutoff,
+};
+pub use error::PipelineError;
+pub use jitter::jittered;
+pub use model::{JOINT_CHANNELS, TrainedModel, load_denoiser};
+pub use noise::SourceNoise;
+pub use predict::{Prediction, Progress, predict, refined_baseline};
+pub use retarget::{Retargeted, Retargeter, SourceOptions, source_baseline};
+
+pub use mocap_skeleton::Motion;
