@@ -378,8 +378,8 @@ fn csv_line(
     )
 }
 
-/// The loss curve's columns. The last two came later (session 8): a curve written before
-/// them gets them, empty, when a run resumes.
+/// The loss curve's columns. A curve written without the last two (by an older
+/// version) gets them, empty, when a run resumes.
 const CSV_HEADER: &str = "epoch,step,train_loss,train_reconstruction,train_smoothness,validation_loss,validation_reconstruction,validation_smoothness,seconds,validation_held_out_loss,validation_other_loss\n";
 const CSV_HEADER_BEFORE_GROUPS: &str = "epoch,step,train_loss,train_reconstruction,train_smoothness,validation_loss,validation_reconstruction,validation_smoothness,seconds\n";
 

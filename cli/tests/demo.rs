@@ -166,6 +166,36 @@ fn demo_writes_every_file_it_names_and_the_eval_table() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// The configuration file that sets what `flags` name, in the words of the fields they stand
+/// for (`--solver cg` is `optimizer.solver = "cg"`).
+fn config_of(flags: &[&str]) -> String {
+    let (mut optimizer, mut output) = (String::new(), String::new());
+    let mut rest = flags;
+    while let [flag, tail @ ..] = rest {
+        let mut value = || {
+            let (v, more) = tail.split_first().expect("a value");
+            rest = more;
+            *v
+        };
+        match *flag {
+            "--solver" => optimizer += &format!("solver = \"{}\"\n", value()),
+            "--pose-weight" => optimizer += &format!("pose_weight = {}.0\n", value()),
+            "--root" => output += &format!("root = \"{}\"\n", value()),
+            "--posture-hz" => output += &format!("posture_hz = {}.0\n", value()),
+            "--project-back" => {
+                optimizer += "project_back = true\n";
+                rest = tail;
+            }
+            "--source-trajectory" => {
+                optimizer += "source_trajectory = true\n";
+                rest = tail;
+            }
+            other => panic!("no field for {other}"),
+        }
+    }
+    format!("[optimizer]\n{optimizer}[output]\n{output}")
+}
+
 /// `retarget --model` with each solver and start and trajectory reference: every one lowers
 /// the objective; the paper's starts at the network's own answer, so the trajectory term
 /// (held to that answer) starts at zero, while project back starts elsewhere, and the source
@@ -173,7 +203,9 @@ fn demo_writes_every_file_it_names_and_the_eval_table() {
 /// another reference.
 fn optimizer_options_do_what_their_help_says(walk: &Path, model: &Path, dir: &Path) {
     let out = dir.join("options.bvh");
+    let config = dir.join("options.toml");
     let run = |flags: &[&str]| -> serde_json::Value {
+        std::fs::write(&config, config_of(flags)).unwrap();
         let args = [
             &[
                 "retarget",
@@ -190,8 +222,9 @@ fn optimizer_options_do_what_their_help_says(walk: &Path, model: &Path, dir: &Pa
                 "--iterations",
                 "15",
                 "--json",
+                "--config",
+                config.to_str().unwrap(),
             ],
-            flags,
         ]
         .concat();
         let report: serde_json::Value = serde_json::from_slice(&cli_ok(&args)).unwrap();
@@ -300,7 +333,7 @@ fn optimizer_options_do_what_their_help_says(walk: &Path, model: &Path, dir: &Pa
     let (own_apart, source_apart) = (apart(&own), apart(&follows));
     // By default the output's posture under 12 Hz is the baseline's: its joints stand nearer
     // the baseline's than with the network's whole pose (`--posture-hz 0`). Measured: 0.02
-    // against 5.9 cm (session 16's 2 Hz: 0.84).
+    // against 5.9 cm.
     let joints = |path: &Path| {
         mocap_skeleton::MappedClip::read(path, None)
             .unwrap()

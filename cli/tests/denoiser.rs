@@ -82,7 +82,10 @@ fn a_trained_denoiser_cleans_a_jittered_clip_it_never_saw() {
         .iter()
         .map(|m| m["method"].as_str().unwrap())
         .collect();
-    assert_eq!(methods, ["copy", "baseline", "filtered", "denoised"]);
+    assert_eq!(
+        methods,
+        ["copy", "baseline", "filtered", "denoised", "refined"]
+    );
     let from_clean = |m: &str| get(&jittered, m, "clean_position_error_cm");
     assert!(
         from_clean("denoised") < 0.7 * from_clean("baseline"),

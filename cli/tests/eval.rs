@@ -36,7 +36,7 @@ fn the_copy_is_the_reference_and_jitter_is_measured_against_the_clean_source() {
         .iter()
         .map(|m| m["method"].as_str().unwrap())
         .collect();
-    assert_eq!(methods, ["copy", "baseline"]);
+    assert_eq!(methods, ["copy", "baseline", "refined"]);
     // The copy keeps the bones but lets the feet slide; the baseline plants them.
     assert!(get(&clean, "copy", "bone_error_max_percent") < 1e-6);
     assert!(
@@ -55,7 +55,7 @@ fn the_copy_is_the_reference_and_jitter_is_measured_against_the_clean_source() {
         .iter()
         .map(|m| m["method"].as_str().unwrap())
         .collect();
-    assert_eq!(methods, ["copy", "baseline", "filtered"]);
+    assert_eq!(methods, ["copy", "baseline", "filtered", "refined"]);
     // The baseline copies the noise: it stands off the clean source's baseline and jerks;
     // the filter takes most of it away.
     let off = get(&noisy, "baseline", "clean_position_error_cm");
@@ -110,7 +110,7 @@ fn the_copy_is_the_reference_and_jitter_is_measured_against_the_clean_source() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("--jitter-hz"));
 }
 
-/// `--refine-hz` adds the `refined` row, the baseline refined with no network: the body's
+/// The `refined` row, the baseline refined with no network: the body's
 /// bones, the baseline's path, its joints near the baseline's, its feet stiller and its
 /// motion smoother; with `--jitter`, nearer the clean motion than the noisy baseline.
 #[test]
@@ -122,9 +122,7 @@ fn the_refined_row_keeps_the_baselines_body_and_path_and_is_smoother() {
     };
     let clip = data.join("cmu21/content/dance.bvh");
     let clip = clip.to_str().unwrap();
-    let plain = eval(clip, &[]);
-    assert!(plain["overall"].get("refined").is_none(), "{plain}");
-    let report = eval(clip, &["--refine-hz", "12"]);
+    let report = eval(clip, &[]);
     let refined = |m: &str| get(&report, "refined", m);
     let baseline = |m: &str| get(&report, "baseline", m);
     // Measured: bones 6e-13 %, the path 0.0003 cm a frame off, 0.42 cm from the baseline's
@@ -141,7 +139,7 @@ fn the_refined_row_keeps_the_baselines_body_and_path_and_is_smoother() {
         refined("jerk_cm_per_s3") < 0.8 * baseline("jerk_cm_per_s3"),
         "{report}"
     );
-    let jittered = eval(clip, &["--refine-hz", "12", "--jitter", "1"]);
+    let jittered = eval(clip, &["--jitter", "1"]);
     let clean = |m: &str| get(&jittered, m, "clean_position_error_cm");
     assert!(clean("refined") < 0.7 * clean("baseline"), "{jittered}");
 }

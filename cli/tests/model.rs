@@ -282,7 +282,12 @@ fn prepare_train_retarget_and_eval_with_a_small_network() {
     // scaled copy, 339 slides against 52; the 3-epoch paper model on the README's CMU walk
     // does: 277 against 371.)
     let planted = report.clone();
-    let unplanted = retarget(&path("old-unplanted.bvh"), &["--no-plant-feet"]);
+    let unplanted_config = dir.join("unplanted.toml");
+    std::fs::write(&unplanted_config, "[output]\nplant_feet = false\n").unwrap();
+    let unplanted = retarget(
+        &path("old-unplanted.bvh"),
+        &["--config", unplanted_config.to_str().unwrap()],
+    );
     let slides = |r: &serde_json::Value, key: &str| r[key].as_u64().unwrap();
     assert!(
         slides(&planted, "contact_steps_over_0.5_cm")

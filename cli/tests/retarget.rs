@@ -297,7 +297,7 @@ fn the_refined_baseline_keeps_the_body_and_the_feet_and_moves_smoother() {
         let report = retarget_report(
             &source,
             &refined,
-            &[&flags[..], &["--refine-hz", "12"]].concat(),
+            &[&flags[..], &["--method", "refined-baseline"]].concat(),
         );
         assert_eq!(report["refine_hz"], 12.0, "{report}");
         assert!(
@@ -349,15 +349,19 @@ fn the_refined_baseline_keeps_the_body_and_the_feet_and_moves_smoother() {
             "{clip}: {feet_refined:?} against the baseline's {feet_base:?}"
         );
     }
-    // A cutoff the flag cannot take is refused, and so is a network beside it.
+    // A cutoff the config cannot take is refused, naming the field and the file, and so is
+    // a method whose model is missing.
     let source = data.join("cmu21/content/walk.bvh");
     let bad = dir.join("bad.bvh");
+    let config = dir.join("bad.toml");
+    std::fs::write(&config, "refine_hz = 30.0\n").unwrap();
+    let config = config.to_str().unwrap();
     for (flags, message) in [
-        (&["--refine-hz=30"][..], "--refine-hz must be"),
         (
-            &["--refine-hz", "12", "--model", "any.safetensors"][..],
-            "cannot be used with",
+            &["--method", "refined-baseline", "--config", config][..],
+            "refine_hz must be",
         ),
+        (&["--method", "paper"][..], "--method paper needs --model"),
     ] {
         assert_refused(&source, &bad, flags, message);
     }

@@ -101,7 +101,7 @@ pub const EVAL_CUTOFF_HZ: f64 = 6.0;
 
 /// The band (as a share of `fps`) above which [`white_noise_deviation`] takes a signal's power
 /// for noise: 20 Hz at 60 fps, two thirds of the way to half the frame rate. Human motion as
-/// captured has next to none there (measured in session 13 on the Hips of 30 Bandai and 13 CMU
+/// captured has next to none there (measured on the Hips of 30 Bandai and 13 CMU
 /// clips: a thousandth of the power of 1 cm of jitter between 20 and 30 Hz).
 const NOISE_BAND_SHARE: f64 = 1.0 / 3.0;
 

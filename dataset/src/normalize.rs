@@ -23,8 +23,8 @@ pub const NORMALIZE_WEIGHTS: [f64; JOINT_COUNT] = {
 /// back with the spine pitched against it. The fit parked the reference's Hips 5.6 cm from
 /// the source's on Bandai clips, and under capture noise the root wandered along that
 /// direction: with 1 cm of jitter, even low-passed at 6 Hz, the root stood 1.42 cm RMS off
-/// the clean fit's along the clips' forward axis against 0.22 across it. Measured in
-/// session 17 (30 Bandai validation clips and 13 CMU clips, the first body of
+/// the clean fit's along the clips' forward axis against 0.22 across it. Measured
+/// (30 Bandai validation clips and 13 CMU clips, the first body of
 /// ARCHITECTURE.md, 1 cm of jitter; distance to the clean baseline, noisy baseline /
 /// filtered baseline, cm): weight 1: Bandai 1.37 / 0.69, CMU 1.26 / 0.64; 3: 1.24 / 0.62,
 /// 1.27 / 0.64; 5: 1.25 / 0.62, 1.28 / 0.65; 10: 1.27 / 0.62, 1.30 / 0.65; 30: 1.30 / 0.62,

@@ -38,7 +38,7 @@ pub const PLANT_PITCH_CM: f64 = 0.1;
 /// The low-pass (Hz at 60 fps) of the motion's heel-to-toe extent that a foot held at heel
 /// and toe follows (at [`PLANT_PITCH_CM`]): a roll, not the wavering of a foot that stands.
 /// Following the extent frame by frame had made the following the skating of feet standing
-/// still: measured in session 11 on 18 Bandai clips of standing actions (raise and wave,
+/// still: measured on 18 Bandai clips of standing actions (raise and wave,
 /// validation clips never trained on, arms 0.8 / legs 1.3), the network's output skated 1.5
 /// cm/s (its feet waver more than capture's), 0.42 with this filter, and on 12 walks 8.8 ->
 /// 8.0 cm/s. The baseline's: 2.75 -> 2.80 cm/s on 30 Bandai validation clips, 5.2 -> 4.7 on
@@ -49,9 +49,9 @@ pub const PLANT_PITCH_FOLLOW_HZ: f64 = 4.0;
 
 /// Frames over which a foot held at heel and toe returns to the motion's pitch once one point
 /// lifts (most often the heel, the toe held), eased by a smoothstep on how far, in pitch
-/// angle, it was held behind the motion's foot. Before session 15 the pitch returned at 1 cm
-/// of heel-to-toe extent a frame, which near flat is several centimetres of the heel's height:
-/// the heel of a foot held flatter than the motion's (the network's feet roll early, followed
+/// angle, it was held behind the motion's foot. Returning the pitch at 1 cm of heel-to-toe
+/// extent a frame instead, which near flat is several centimetres of the heel's height, the
+/// heel of a foot held flatter than the motion's (the network's feet roll early, followed
 /// at a low cutoff) rose 2 to 4 cm in its first free frame. Measured on clips never trained
 /// on (the hour's model, arms 0.8 / legs 1.3; `lift-off` in `eval`, cm/s², output and
 /// baseline): 30 Bandai validation clips 4.00 k and 3.01 k -> 3.52 k and 2.76 k, 13 CMU clips

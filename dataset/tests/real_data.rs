@@ -492,7 +492,7 @@ fn short_clips_are_padded_and_marked_and_whole_actions_held_out() {
     std::fs::remove_dir_all(root).unwrap();
 }
 
-/// The lowest height any contact point reaches, sample by sample (the floor before session 15).
+/// The lowest height any contact point reaches, sample by sample (a floor that sinks with noise).
 fn lowest_contact_point(positions: &[Positions]) -> f64 {
     positions
         .iter()

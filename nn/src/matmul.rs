@@ -5,7 +5,7 @@
 //!
 //! Why not matrixmultiply's own `threading`: it packs the left operand on one thread, and
 //! the dense layer's left operand is its 236 MB weight. Measured on the project's 2-core
-//! machine (session 8), the dense forward at batch 32 took 44-45 ms through matrixmultiply's
+//! machine, the dense forward at batch 32 took 44-45 ms through matrixmultiply's
 //! threads and 34-38 ms as two row halves on rayon, each packing its own half. Dot products
 //! along the weight's rows, for one or two rows of input (the kinematic optimizer's batch of
 //! 1), skip packing altogether: 16-17 ms against 31-34 ms at batch 1.
@@ -55,7 +55,7 @@ const ROW_BLOCK: usize = 32;
 /// little arithmetic between the writes (most likely waiting on address translation; this
 /// VM exposes no TLB counters to check). Blocks of 32 rows write 983 kB of neighbouring
 /// memory, at the cost of packing the right operand once per block. Measured on the project's
-/// machine (session 9, a probe outside the repository and the `train_step` bench): the weight
+/// machine (a probe outside the repository and the `train_step` bench): the weight
 /// gradient at batch 32 from 57-85 ms to 28-30 ms (a `memset` of the same 236 MB: 16 ms); a
 /// training step from 281-310 to 233-249 ms over seven rounds (README).
 fn row_blocks<T: Scalar>(
@@ -150,8 +150,8 @@ const WEIGHT_ROW_BLOCK: usize = 480;
 /// `c = w · xt` as products of [`WEIGHT_ROW_BLOCK`] rows of `w`, taken by rayon's threads as
 /// they come free, rather than one half of `w` per thread. A product this size is bound by
 /// reading `w` (236 MB for the dense layer) as much as by arithmetic, and on a shared
-/// machine one thread's half often ran late while the other waited: measured in session 11
-/// (AMD EPYC, 2 cores), the dense forward at batch 32 took 36-39 ms in blocks of 480 rows
+/// machine one thread's half often ran late while the other waited: measured on a 2-core AMD
+/// EPYC, the dense forward at batch 32 took 36-39 ms in blocks of 480 rows
 /// against 42-55 ms in halves, over five alternating runs (blocks of 240 or 960 about the
 /// same, 1,920 as slow as halves).
 fn weight_row_blocks<T: Scalar>(

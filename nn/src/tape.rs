@@ -346,7 +346,7 @@ impl<'p, T: Scalar> Tape<'p, T> {
     /// here, its memory serves the next layer's. A forward pass with frozen weights (the
     /// kinematic optimizer's, inference) would otherwise hold every layer's matrix to the end,
     /// 82 MB at batch 32 for the paper's network, which glibc maps afresh for every pass and
-    /// gives back after it (measured in session 11: a fifth of the forward pass's time went to
+    /// gives back after it (measured: a fifth of the forward pass's time went to
     /// page faults).
     fn kept_for_weight_gradient(&self, w: Var, columns: Array2<T>) -> Option<Array2<T>> {
         self.wants(w).then_some(columns)

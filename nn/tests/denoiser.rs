@@ -909,8 +909,8 @@ fn the_chosen_blend_has_the_least_risk_estimate_of_any_blend() {
 #[test]
 fn a_bank_smooths_as_a_clips_own_motion_asks_not_as_its_fitting_set_did() {
     let bank = fitted_bank();
-    // The filter solved at the noise's level on the same set, one for every clip: what the
-    // bank chose until session 19, by the clip's estimated noise.
+    // The filter solved at the noise's level on the same set, one for every clip: what a
+    // bank choosing by the clip's estimated noise alone would take.
     let (clean_set, mean, std) = fitting_set(6);
     let mut at_level = Denoiser::new(
         DenoiserConfig {

@@ -35,7 +35,7 @@ pub const FLOOR_SMOOTHING_FRAMES: usize = 9;
 /// averaged over [`FLOOR_SMOOTHING_FRAMES`] (fewer at the clip's ends). A foot standing holds
 /// its height for longer than that, so a clean clip's floor stays at its feet's; on noisy
 /// capture the lowest single sample was the noise's deepest dip, and the whole clip, grounded
-/// on it, floated by that much (1 cm of jitter: 1.6 to 2 cm; ARCHITECTURE.md, session 15).
+/// on it, floated by that much (1 cm of jitter: 1.6 to 2 cm).
 pub fn floor_height(frames: &[Positions]) -> f64 {
     CONTACT_JOINTS
         .iter()

@@ -98,7 +98,7 @@ impl LinearMoments {
     /// The filter estimates the noise on each frame from differences alone: the taps
     /// relative to the centre frame, `u(t + k) - u(t)`, channel by channel. A constant
     /// pose, whatever it is, then passes unchanged. Regressing the clean values on the taps
-    /// themselves (session 18's first fit) shrank every pose towards the training set's mean
+    /// themselves (a first fit) shrank every pose towards the training set's mean
     /// pose, as a Wiener filter does towards its prior's mean: on CMU clips with 1 cm of
     /// jitter the baseline on the denoised source stood 1.80 cm from the clean one with the
     /// bank alone, against the noisy baseline's 1.27; with differences, 0.73. With differences, the noise's share of their covariance

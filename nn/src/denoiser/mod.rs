@@ -1,8 +1,8 @@
 //! A learned denoiser of capture: a window of joint positions with noise on them in, the
 //! same joints cleaned out. Not in the paper, whose network is asked to "fix the corrupted
 //! source motion" as a side effect of retargeting it; on this machine's hour of training that
-//! network stands further from the clean motion than a low-pass filter does (ARCHITECTURE.md,
-//! mocap-latent-opt, sessions 16 and 17). This one is learnt for that job alone.
+//! network stands further from the clean motion than a low-pass filter does (docs/results.md).
+//! This one is learnt for that job alone.
 //!
 //! It is fully convolutional over time (no pooling, so any clip length runs whole). Its
 //! answer is the noisy values plus two branches, a residual:
@@ -877,14 +877,13 @@ fn interpolated_shares(blends: &[(usize, BankBlend)], t: usize, filters: usize) 
 /// unbiased risk estimate (SURE; Stein 1981, the rule of Donoho and Johnstone's SureShrink,
 /// 1995).
 ///
-/// Under Gaussian noise of a known covariance (across channels and, since session 21, over
+/// Under Gaussian noise of a known covariance (across channels and over
 /// time: [`noise_lag_covariances`]), the squared error of a denoiser f at the noisy values x
 /// is estimated without the clean values by |f(x) - x|^2 + 2 tr(covariance x df/dx) -
 /// tr(covariance), in expectation exactly. A filter's answer is linear in x, so each
 /// blend's estimate is a quadratic in its share, minimized in closed form; the blend with
-/// the least estimate is the stretch's. The noise level alone ([`noise_estimate`], until
-/// session 19) chose the filter solved for that level, which suits motion like the training
-/// set's; elsewhere it blurred, since a filter leans on its prior, Bandai's slow actions.
+/// the least estimate is the stretch's. Choosing by the noise level alone ([`noise_estimate`]), the filter solved for
+/// that level, suits motion like the training set's; elsewhere it blurred, since a filter leans on its prior, Bandai's slow actions.
 /// With 1 cm of jitter, by `eval` (cm from the clean baseline, first body): the held-out
 /// runs 0.768 by the level, 0.665 by SURE (the 6 Hz filter 0.871); CMU 0.726 and 0.551 (the
 /// filter 0.644); Bandai validation 0.586 and 0.584.

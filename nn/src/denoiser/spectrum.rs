@@ -4,13 +4,13 @@
 //! which see only the fastest motion. Capture smoothed on the way (markers filtered in the
 //! capture software, a video pose estimate) carries noise whose power sits where the motion's
 //! does and is correlated over frames; its fourth differences are nearly clean, so the bank
-//! took such a clip for clean (session 20). Here the spectrum above [`NOISE_BAND_FROM_HZ`],
+//! took such a clip for clean. Here the spectrum above [`NOISE_BAND_FROM_HZ`],
 //! where clean motion has little power, is read directly: what it holds beyond the white
 //! floor is taken for noise, and held at its level there down to 0 Hz, where noise cannot be
 //! told from motion.
 //!
 //! Two guards keep clean motion out of it, each chosen by `eval` on clips the filters were
-//! never solved on (ARCHITECTURE.md, mocap-nn, session 21):
+//! never solved on (ARCHITECTURE.md, mocap-nn):
 //! - each bin's level is the median point's (x, y and z together) times the points: noise is
 //!   on every joint, a clean clip's fast motion (a foot striking, a hand's swing) on a few;
 //! - the level held under the band is the least of its means over
@@ -25,7 +25,7 @@ use crate::scalar::Scalar;
 /// half of that, Hann-windowed (Welch's method).
 pub const SPECTRUM_SEGMENT_FRAMES: usize = 128;
 
-/// Above this (Hz at 60 fps) a clean clip's joints hold little motion: session 20 measured
+/// Above this (Hz at 60 fps) a clean clip's joints hold little motion: measured,
 /// clean capture's hips under 0.05 cm between 8 and 15 Hz, and 1 cm of noise smoothed at
 /// 15 Hz over 0.17 there.
 pub const NOISE_BAND_FROM_HZ: f64 = 8.0;
