@@ -47,11 +47,11 @@ enum Command {
     Inspect(inspect::InspectArgs),
     /// Make a training dataset: normalize clips, retarget them to 27 bodies, cut windows.
     Prepare(prepare::PrepareArgs),
-    /// Fit a clip to a body of other proportions (BVH in, BVH out): the IK baseline, or a
-    /// trained network with the kinematic optimizer (`--model`).
+    /// Fit a clip to a body of other proportions (BVH in, BVH out) by a named method: the IK
+    /// baseline, its refinements, the paper's prediction, the network-guided pipeline.
     Retarget(retarget::RetargetArgs),
     /// Measure retargeting quality (bone lengths, foot skating, floor, trajectory, jerk,
-    /// lift-off) for the baseline and, with `--model`, the network: per clip and overall.
+    /// lift-off) for every method the inputs allow: per clip and overall.
     Eval(eval::EvalArgs),
     /// Draw clips side by side: an animated GIF, or an HTML page that plays them.
     Render(render::RenderArgs),
@@ -94,5 +94,55 @@ mod tests {
     #[test]
     fn command_line_is_consistent() {
         Cli::command().debug_assert();
+    }
+
+    /// docs/cli.md: every command's full help, as the program prints it.
+    fn reference() -> String {
+        let mut cli = Cli::command();
+        cli.build();
+        let mut out = String::from(
+            "# Command-line reference\n\nGenerated from the program's own help (`mocap <command> --help`); \
+             regenerate with `MOCAP_BLESS=1 cargo test -p cli docs_cli_md`.\n",
+        );
+        let help = |command: &mut clap::Command| {
+            format!(
+                "\n```text\n{}```\n",
+                command
+                    .render_long_help()
+                    .to_string()
+                    .trim_end()
+                    .to_string()
+                    + "\n"
+            )
+        };
+        out.push_str(&format!("\n## `mocap`\n{}", help(&mut cli)));
+        for command in cli.get_subcommands_mut().filter(|c| c.get_name() != "help") {
+            let name = command.get_name().to_string();
+            out.push_str(&format!("\n## `mocap {name}`\n{}", help(command)));
+        }
+        out
+    }
+
+    #[test]
+    fn docs_cli_md_is_the_programs_own_help() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/cli.md");
+        let generated = reference();
+        if std::env::var_os("MOCAP_BLESS").is_some() {
+            std::fs::write(path, &generated).unwrap();
+        }
+        let committed = std::fs::read_to_string(path).unwrap_or_default();
+        assert!(
+            committed == generated,
+            "docs/cli.md is stale: regenerate it with `MOCAP_BLESS=1 cargo test -p cli docs_cli_md`"
+        );
+    }
+
+    #[test]
+    fn retargets_short_help_fits_one_screen() {
+        let mut cli = Cli::command();
+        cli.build();
+        let retarget = cli.find_subcommand_mut("retarget").unwrap();
+        let lines = retarget.render_help().to_string().lines().count();
+        assert!(lines <= 24, "`mocap retarget -h` is {lines} lines");
     }
 }

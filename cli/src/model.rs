@@ -34,7 +34,7 @@ pub(crate) struct MethodArgs {
     pub(crate) config: Option<PathBuf>,
     /// Iterations of the kinematic optimizer per window (the config's
     /// `optimizer.iterations`; 0: the network's answer as it is).
-    #[arg(long)]
+    #[arg(long, hide_short_help = true)]
     pub(crate) iterations: Option<u64>,
 }
 
@@ -62,28 +62,7 @@ impl MethodArgs {
 
     /// [`MethodArgs::load`] but for the model, which the caller has its own way to get.
     pub(crate) fn load_without_model(&self) -> anyhow::Result<Loaded> {
-        let implied = match (&self.model, &self.denoiser) {
-            (Some(_), _) => Method::NetworkGuided,
-            (None, Some(_)) => Method::DenoisedBaseline,
-            (None, None) => Method::Baseline,
-        };
-        let config = match &self.config {
-            Some(path) => {
-                let text = std::fs::read_to_string(path)
-                    .with_context(|| format!("cannot read {}", path.display()))?;
-                // The file's own method, else the one the flags imply.
-                let method = self
-                    .method
-                    .or_else(|| (!text_names_method(&text)).then_some(implied));
-                RetargetConfig::from_toml(&text, &path.display().to_string(), method)?
-            }
-            None => RetargetConfig::with_method(self.method.unwrap_or(implied)),
-        };
-        let mut config = config;
-        if let Some(iterations) = self.iterations {
-            config.optimizer.iterations = iterations;
-        }
-        config.check()?;
+        let config = self.config()?;
         let denoiser = self.denoiser.as_deref().map(load_denoiser).transpose()?;
         let method = config.method;
         if method == Method::DenoisedBaseline && denoiser.is_none() {
@@ -95,6 +74,33 @@ impl MethodArgs {
             denoiser,
             model_path: self.model.clone(),
         })
+    }
+
+    /// The configuration the flags and the config file make, checked; no file but the
+    /// config is read.
+    pub(crate) fn config(&self) -> anyhow::Result<RetargetConfig> {
+        let implied = match (&self.model, &self.denoiser) {
+            (Some(_), _) => Method::NetworkGuided,
+            (None, Some(_)) => Method::DenoisedBaseline,
+            (None, None) => Method::Baseline,
+        };
+        let mut config = match &self.config {
+            Some(path) => {
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("cannot read {}", path.display()))?;
+                // The file's own method, else the one the flags imply.
+                let method = self
+                    .method
+                    .or_else(|| (!text_names_method(&text)).then_some(implied));
+                RetargetConfig::from_toml(&text, &path.display().to_string(), method)?
+            }
+            None => RetargetConfig::with_method(self.method.unwrap_or(implied)),
+        };
+        if let Some(iterations) = self.iterations {
+            config.optimizer.iterations = iterations;
+        }
+        config.check()?;
+        Ok(config)
     }
 }
 

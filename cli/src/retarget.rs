@@ -27,7 +27,7 @@ pub(crate) struct RetargetArgs {
     #[arg(long, required_unless_present = "print_config")]
     out: Option<PathBuf>,
     /// Joint map of the source: a built-in name, a TOML file, or `guess`.
-    #[arg(long, default_value = "guess")]
+    #[arg(long, default_value = "guess", hide_short_help = true)]
     map: String,
     #[command(flatten)]
     body: BodyArgs,
@@ -37,14 +37,19 @@ pub(crate) struct RetargetArgs {
     #[arg(long, value_name = "RIG_BVH", conflicts_with_all = ["arms", "legs", "spine", "right_arm", "left_arm", "right_leg", "left_leg", "target"])]
     onto: Option<PathBuf>,
     /// Joint map of the --onto rig: a built-in name, a TOML file, or `guess`.
-    #[arg(long, default_value = "guess", requires = "onto")]
+    #[arg(
+        long,
+        default_value = "guess",
+        requires = "onto",
+        hide_short_help = true
+    )]
     onto_map: String,
     /// The --onto rig's rest pose: what joints outside the map keep, and what the bones turn
     /// from (their roll about themselves is the rest pose's).
-    #[arg(long, value_enum, default_value_t = RestPose::FirstFrame, requires = "onto")]
+    #[arg(long, value_enum, default_value_t = RestPose::FirstFrame, requires = "onto", hide_short_help = true)]
     rest: RestPose,
     /// The --onto rig's up axis.
-    #[arg(long, value_enum, default_value_t = UpAxis::Auto, requires = "onto")]
+    #[arg(long, value_enum, default_value_t = UpAxis::Auto, requires = "onto", hide_short_help = true)]
     onto_up: UpAxis,
     #[command(flatten)]
     method: MethodArgs,
@@ -67,18 +72,18 @@ pub(crate) struct SourceArgs {
     /// Corrupt the source first: Gaussian noise of this RMS size (cm) on every joint
     /// position at 60 fps, drawn as `eval --jitter` draws it (the same seed and path give the
     /// same noise).
-    #[arg(long, value_name = "CM", default_value_t = 0.0)]
+    #[arg(long, value_name = "CM", default_value_t = 0.0, hide_short_help = true)]
     jitter: f64,
     /// With --jitter: the noise low-passed at this many Hz and scaled back to the same size;
     /// 0 leaves it white.
-    #[arg(long, value_name = "HZ", default_value_t = 0.0)]
+    #[arg(long, value_name = "HZ", default_value_t = 0.0, hide_short_help = true)]
     jitter_hz: f64,
     /// Seed of --jitter (each clip's noise also depends on its path).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, hide_short_help = true)]
     seed: u64,
     /// Low-pass the source first (Hz at 60 fps; after --jitter): a 2nd-order Butterworth run
     /// forward and back; 0 leaves the source as it is.
-    #[arg(long, value_name = "HZ", default_value_t = 0.0)]
+    #[arg(long, value_name = "HZ", default_value_t = 0.0, hide_short_help = true)]
     low_pass: f64,
 }
 
@@ -112,16 +117,16 @@ pub(crate) struct BodyArgs {
     #[arg(long, conflicts_with = "target")]
     spine: Option<f64>,
     /// The right arm alone.
-    #[arg(long, conflicts_with = "target")]
+    #[arg(long, conflicts_with = "target", hide_short_help = true)]
     right_arm: Option<f64>,
     /// The left arm alone.
-    #[arg(long, conflicts_with = "target")]
+    #[arg(long, conflicts_with = "target", hide_short_help = true)]
     left_arm: Option<f64>,
     /// The right leg alone.
-    #[arg(long, conflicts_with = "target")]
+    #[arg(long, conflicts_with = "target", hide_short_help = true)]
     right_leg: Option<f64>,
     /// The left leg alone.
-    #[arg(long, conflicts_with = "target")]
+    #[arg(long, conflicts_with = "target", hide_short_help = true)]
     left_leg: Option<f64>,
     /// A rig (BVH) whose bone lengths give the ratios; its joint map is guessed.
     #[arg(long, value_name = "RIG_BVH")]
@@ -168,12 +173,12 @@ fn ratios_from(args: &BodyArgs) -> anyhow::Result<Ratios> {
 }
 
 pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
-    let loaded = args.method.load()?;
-    let config = &loaded.config;
     if args.print_config {
-        print_result(&config.to_toml())?;
+        print_result(&args.method.config()?.to_toml())?;
         return Ok(ExitCode::SUCCESS);
     }
+    let loaded = args.method.load()?;
+    let config = &loaded.config;
     let (Some(clip_path), Some(out)) = (&args.clip, &args.out) else {
         bail!("say which clip to retarget and where to write it (--out)");
     };

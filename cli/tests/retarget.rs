@@ -367,3 +367,45 @@ fn the_refined_baseline_keeps_the_body_and_the_feet_and_moves_smoother() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `--print-config` prints every field a run uses: a method's preset, and a config file's
+/// fields over it; what it prints reads back as the same run.
+#[test]
+fn print_config_shows_the_presets_and_a_file_laid_over_them() {
+    use mocap_pipeline::{Method, RetargetConfig};
+    let printed = |args: &[&str]| {
+        let out = retarget(&[&["--print-config"][..], args].concat());
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout).unwrap()
+    };
+    assert_eq!(printed(&[]), RetargetConfig::default().to_toml());
+    assert_eq!(
+        printed(&["--method", "paper"]),
+        RetargetConfig::paper().to_toml()
+    );
+    let dir = std::env::temp_dir().join(format!("mocap-cli-config-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("run.toml");
+    std::fs::write(&file, "method = \"refined-baseline\"\nrefine_hz = 6.0\n").unwrap();
+    let file = file.to_str().unwrap();
+    let text = printed(&["--config", file, "--iterations", "5"]);
+    let config = RetargetConfig::from_toml(&text, "printed", None).unwrap();
+    let mut expected = RetargetConfig::with_method(Method::RefinedBaseline);
+    expected.refine_hz = 6.0;
+    expected.optimizer.iterations = 5;
+    assert_eq!(config, expected);
+    // A misspelt field is refused, naming it.
+    std::fs::write(dir.join("bad.toml"), "[output]\nposture = 2.0\n").unwrap();
+    let bad = retarget(&[
+        "--print-config",
+        "--config",
+        dir.join("bad.toml").to_str().unwrap(),
+    ]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("posture"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
