@@ -21,10 +21,12 @@ use mocap_nn::{
 use mocap_skeleton::{Body, JOINT_COUNT, JointMap, Ratios, symmetric_ratios};
 use serde_json::json;
 
-use mocap_pipeline::{TrainedModel, cleaned_baseline, jittered, predict};
+use mocap_pipeline::{
+    ROWS, Stages, TrainedModel, cleaned_baseline, jittered, measure_stages, predict,
+};
 use mocap_skeleton::synthetic_walk;
 
-use crate::eval::{METHODS, Stages, measure_stages, table};
+use crate::eval::table;
 use crate::model::{MethodArgs, window_bar};
 use crate::output::{print_result, write_output};
 use crate::render::{Drawing, render_files};
@@ -346,7 +348,7 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
             .iter()
             .any(|(_, rows)| rows.iter().any(|(m, _)| *m == method))
     };
-    for (method, what) in METHODS.iter().filter(|(m, _)| shown(m)) {
+    for (method, what) in ROWS.iter().filter(|(m, _)| shown(m)) {
         text.push_str(&format!("  {method}: {what}\n"));
     }
     text.push_str(&format!(

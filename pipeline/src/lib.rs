@@ -42,6 +42,7 @@
 mod cleaned;
 mod config;
 mod error;
+mod evaluate;
 mod guide;
 mod jitter;
 mod model;
@@ -58,6 +59,10 @@ pub use config::{
     SolverChoice, check_cutoff,
 };
 pub use error::PipelineError;
+pub use evaluate::{
+    ClipEval, EvalNoise, Evaluator, ROWS, Stages, evaluate_clip, measure_stages, network_share,
+    overall,
+};
 pub use jitter::jittered;
 pub use model::{JOINT_CHANNELS, TrainedModel, load_denoiser};
 pub use noise::SourceNoise;
