@@ -202,6 +202,8 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
 
     // 3. Retarget to three bodies, baseline and network.
     let mut outputs = vec![source.clone()];
+    // Each figure named by its clip and the method that made it.
+    let mut labels = vec!["synthetic walk: the source".to_string()];
     let mut evaluations = Vec::new();
     for (name, [arms, legs, spine]) in BODIES {
         let ratios: Ratios = symmetric_ratios(arms, legs, spine);
@@ -235,6 +237,7 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
             &start,
         );
         outputs.push(model_path);
+        labels.push("walk: network-guided".to_string());
         evaluations.push((
             format!("{name} {ratios:?}"),
             measure_stages(&Stages {
@@ -304,6 +307,10 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
         &start,
     );
     outputs.extend([noisy_base_path, noisy_model_path]);
+    labels.extend([
+        "jittered walk: baseline".to_string(),
+        "jittered walk: network-guided".to_string(),
+    ]);
     evaluations.push((
         format!("{name} {ratios:?}, the source jittered by {DEMO_JITTER_CM} cm"),
         measure_stages(&Stages {
@@ -326,6 +333,7 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
         fps: 30,
         seconds: args.seconds,
         trace: "RightHand",
+        labels: &labels,
     };
     render_files(&outputs, &[gif.clone(), html.clone()], &drawing, true)?;
     step(

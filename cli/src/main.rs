@@ -5,7 +5,6 @@
 //! Results go to stdout (`--json` where a program reads them), messages and progress to
 //! stderr. Exit codes: 0 success, 1 failure, 2 usage error.
 
-mod canvas;
 mod clip;
 mod demo;
 mod denoise;
@@ -17,8 +16,6 @@ mod output;
 mod prepare;
 mod render;
 mod retarget;
-mod sheet;
-mod trace;
 mod train;
 
 use std::process::ExitCode;

@@ -10,12 +10,12 @@ use mocap_dataset::{
     ClipWindows, DatasetConfig, DatasetWriter, FootSummary, IkSummary, prepare_clip,
     prepare_positions, shard_of,
 };
-use mocap_skeleton::{JointMap, MappedClip, mirror_positions};
+use mocap_skeleton::{JointMap, MappedClip, Positions, mirror_positions, positions_from_features};
 use rayon::prelude::*;
 use serde_json::json;
 
 use crate::clip::choose_map;
-use crate::output::print_result;
+use crate::output::{print_result, write_output};
 
 /// Arguments of `prepare`.
 #[derive(Debug, clap::Args)]
@@ -326,7 +326,7 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
     }))?;
     let seconds = start.elapsed().as_secs_f64();
     if let (Some(sheet), Some((name, windows))) = (&args.contact_sheet, &first_window) {
-        crate::sheet::write_contact_sheet(sheet, name, windows, args.force)?;
+        write_contact_sheet(sheet, name, windows, args.force)?;
         eprintln!("wrote {}", sheet.display());
     }
     let report = json!({
@@ -382,4 +382,40 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
     };
     print_result(&text)?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// Writes the sheet of `windows`' first window: rows are the source (on the reference body)
+/// and three bodies that differ in every group (taken from the training set when present);
+/// columns are frames spread over the window; green dots mark the source's foot contacts.
+fn write_contact_sheet(
+    path: &Path,
+    name: &str,
+    windows: &ClipWindows,
+    force: bool,
+) -> anyhow::Result<()> {
+    let start = *windows.starts.first().context("the clip has no window")?;
+    let range = start..start + windows.window;
+    let wanted = [[0.8, 1.8, 0.8], [1.8, 0.8, 1.3], [1.3, 1.3, 1.8]];
+    let mut rows: Vec<(String, Vec<Positions>)> = vec![(
+        "1.0 1.0 1.0".to_string(),
+        positions_from_features(&windows.x[range.clone()]).0,
+    )];
+    for want in wanted {
+        let found = windows
+            .ratios
+            .iter()
+            .position(|r| {
+                (r[0] - want[0]).abs() < 1e-9
+                    && (r[2] - want[1]).abs() < 1e-9
+                    && (r[4] - want[2]).abs() < 1e-9
+            })
+            .unwrap_or(rows.len().min(windows.ratios.len() - 1));
+        let r = windows.ratios[found];
+        rows.push((
+            format!("{:.1} {:.1} {:.1}", r[0], r[2], r[4]),
+            positions_from_features(&windows.y[found][range.clone()]).0,
+        ));
+    }
+    let png = mocap_render::contact_sheet_png(&rows, &windows.contacts[range])?;
+    write_output(path, &png, force).with_context(|| format!("contact sheet of {name}"))
 }
