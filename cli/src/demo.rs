@@ -22,7 +22,8 @@ use mocap_skeleton::{Body, JOINT_COUNT, JointMap, Ratios, symmetric_ratios};
 use serde_json::json;
 
 use mocap_pipeline::{
-    ROWS, Stages, TrainedModel, cleaned_baseline, jittered, measure_stages, predict,
+    ROWS, Stages, TrainedModel, cleaned_baseline, feature_stats, input_noise, jittered,
+    measure_stages, model_config, open_datasets, predict, split,
 };
 use mocap_skeleton::synthetic_walk;
 
@@ -30,7 +31,6 @@ use crate::eval::table;
 use crate::model::{MethodArgs, window_bar};
 use crate::output::{print_result, write_output};
 use crate::render::{Drawing, render_files};
-use crate::train::{feature_stats, input_noise, model_config, open_datasets, split};
 
 /// Arguments of `demo`.
 #[derive(Debug, clap::Args)]
@@ -237,7 +237,7 @@ pub(crate) fn run(args: &DemoArgs) -> anyhow::Result<ExitCode> {
             &start,
         );
         outputs.push(model_path);
-        labels.push("walk: network-guided".to_string());
+        labels.push(format!("{name}: network-guided"));
         evaluations.push((
             format!("{name} {ratios:?}"),
             measure_stages(&Stages {

@@ -8,19 +8,16 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use mocap_dataset::filter::{EVAL_CUTOFF_HZ, low_pass_signal};
-use mocap_dataset::{Dataset, pooled_statistics};
-use mocap_nn::{
-    AdamConfig, CosineSchedule, Denoiser, DenoiserConfig, DenoiserTraining, Rng,
-    mean_joint_distance,
+use mocap_dataset::filter::EVAL_CUTOFF_HZ;
+use mocap_dataset::pooled_statistics;
+use mocap_nn::{AdamConfig, CosineSchedule, Denoiser, DenoiserConfig, DenoiserTraining, Rng};
+use mocap_pipeline::{
+    DenoiserValidation, JOINT_CHANNELS, joint_windows, open_datasets, validate_denoiser,
 };
-use ndarray::{Array3, Axis, Slice};
+use ndarray::Axis;
 use serde_json::json;
 
-use mocap_pipeline::JOINT_CHANNELS;
-
 use crate::output::print_result;
-use crate::train::open_datasets;
 
 /// Gaussian smoothing of this many frames halves a signal's amplitude at 6 Hz (60 fps):
 /// exp(-2 pi² sigma² f²) = 1/2 at f = 0.1 cycles a frame, as `eval`'s filter does there.
@@ -128,104 +125,15 @@ pub(crate) struct TrainDenoiserArgs {
     json: bool,
 }
 
-/// Windows of joint channels held in memory, `(windows, frames, 63)`, with their real frames.
-struct Windows {
-    values: Array3<f32>,
-    real: Vec<usize>,
-}
-
-impl Windows {
-    fn batch(&self, indices: &[usize]) -> (ndarray::ArrayD<f32>, Vec<usize>) {
-        let values = self.values.select(Axis(0), indices).into_dyn();
-        (values, indices.iter().map(|&i| self.real[i]).collect())
+/// A line for the progress bar or the log: the three distances of a validation.
+fn describe(validation: Option<&DenoiserValidation>) -> String {
+    match validation {
+        None => "no validation windows".into(),
+        Some(v) => format!(
+            "validation at 1 cm: noisy {:.3} cm, low-passed at {EVAL_CUTOFF_HZ} Hz {:.3}, denoised {:.3}",
+            v.noisy_cm, v.low_pass_cm, v.denoised_cm
+        ),
     }
-}
-
-/// Each window of X once (a row per body shares it), split as the rows are, the training
-/// side at most `limit`.
-fn read_windows(datasets: &[Dataset], limit: Option<usize>) -> anyhow::Result<(Windows, Windows)> {
-    let mut picked: [Vec<(usize, usize)>; 2] = [Vec::new(), Vec::new()];
-    for (d, data) in datasets.iter().enumerate() {
-        let mut seen = vec![
-            false;
-            data.x_index
-                .iter()
-                .map(|&i| i as usize + 1)
-                .max()
-                .unwrap_or(0)
-        ];
-        for row in 0..data.rows {
-            let window = data.x_index[row] as usize;
-            if !std::mem::replace(&mut seen[window], true) {
-                picked[usize::from(data.validation[row])].push((d, row));
-            }
-        }
-    }
-    if let Some(limit) = limit {
-        picked[0].truncate(limit);
-    }
-    let first = &datasets[0];
-    let (frames, channels) = (first.window, first.channels);
-    let mut buffer = vec![0f32; frames * channels];
-    let mut read = |rows: &[(usize, usize)]| -> anyhow::Result<Windows> {
-        let mut values = Array3::<f32>::zeros((rows.len(), frames, JOINT_CHANNELS.len()));
-        let mut real = Vec::with_capacity(rows.len());
-        for (i, &(d, row)) in rows.iter().enumerate() {
-            datasets[d]
-                .read_x(row, &mut buffer)
-                .with_context(|| format!("reading {}", datasets[d].folder.display()))?;
-            let window = ndarray::ArrayView2::from_shape((frames, channels), &buffer)?;
-            values
-                .index_axis_mut(Axis(0), i)
-                .assign(&window.slice_axis(Axis(1), Slice::from(JOINT_CHANNELS)));
-            real.push(datasets[d].real_frames[row] as usize);
-        }
-        Ok(Windows { values, real })
-    };
-    Ok((read(&picked[0])?, read(&picked[1])?))
-}
-
-/// Distances to the clean windows (cm, mean over joints and real frames): the noisy
-/// windows, the same low-passed at `eval`'s filter cutoff, and the denoiser's answer.
-fn validate(model: &Denoiser<f32>, windows: &Windows, cm: f64, seed: u64) -> serde_json::Value {
-    if windows.real.is_empty() {
-        return serde_json::Value::Null;
-    }
-    let mut rng = Rng::new(seed);
-    let sigma = cm / 3f64.sqrt();
-    let mut sums = [0.0; 3];
-    let mut frames = 0;
-    for (clean, &real) in windows.values.axis_iter(Axis(0)).zip(&windows.real) {
-        let clean = clean.slice_axis(Axis(0), Slice::from(..real));
-        let noisy = clean.mapv(|v| v + (sigma * rng.normal()) as f32);
-        let mut filtered = noisy.clone();
-        for mut channel in filtered.columns_mut() {
-            let signal: Vec<f64> = channel.iter().map(|&v| f64::from(v)).collect();
-            let low = low_pass_signal(&signal, EVAL_CUTOFF_HZ, 60.0);
-            channel.iter_mut().zip(low).for_each(|(v, l)| *v = l as f32);
-        }
-        let denoised = model.denoise(noisy.view());
-        for (sum, answer) in sums.iter_mut().zip([&noisy, &filtered, &denoised]) {
-            *sum += mean_joint_distance(answer.view(), clean) * real as f64;
-        }
-        frames += real;
-    }
-    let [noisy, filtered, denoised] = sums.map(|s| s / frames.max(1) as f64);
-    json!({"noisy_cm": noisy, "low_pass_cm": filtered, "denoised_cm": denoised})
-}
-
-/// A line for the progress bar or the log: the three distances `validate` measured.
-fn describe(validation: &serde_json::Value) -> String {
-    if validation.is_null() {
-        return "no validation windows".into();
-    }
-    let f = |k: &str| validation[k].as_f64().unwrap_or(f64::NAN);
-    format!(
-        "validation at 1 cm: noisy {:.3} cm, low-passed at {EVAL_CUTOFF_HZ} Hz {:.3}, denoised {:.3}",
-        f("noisy_cm"),
-        f("low_pass_cm"),
-        f("denoised_cm")
-    )
 }
 
 pub(crate) fn run(args: &TrainDenoiserArgs) -> anyhow::Result<ExitCode> {
@@ -257,16 +165,10 @@ pub(crate) fn run(args: &TrainDenoiserArgs) -> anyhow::Result<ExitCode> {
         },
     };
     config.check().map_err(anyhow::Error::msg)?;
-    let datasets = open_datasets(&args.datasets)?;
-    if datasets[0].channels < JOINT_CHANNELS.end {
-        bail!(
-            "{} has {} values a frame; the denoiser needs SPEC.md's 69",
-            datasets[0].folder.display(),
-            datasets[0].channels
-        );
-    }
+    let datasets = open_datasets(&args.datasets).context("reading the datasets")?;
     let stats = pooled_statistics(&datasets)?;
-    let (training, validation) = read_windows(&datasets, args.max_windows)?;
+    let (training, validation) =
+        joint_windows(&datasets, args.max_windows).context("reading the training windows")?;
     if training.real.is_empty() {
         bail!("no training windows in {:?}", args.datasets);
     }
@@ -300,10 +202,11 @@ pub(crate) fn run(args: &TrainDenoiserArgs) -> anyhow::Result<ExitCode> {
         ..AdamConfig::default()
     };
     let validation_seed = args.seed ^ 0x05EE_D0F7_A11D;
-    let start = validate(&model, &validation, 1.0, validation_seed);
+    let start = validate_denoiser(&model, &validation, 1.0, validation_seed);
     if !args.json {
-        eprintln!("before training: {}", describe(&start));
+        eprintln!("before training: {}", describe(start.as_ref()));
     }
+    let mut last_validation = start;
     let mut curve = vec![json!({"epoch": 0, "seconds": 0.0, "validation_1cm": start})];
     let mut run = DenoiserTraining::new(model, adam, args.noise_max_cm, args.seed);
     // A solved linear branch stays solved; the deep branch learns what it leaves.
@@ -364,8 +267,13 @@ pub(crate) fn run(args: &TrainDenoiserArgs) -> anyhow::Result<ExitCode> {
             bar.inc(1);
         }
         let loss = loss_sum / training.real.len() as f64;
-        let validated = validate(&run.model, &validation, 1.0, validation_seed);
-        bar.set_message(format!("epoch {}: {}", epoch + 1, describe(&validated)));
+        let validated = validate_denoiser(&run.model, &validation, 1.0, validation_seed);
+        bar.set_message(format!(
+            "epoch {}: {}",
+            epoch + 1,
+            describe(validated.as_ref())
+        ));
+        last_validation = validated;
         curve.push(json!({
             "epoch": epoch + 1,
             "seconds": started.elapsed().as_secs_f64(),
@@ -395,7 +303,7 @@ pub(crate) fn run(args: &TrainDenoiserArgs) -> anyhow::Result<ExitCode> {
             epochs,
             training.real.len(),
             started.elapsed().as_secs_f64(),
-            describe(&last["validation_1cm"]),
+            describe(last_validation.as_ref()),
             validation.real.len(),
         )
     };

@@ -74,6 +74,15 @@ fn run() -> anyhow::Result<ExitCode> {
 }
 
 fn main() -> ExitCode {
+    // Stopped by a signal, a command leaves no partial output behind (`prepare`'s dataset
+    // folder can be gigabytes); every other output is written whole or not at all.
+    let cleanup = ctrlc::set_handler(|| {
+        mocap_dataset::remove_partial_outputs();
+        std::process::exit(130);
+    });
+    if let Err(error) = cleanup {
+        eprintln!("warning: partial outputs will stay behind if the run is interrupted: {error}");
+    }
     match run() {
         Ok(code) => code,
         Err(error) => {

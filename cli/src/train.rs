@@ -7,12 +7,14 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use mocap_dataset::{Dataset, pooled_statistics};
 use mocap_nn::{
-    AdamConfig, Batch, Checkpoint, Corruption, CosineSchedule, FeatureStats, LossWeights, Losses,
-    Model, ModelConfig, Trainer, WindowSource, evaluate,
+    AdamConfig, Checkpoint, Corruption, CosineSchedule, LossWeights, Losses, Model, Trainer,
+    WindowSource,
 };
-use ndarray::{Array2, Array3};
+use mocap_pipeline::{
+    LOSS_CSV_HEADER, ValidationLosses, check_leave_out, curve_in_current_columns, feature_stats,
+    input_noise, loss_csv_line, model_config, open_datasets, split, validate,
+};
 use serde_json::json;
 
 use crate::output::{print_result, write_output};
@@ -81,323 +83,6 @@ pub(crate) struct TrainArgs {
     json: bool,
 }
 
-/// The rows of one split of one or more datasets, read from disk a batch at a time and
-/// standardized by the statistics the model keeps: memory holds a batch, not the dataset.
-pub(crate) struct StreamedRows<'a> {
-    datasets: &'a [Dataset],
-    /// (dataset, row) of each window of the split.
-    rows: Vec<(u32, u32)>,
-    stats: FeatureStats,
-}
-
-impl WindowSource for StreamedRows<'_> {
-    fn len(&self) -> usize {
-        self.rows.len()
-    }
-
-    fn batch(&self, indices: &[usize]) -> std::io::Result<Batch> {
-        let first = &self.datasets[0];
-        let (frames, channels) = (first.window, first.channels);
-        let mut x = Array3::<f32>::zeros((indices.len(), frames, channels));
-        let mut y = Array3::<f32>::zeros((indices.len(), frames, channels));
-        let mut z = Array2::<f32>::zeros((indices.len(), 5));
-        let mut real_frames = Vec::with_capacity(indices.len());
-        let mut buffer = vec![0f32; frames * channels];
-        let io = |e: mocap_dataset::DatasetError| std::io::Error::other(e.to_string());
-        let standardize = |out: &mut [f32], values: &[f32], mean: &[f32], std: &[f32]| {
-            for (o, (v, (m, s))) in out.iter_mut().zip(
-                values
-                    .iter()
-                    .zip(mean.iter().cycle().zip(std.iter().cycle())),
-            ) {
-                *o = (v - m) / s;
-            }
-        };
-        for (i, &index) in indices.iter().enumerate() {
-            let (d, row) = self.rows[index];
-            let (data, row) = (&self.datasets[d as usize], row as usize);
-            data.read_x(row, &mut buffer).map_err(io)?;
-            let out = x.index_axis_mut(ndarray::Axis(0), i);
-            standardize(
-                out.into_slice().expect("standard layout"),
-                &buffer,
-                &self.stats.x_mean,
-                &self.stats.x_std,
-            );
-            data.read_y(row, &mut buffer).map_err(io)?;
-            let out = y.index_axis_mut(ndarray::Axis(0), i);
-            standardize(
-                out.into_slice().expect("standard layout"),
-                &buffer,
-                &self.stats.y_mean,
-                &self.stats.y_std,
-            );
-            for (k, r) in data.ratios(row).iter().enumerate() {
-                z[(i, k)] = *r;
-            }
-            real_frames.push(data.real_frames[row] as usize);
-        }
-        Ok(Batch {
-            x: x.into_dyn(),
-            y: y.into_dyn(),
-            z: z.into_dyn(),
-            real_frames,
-        })
-    }
-}
-
-/// Opens dataset folders to read together: their windows must have one shape.
-pub(crate) fn open_datasets(folders: &[PathBuf]) -> anyhow::Result<Vec<Dataset>> {
-    let datasets = folders
-        .iter()
-        .map(|folder| {
-            Dataset::open(folder)
-                .with_context(|| format!("reading the dataset {}", folder.display()))
-        })
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    if let Some(first) = datasets.first() {
-        for data in &datasets[1..] {
-            if (data.window, data.channels) != (first.window, first.channels) {
-                bail!(
-                    "{} has windows of {} x {}, {} of {} x {}",
-                    data.folder.display(),
-                    data.window,
-                    data.channels,
-                    first.folder.display(),
-                    first.window,
-                    first.channels
-                );
-            }
-        }
-    }
-    Ok(datasets)
-}
-
-/// The rows of `datasets`, standardized by `stats` as they are read: training (at most
-/// `limit`), and validation in its two groups (each at most a ninth of `limit`), less the rows
-/// of clips whose path contains one of `leave_out`.
-pub(crate) struct Split<'a> {
-    pub(crate) training: StreamedRows<'a>,
-    /// Clips of whole actions never trained on (`prepare --hold-out`).
-    pub(crate) held_out: StreamedRows<'a>,
-    /// The random validation clips of the actions trained on.
-    pub(crate) other: StreamedRows<'a>,
-}
-
-impl Split<'_> {
-    /// Validation windows, both groups.
-    pub(crate) fn validation_len(&self) -> usize {
-        self.held_out.len() + self.other.len()
-    }
-}
-
-/// See [`Split`].
-pub(crate) fn split<'a>(
-    datasets: &'a [Dataset],
-    stats: &FeatureStats,
-    limit: Option<usize>,
-    leave_out: &[String],
-) -> Split<'a> {
-    // Per dataset, whether each of its clips is left out.
-    let left_out: Vec<Vec<bool>> = datasets
-        .iter()
-        .map(|data| {
-            data.clip_names
-                .iter()
-                .map(|clip| leave_out.iter().any(|text| clip.contains(text.as_str())))
-                .collect()
-        })
-        .collect();
-    let rows = |keep: &dyn Fn(&Dataset, usize) -> bool, limit: Option<usize>| {
-        let rows: Vec<(u32, u32)> = datasets
-            .iter()
-            .enumerate()
-            .flat_map(|(d, data)| {
-                let left_out = &left_out[d];
-                (0..data.rows)
-                    .filter(move |&r| {
-                        let gone = data
-                            .row_clip
-                            .get(r)
-                            .is_some_and(|&clip| left_out[clip as usize]);
-                        !gone && keep(data, r)
-                    })
-                    .map(move |r| (d as u32, r as u32))
-            })
-            .take(limit.unwrap_or(usize::MAX))
-            .collect();
-        StreamedRows {
-            datasets,
-            rows,
-            stats: stats.clone(),
-        }
-    };
-    let validation_limit = limit.map(|n| n.div_ceil(9));
-    Split {
-        training: rows(&|data, r| !data.validation[r], limit),
-        held_out: rows(
-            &|data, r| data.validation[r] && data.held_out[r],
-            validation_limit,
-        ),
-        other: rows(
-            &|data, r| data.validation[r] && !data.held_out[r],
-            validation_limit,
-        ),
-    }
-}
-
-/// Every `--leave-out` text must name some clip: a mistyped action would otherwise train on
-/// everything and say nothing.
-fn check_leave_out(datasets: &[Dataset], leave_out: &[String]) -> anyhow::Result<()> {
-    if leave_out.is_empty() {
-        return Ok(());
-    }
-    if let Some(data) = datasets
-        .iter()
-        .find(|d| d.clip_names.is_empty() || d.clip_names.iter().any(String::is_empty))
-    {
-        bail!(
-            "{}: its manifest does not name each row's clip (prepared before `windows` held \
-             them), so --leave-out cannot tell its rows apart",
-            data.folder.display()
-        );
-    }
-    for text in leave_out {
-        let named = datasets
-            .iter()
-            .flat_map(|d| &d.clip_names)
-            .any(|clip| clip.contains(text.as_str()));
-        if !named {
-            bail!("--leave-out {text:?}: no clip of the datasets has it in its path");
-        }
-    }
-    Ok(())
-}
-
-/// The validation losses of one epoch: of each group (`None` for an empty one), and of both
-/// together, each group weighted by its windows.
-#[derive(Default)]
-struct ValidationLosses {
-    pooled: Losses,
-    held_out: Option<Losses>,
-    other: Option<Losses>,
-}
-
-fn validate(
-    model: &mocap_nn::Model<f32>,
-    split: &Split<'_>,
-    batch_size: usize,
-    weights: mocap_nn::LossWeights,
-) -> std::io::Result<ValidationLosses> {
-    let group = |rows: &StreamedRows<'_>| -> std::io::Result<Option<Losses>> {
-        if rows.len() == 0 {
-            return Ok(None);
-        }
-        evaluate(model, rows, batch_size, weights).map(Some)
-    };
-    let (held_out, other) = (group(&split.held_out)?, group(&split.other)?);
-    let pooled = Losses::weighted_mean(
-        [(held_out, &split.held_out), (other, &split.other)]
-            .into_iter()
-            .filter_map(|(losses, rows)| Some((losses?, rows.len()))),
-    );
-    Ok(ValidationLosses {
-        pooled,
-        held_out,
-        other,
-    })
-}
-
-/// The statistics a model trained on `datasets` keeps: their standardization, pooled.
-pub(crate) fn feature_stats(datasets: &[Dataset]) -> anyhow::Result<FeatureStats> {
-    let mocap_dataset::Statistics {
-        x_mean,
-        x_std,
-        y_mean,
-        y_std,
-    } = pooled_statistics(datasets)?;
-    Ok(FeatureStats {
-        x_mean,
-        x_std,
-        y_mean,
-        y_std,
-    })
-}
-
-/// Per channel of X (standardized), the noise that Gaussian noise of RMS length `cm` on each
-/// joint position gives (SPEC's features: 22 points, the first the reference point, always
-/// zero; then root velocity x, z in cm/frame, and yaw velocity in rad/frame).
-pub(crate) fn input_noise(stats: &FeatureStats, cm: f64) -> Vec<f32> {
-    let channels = stats.x_std.len();
-    // Per coordinate, as `eval --jitter` draws it.
-    let cm = cm / 3f64.sqrt();
-    (0..channels)
-        .map(|c| {
-            let cm_noise = match c {
-                0..3 => 0.0,
-                // The difference of two noisy positions.
-                _ if c + 3 == channels || c + 2 == channels => cm * std::f64::consts::SQRT_2,
-                // The turn of a line between hips some 20 cm apart, differenced.
-                _ if c + 1 == channels => cm * std::f64::consts::SQRT_2 / 10.0,
-                _ => cm,
-            };
-            (cm_noise / f64::from(stats.x_std[c])) as f32
-        })
-        .collect()
-}
-
-/// The paper's architecture at these widths for `data`'s windows (5 ratios).
-pub(crate) fn model_config(data: &Dataset, widths: [usize; 3], kernel: usize) -> ModelConfig {
-    ModelConfig {
-        frames: data.window,
-        channels: data.channels,
-        ratios: 5,
-        widths,
-        kernel,
-    }
-}
-
-fn csv_line(
-    epoch: usize,
-    step: u64,
-    train: &Losses,
-    validation: &ValidationLosses,
-    seconds: f64,
-) -> String {
-    let group = |l: Option<Losses>| l.map_or(String::new(), |l| format!("{:.6}", l.total));
-    format!(
-        "{epoch},{step},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{seconds:.1},{},{}\n",
-        train.total,
-        train.reconstruction,
-        train.smoothness,
-        validation.pooled.total,
-        validation.pooled.reconstruction,
-        validation.pooled.smoothness,
-        group(validation.held_out),
-        group(validation.other),
-    )
-}
-
-/// The loss curve's columns. A curve written without the last two (by an older
-/// version) gets them, empty, when a run resumes.
-const CSV_HEADER: &str = "epoch,step,train_loss,train_reconstruction,train_smoothness,validation_loss,validation_reconstruction,validation_smoothness,seconds,validation_held_out_loss,validation_other_loss\n";
-const CSV_HEADER_BEFORE_GROUPS: &str = "epoch,step,train_loss,train_reconstruction,train_smoothness,validation_loss,validation_reconstruction,validation_smoothness,seconds\n";
-
-/// A loss curve to resume, in today's columns.
-fn curve_in_current_columns(text: String) -> String {
-    match text.strip_prefix(CSV_HEADER_BEFORE_GROUPS) {
-        Some(lines) => {
-            let mut out = CSV_HEADER.to_string();
-            for line in lines.lines() {
-                out.push_str(line);
-                out.push_str(",,\n");
-            }
-            out
-        }
-        None => text,
-    }
-}
-
 fn default_csv(out: &Path) -> PathBuf {
     let mut name = out.file_name().unwrap_or_default().to_os_string();
     name.push(".loss.csv");
@@ -429,7 +114,7 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         bail!("--lr-end must be positive and at most --lr");
     }
     let start = Instant::now();
-    let datasets = open_datasets(&args.datasets)?;
+    let datasets = open_datasets(&args.datasets).context("reading the datasets")?;
     let stats = feature_stats(&datasets)?;
     let named = args
         .datasets
@@ -489,7 +174,7 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         .unwrap_or_else(|| default_csv(&args.out));
     let mut csv = match std::fs::read_to_string(&csv_path) {
         Ok(text) if resumed => curve_in_current_columns(text),
-        _ => CSV_HEADER.to_string(),
+        _ => LOSS_CSV_HEADER.to_string(),
     };
     eprintln!(
         "training {} parameters on {} windows ({} for validation: {} of actions held out, {} \
@@ -554,7 +239,7 @@ pub(crate) fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         Checkpoint::save_trainer(&trainer, Some(&stats), &args.out)
             .with_context(|| format!("saving the checkpoint {}", args.out.display()))?;
         let seconds = start.elapsed().as_secs_f64();
-        csv.push_str(&csv_line(
+        csv.push_str(&loss_csv_line(
             epoch,
             trainer.state.global_step,
             &train_loss,

@@ -498,3 +498,71 @@ fn the_split_does_not_depend_on_where_the_clips_are_mounted() {
     assert_eq!(a, b);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A `prepare` stopped by SIGTERM or SIGINT leaves no partial dataset behind, and says it was
+/// stopped (exit code 130); a later run removes what a killed one (SIGKILL, no clean-up) left.
+#[test]
+fn a_stopped_prepare_leaves_no_partial_dataset() {
+    let Some(data) = mocap_data::mocap_data("a_stopped_prepare_leaves_no_partial_dataset") else {
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("mocap-cli-stopped-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("data");
+    let partials = || -> Vec<String> {
+        std::fs::read_dir(&dir)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n.contains(".partial-"))
+            .collect()
+    };
+    for signal in ["TERM", "INT", "KILL"] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_mocap"))
+            .args([
+                "prepare",
+                data.join("cmu31").to_str().unwrap(),
+                "--map",
+                "cmu",
+            ])
+            .args(["--out", out.to_str().unwrap(), "--force"])
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        // Stop it once it is writing.
+        let started = std::time::Instant::now();
+        while partials().is_empty() && started.elapsed().as_secs() < 60 {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        assert!(!partials().is_empty(), "prepare never started writing");
+        let killed = Command::new("kill")
+            .args([format!("-{signal}"), child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(killed.success());
+        let status = child.wait().unwrap();
+        if signal == "KILL" {
+            assert_eq!(
+                partials().len(),
+                1,
+                "SIGKILL leaves the folder: {:?}",
+                partials()
+            );
+        } else {
+            assert_eq!(status.code(), Some(130), "SIG{signal}: {status:?}");
+            assert!(partials().is_empty(), "SIG{signal} left {:?}", partials());
+        }
+        assert!(!out.exists(), "SIG{signal}: a dataset was written");
+    }
+    // The next run removes the killed one's folder (another process's, that no longer runs)
+    // and writes the dataset.
+    cli_ok(&[
+        "prepare",
+        data.join("cmu21/content").to_str().unwrap(),
+        "--out",
+        dir.join("other").to_str().unwrap(),
+    ]);
+    assert!(partials().is_empty(), "left: {:?}", partials());
+    assert!(dir.join("other/manifest.json").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -69,6 +69,7 @@ pub use plant::{
 };
 pub use prepare::{
     ClipWindows, DatasetConfig, DatasetSummary, DatasetWriter, FORMAT, FootSummary, IkSummary,
-    is_validation, name_hash, prepare_clip, prepare_positions, shard_of, training_ratios,
+    is_validation, name_hash, prepare_clip, prepare_positions, remove_partial_outputs, shard_of,
+    training_ratios,
 };
 pub use read::{Dataset, Statistics, pooled_statistics};

@@ -377,6 +377,8 @@ pub struct DatasetSummary {
 pub struct DatasetWriter {
     folder: PathBuf,
     temporary: PathBuf,
+    /// Removes the temporary folder if the writer is dropped unfinished.
+    partial: Partial,
     config: DatasetConfig,
     x: NpyWriter,
     x_index: NpyWriter,
@@ -409,8 +411,9 @@ impl DatasetWriter {
             path: temporary.clone(),
             source,
         };
-        // Leftovers of interrupted runs into the same folder (the process that wrote them is
-        // gone, or is a run this one is about to replace anyway).
+        // Leftovers of interrupted runs: into the same folder (the process that wrote them is
+        // gone, or is a run this one is about to replace anyway), or into any other folder
+        // here whose process no longer runs.
         if let Some(parent) = folder.parent().map(|p| {
             if p.as_os_str().is_empty() {
                 Path::new(".")
@@ -418,15 +421,15 @@ impl DatasetWriter {
                 p
             }
         }) {
-            let prefixes = [format!(".{name}.partial-"), format!(".{name}.old-")];
             for entry in std::fs::read_dir(parent).into_iter().flatten().flatten() {
-                let stale = entry.file_name().to_string_lossy().into_owned();
-                if prefixes.iter().any(|p| stale.starts_with(p.as_str())) {
+                let entry_name = entry.file_name().to_string_lossy().into_owned();
+                if is_stale_partial(&entry_name, &name) {
                     std::fs::remove_dir_all(entry.path()).map_err(io)?;
                 }
             }
         }
         std::fs::create_dir_all(&temporary).map_err(io)?;
+        let partial = Partial::new(temporary.clone());
         let window = config.window;
         Ok(DatasetWriter {
             x: NpyWriter::create(
@@ -447,6 +450,7 @@ impl DatasetWriter {
             real_frames: NpyWriter::create(&temporary.join("real_frames.npy"), Dtype::U32, &[])?,
             folder: folder.to_path_buf(),
             temporary,
+            partial,
             config: config.clone(),
             x_moments: Moments::new(FEATURE_COUNT),
             y_moments: Moments::new(FEATURE_COUNT),
@@ -547,10 +551,24 @@ impl DatasetWriter {
         self.clips
     }
 
-    /// Gives the dataset up: the temporary folder is removed and nothing is written.
+    /// Gives the dataset up: the temporary folder is removed and nothing is written (as when
+    /// the writer is dropped unfinished, but saying whether the removal failed).
     pub fn abandon(self) -> Result<(), DatasetError> {
-        let temporary = self.temporary.clone();
-        drop(self);
+        let DatasetWriter {
+            temporary,
+            mut partial,
+            x,
+            x_index,
+            y,
+            z,
+            f,
+            split,
+            real_frames,
+            ..
+        } = self;
+        // The files close before their folder goes.
+        drop((x, x_index, y, z, f, split, real_frames));
+        partial.done();
         std::fs::remove_dir_all(&temporary).map_err(|source| DatasetError::Io {
             path: temporary,
             source,
@@ -610,6 +628,7 @@ impl DatasetWriter {
             move |source| DatasetError::Io { path, source }
         };
         std::fs::write(t.join("manifest.json"), text).map_err(io(t))?;
+        let mut partial = self.partial;
         // Replace a previous dataset only once the new one is complete.
         if self.folder.exists() {
             let old = self.folder.with_file_name(format!(
@@ -623,11 +642,142 @@ impl DatasetWriter {
         } else {
             std::fs::rename(t, &self.folder).map_err(io(&self.folder))?;
         }
+        partial.done();
         Ok(DatasetSummary {
             folder: self.folder,
             rows,
             validation_rows: self.validation_rows,
             clips: self.clips,
         })
+    }
+}
+
+/// The temporary folders this process's [`DatasetWriter`]s are filling: what
+/// [`remove_partial_outputs`] removes when the process is told to stop.
+static PARTIAL_FOLDERS: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+/// Removes every temporary folder an unfinished [`DatasetWriter`] of this process holds: for a
+/// program's signal handler (SIGINT, SIGTERM), which ends the process without running the
+/// writers' own clean-up.
+pub fn remove_partial_outputs() {
+    let folders = match PARTIAL_FOLDERS.lock() {
+        Ok(mut held) => std::mem::take(&mut *held),
+        Err(poisoned) => std::mem::take(&mut *poisoned.into_inner()),
+    };
+    for folder in folders {
+        // Nothing to report to: the process is stopping.
+        let _ = std::fs::remove_dir_all(folder);
+    }
+}
+
+/// A writer's temporary folder: registered while it is filled, removed if the writer is
+/// dropped before [`Partial::done`].
+#[derive(Debug)]
+struct Partial {
+    path: PathBuf,
+    done: bool,
+}
+
+impl Partial {
+    fn new(path: PathBuf) -> Partial {
+        if let Ok(mut held) = PARTIAL_FOLDERS.lock() {
+            held.push(path.clone());
+        }
+        Partial { path, done: false }
+    }
+
+    /// The folder was moved into place: nothing to remove.
+    fn done(&mut self) {
+        self.done = true;
+    }
+}
+
+impl Drop for Partial {
+    fn drop(&mut self) {
+        if let Ok(mut held) = PARTIAL_FOLDERS.lock() {
+            held.retain(|p| p != &self.path);
+        }
+        if !self.done {
+            let _ = std::fs::remove_dir_all(&self.path);
+        }
+    }
+}
+
+/// Whether a folder named `entry` beside a dataset being written as `name` is what an
+/// interrupted run left: `.NAME.partial-PID` or `.NAME.old-PID` of this very name, or of any
+/// name where process PID no longer runs (known on Linux, by `/proc`; elsewhere only this
+/// name's are removed).
+fn is_stale_partial(entry: &str, name: &str) -> bool {
+    let Some(rest) = entry.strip_prefix('.') else {
+        return false;
+    };
+    let Some((left_by, pid)) = ["partial", "old"].iter().find_map(|kind| {
+        let at = rest.rfind(&format!(".{kind}-"))?;
+        Some((&rest[..at], &rest[at + kind.len() + 2..]))
+    }) else {
+        return false;
+    };
+    if pid.is_empty() || !pid.bytes().all(|b| b.is_ascii_digit()) {
+        return false;
+    }
+    left_by == name || (Path::new("/proc/self").exists() && !Path::new("/proc").join(pid).exists())
+}
+
+#[cfg(test)]
+mod partial_tests {
+    use super::*;
+
+    #[test]
+    fn what_interrupted_runs_left_is_told_from_what_running_ones_hold() {
+        let this = std::process::id();
+        // This name's leftovers, whoever left them.
+        assert!(is_stale_partial(
+            &format!(".bandai.partial-{this}"),
+            "bandai"
+        ));
+        assert!(is_stale_partial(".bandai.old-12", "bandai"));
+        // Another name's: only where its process is gone (no process has a pid near u32::MAX).
+        assert!(!is_stale_partial(&format!(".cmu.partial-{this}"), "bandai"));
+        if Path::new("/proc/self").exists() {
+            assert!(is_stale_partial(".cmu.partial-4294967290", "bandai"));
+        }
+        // Not what a writer makes.
+        for other in [
+            "bandai",
+            ".bandai",
+            ".bandai.partial-",
+            ".bandai.partial-12x",
+            "x.partial-1",
+        ] {
+            assert!(!is_stale_partial(other, "bandai"), "{other}");
+        }
+    }
+
+    #[test]
+    fn an_unfinished_writer_leaves_nothing_and_a_signal_handler_can_clear_a_live_one() {
+        let dir = std::env::temp_dir().join(format!("mocap-partial-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let config = DatasetConfig::paper();
+        let partial = |name: &str| dir.join(format!(".{name}.partial-{}", std::process::id()));
+        // Dropped before finish (an error on the way): its folder goes with it.
+        let writer = DatasetWriter::create(&dir.join("dropped"), &config).unwrap();
+        assert!(partial("dropped").is_dir());
+        drop(writer);
+        assert!(!partial("dropped").exists());
+        // Held by a live writer, as when a signal arrives: the handler's call removes it.
+        let writer = DatasetWriter::create(&dir.join("live"), &config).unwrap();
+        assert!(partial("live").is_dir());
+        remove_partial_outputs();
+        assert!(!partial("live").exists());
+        drop(writer);
+        // A stale folder of another name whose process is gone is removed by the next run.
+        let stale = dir.join(".other.partial-4294967290");
+        std::fs::create_dir_all(&stale).unwrap();
+        let writer = DatasetWriter::create(&dir.join("next"), &config).unwrap();
+        if Path::new("/proc/self").exists() {
+            assert!(!stale.exists());
+        }
+        drop(writer);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

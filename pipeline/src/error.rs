@@ -45,4 +45,8 @@ pub enum PipelineError {
     /// The kinematic optimizer failed.
     #[error(transparent)]
     Optimize(#[from] mocap_latent_opt::OptimizeError),
+    /// Datasets cannot be trained on as given (their shapes differ, a `--leave-out` names no
+    /// clip); the message names the folder or the text.
+    #[error("{0}")]
+    Training(String),
 }

@@ -50,6 +50,7 @@ mod noise;
 mod predict;
 mod retarget;
 mod steps;
+mod training;
 
 pub use cleaned::{
     DenoiseReport, cleaned_baseline, denoise_positions, denoised_baseline, filtered_baseline,
@@ -68,5 +69,10 @@ pub use model::{JOINT_CHANNELS, TrainedModel, load_denoiser};
 pub use noise::SourceNoise;
 pub use predict::{Prediction, Progress, predict, refined_baseline};
 pub use retarget::{Retargeted, Retargeter, SourceOptions, source_baseline};
+pub use training::{
+    DenoiserValidation, JointWindows, LOSS_CSV_HEADER, Split, StreamedRows, ValidationLosses,
+    check_leave_out, curve_in_current_columns, feature_stats, input_noise, joint_windows,
+    loss_csv_line, model_config, open_datasets, split, validate, validate_denoiser,
+};
 
 pub use mocap_skeleton::Motion;
