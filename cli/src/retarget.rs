@@ -14,7 +14,9 @@ use serde_json::json;
 
 use crate::clip::{Clip, choose_map};
 use crate::model::{MethodArgs, window_bar};
-use crate::onto::{OntoRig, RestPose, UpAxis};
+use mocap_ik::{RestPose, UpAxis};
+
+use crate::onto::{fit_json, fit_line, load_rig, rest_parser, up_parser};
 use crate::output::{print_result, write_output};
 
 /// Arguments of `retarget`.
@@ -46,10 +48,10 @@ pub(crate) struct RetargetArgs {
     onto_map: String,
     /// The --onto rig's rest pose: what joints outside the map keep, and what the bones turn
     /// from (their roll about themselves is the rest pose's).
-    #[arg(long, value_enum, default_value_t = RestPose::FirstFrame, requires = "onto", hide_short_help = true)]
+    #[arg(long, value_parser = rest_parser(), default_value = "first-frame", requires = "onto", hide_short_help = true)]
     rest: RestPose,
     /// The --onto rig's up axis.
-    #[arg(long, value_enum, default_value_t = UpAxis::Auto, requires = "onto", hide_short_help = true)]
+    #[arg(long, value_parser = up_parser(), default_value = "auto", requires = "onto", hide_short_help = true)]
     onto_up: UpAxis,
     #[command(flatten)]
     method: MethodArgs,
@@ -191,7 +193,7 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
     let rig = args
         .onto
         .as_ref()
-        .map(|rig| OntoRig::load(rig, &args.onto_map, args.rest, args.onto_up))
+        .map(|rig| load_rig(rig, &args.onto_map, args.rest, args.onto_up))
         .transpose()?;
     let body = match &rig {
         Some(rig) => rig.body(),
@@ -301,7 +303,7 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
         "frames_hips_lowered": planted_baseline.then_some(feet.sunk_frames),
         "deepest_hip_sink_cm": planted_baseline.then_some(feet.deepest_sink),
         "optimizer": optimizer,
-        "onto": onto.map(|((rig, fit), path)| fit.to_json(rig, path)),
+        "onto": onto.map(|((rig, fit), path)| fit_json(fit, rig, path)),
         "seconds": seconds,
         "config": config,
     });
@@ -336,7 +338,7 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
         _ => text,
     };
     let text = match onto {
-        Some(((rig, fit), path)) if !args.json => text + &fit.line(rig, path),
+        Some(((rig, fit), path)) if !args.json => text + &fit_line(fit, rig, path),
         _ => text,
     };
     print_result(&text)?;

@@ -48,11 +48,13 @@
 mod body;
 mod cholesky;
 mod motion;
+mod onto;
 mod rig;
 mod solver;
 
 pub use body::{fit_body, fitting_ik};
 pub use motion::solve_motion;
+pub use onto::{OntoError, OntoFit, OntoResult, OntoRig, RestPose, UpAxis};
 pub use rig::{RigPoser, SegmentTurns, TURNED_JOINTS};
 pub use solver::{Damping, IkConfig, IkReport, IkSolver, Target};
 
