@@ -7,7 +7,9 @@ use std::process::ExitCode;
 use anyhow::Context;
 use mocap_dataset::capture_floor;
 use mocap_dataset::filter::position_noise;
+use mocap_dataset::retarget_positions_onto;
 use mocap_io::{Bvh, Channel};
+use mocap_pipeline::{NoiseRule, SourceNoise};
 use mocap_skeleton::nalgebra::{UnitQuaternion, Vector3};
 use mocap_skeleton::{
     Body, BoneGroup, CONTACT_NAMES, JOINT_COUNT, JOINT_NAMES, JointMap, MapDraft, MappedClip,
@@ -138,6 +140,9 @@ struct Report {
     contacts: Vec<[bool; 4]>,
     /// White noise (cm per coordinate) on the mapped joints ([`position_noise`]).
     noise: f64,
+    /// The pipeline's reading of the source's noise (its one rule, [`NoiseRule`]), on the clip
+    /// normalized onto the reference body; `None` where the clip cannot be normalized.
+    source_noise: Option<SourceNoise>,
     /// The clip's floor (cm, in its own heights; [`capture_floor`]).
     floor: f64,
     /// The guess's reading of the rig, when the map is the guess (not a built-in or a file).
@@ -152,6 +157,9 @@ impl Report {
             body: Body::measure_median(&positions),
             contacts: foot_contacts(&positions),
             noise: position_noise(&positions),
+            source_noise: retarget_positions_onto(&positions, &Body::reference())
+                .ok()
+                .map(|baseline| NoiseRule::default().assess(&baseline)),
             floor: capture_floor(&positions),
             guess,
         }
@@ -229,16 +237,21 @@ impl Report {
             self.body.hip_height(),
             ratio_text.join(", ")
         );
+        let verdict = match &self.source_noise {
+            Some(n) if n.is_noisy() => format!(
+                "; noisy, which `retarget --denoiser` or `--low-pass 6` clean (the pipeline's rule, on the hips as normalized: white {:.3} cm, 8 to 15 Hz {:.3} cm)",
+                n.white_cm, n.band_cm
+            ),
+            Some(n) => format!(
+                "; clean (the pipeline's rule, on the hips as normalized: white {:.3} cm, 8 to 15 Hz {:.3} cm)",
+                n.white_cm, n.band_cm
+            ),
+            None => "; too short to normalize, so the pipeline's rule cannot read it".to_string(),
+        };
         let _ = writeln!(
             out,
-            "  capture    white noise about {:.2} cm a coordinate on the joints (clean capture reads under {NOISY_CAPTURE_CM}, its fastest motion highest){}; floor at {:.2} cm",
-            self.noise,
-            if self.noise > NOISY_CAPTURE_CM {
-                ": noisy, which `retarget --denoiser` or `--low-pass 6` clean"
-            } else {
-                ""
-            },
-            self.floor
+            "  capture    white noise about {:.2} cm a coordinate on the joints{verdict}; floor at {:.2} cm",
+            self.noise, self.floor
         );
         out.push_str(&contact_timeline(&self.contacts));
         out
@@ -292,7 +305,8 @@ impl Report {
             },
             "capture": {
                 "noise_cm_per_coordinate": self.noise,
-                "noisy": self.noise > NOISY_CAPTURE_CM,
+                "noisy": self.source_noise.map(|n| n.is_noisy()),
+                "source_noise": self.source_noise,
                 "floor_cm": self.floor,
             },
             "contacts": {
@@ -303,12 +317,6 @@ impl Report {
         })
     }
 }
-
-/// The white noise (cm per coordinate, [`position_noise`]) over which `inspect` calls a capture
-/// noisy. Clean capture read 0.001 to 0.075 cm on 30 Bandai validation clips and 13 CMU
-/// clips, 0.046 to 0.151 on 24 Bandai runs, whose fast motion the estimate does not all
-/// leave out; 0.3 cm of jitter (RMS per joint) is 0.17 a coordinate.
-const NOISY_CAPTURE_CM: f64 = 0.2;
 
 /// Frames per mark of the contact timeline (at 60 fps: 20 marks a second), and marks per row
 /// (5 seconds), so that each step of a walk shows as its own run of marks.
