@@ -1,31 +1,13 @@
 //! Step 2 of the paper's data processing, and the retargeting baseline of its Figure 3: a
 //! normalized motion on a body with other bone lengths.
 
-use mocap_ik::{IkConfig, IkReport, fitting_ik};
+use mocap_ik::{IkConfig, fitting_ik};
 use mocap_skeleton::nalgebra::Vector3;
 use mocap_skeleton::{Body, BoneGroup, JointMap, Motion, Positions, Ratios, foot_contacts};
 
 use crate::DatasetError;
 use crate::normalize::{Grounding, NORMALIZE_WEIGHTS, Normalized, normalize, normalize_on};
-use crate::plant::{leg_ik, plant_feet};
-
-/// A motion on a body of other proportions.
-#[derive(Clone, Debug)]
-pub struct Augmented {
-    /// The target body.
-    pub body: Body,
-    /// The ratios it was made with.
-    pub ratios: Ratios,
-    /// The motion of the body's skeleton ([`Body::skeleton`]), 60 fps.
-    pub motion: Motion,
-    /// Its canonical joint positions per frame (cm).
-    pub positions: Vec<Positions>,
-    /// The leg IK report of each frame that needed it (frame, report).
-    pub leg_reports: Vec<(usize, IkReport)>,
-    /// How far the hips were lowered on each frame (cm, 0 where they were not) so that a
-    /// straight stance leg could reach its planted foot.
-    pub hip_sinks: Vec<f64>,
-}
+use crate::plant::{Augmented, leg_ik, plant_feet};
 
 /// The normalized motion copied onto the reference body scaled by `ratios`, before any IK:
 /// local rotations as they are, the root's horizontal travel scaled by the leg ratio (the mean

@@ -21,7 +21,7 @@ use mocap_skeleton::{
 };
 
 use crate::filter::fourth_difference_noise;
-use crate::prepare::splitmix64_finish;
+use crate::hash::splitmix64_finish;
 
 /// The half-widths (frames) of the centred windows [`stand_in`] chooses among.
 pub const STAND_IN_HALF_WIDTHS: [usize; 5] = [2, 4, 8, 16, 32];

@@ -42,6 +42,7 @@ mod augment;
 mod error;
 pub mod filter;
 mod floor;
+mod hash;
 pub mod measures;
 mod moments;
 mod normalize;
@@ -51,25 +52,26 @@ mod prepare;
 mod read;
 
 pub use augment::{
-    Augmented, Baseline, augment, augment_onto, copy_onto, copy_to_body, retarget_baseline,
+    Baseline, augment, augment_onto, copy_onto, copy_to_body, retarget_baseline,
     retarget_baseline_onto, retarget_cleaned_onto, retarget_positions_onto,
 };
 pub use error::DatasetError;
 pub use floor::{
     FLOOR_BIAS_DRAWS, STAND_IN_HALF_WIDTHS, STAND_IN_INTERVAL, capture_floor, stand_in,
 };
+pub use hash::name_hash;
 pub use moments::Moments;
 pub use normalize::{
     Grounding, NORMALIZE_HIPS_WEIGHT, NORMALIZE_WEIGHTS, Normalized, floor_and_scale, normalize,
     normalize_on,
 };
 pub use plant::{
-    CONTACT_BLEND_FRAMES, PLANT_CREEP_CM, PLANT_DROP_CM, PLANT_PITCH_CM, PLANT_PITCH_FOLLOW_HZ,
-    leg_ik, plant_feet, plant_feet_rolling_at,
+    Augmented, CONTACT_BLEND_FRAMES, PLANT_CREEP_CM, PLANT_DROP_CM, PLANT_PITCH_CM,
+    PLANT_PITCH_FOLLOW_HZ, leg_ik, plant_feet, plant_feet_rolling_at,
 };
 pub use prepare::{
     ClipWindows, DatasetConfig, DatasetSummary, DatasetWriter, FORMAT, FootSummary, IkSummary,
-    is_validation, name_hash, prepare_clip, prepare_positions, remove_partial_outputs, shard_of,
+    is_validation, prepare_clip, prepare_positions, remove_partial_outputs, shard_of,
     training_ratios,
 };
 pub use read::{Dataset, Statistics, pooled_statistics};

@@ -15,7 +15,7 @@
 //! that, the foot moves at most [`PLANT_CREEP_CM`] a frame. The hips are otherwise where the
 //! motion has them, and only the legs bend.
 
-use mocap_ik::{Damping, IkConfig, IkSolver, Target};
+use mocap_ik::{Damping, IkConfig, IkReport, IkSolver, Target};
 use mocap_skeleton::nalgebra::{Vector2, Vector3};
 use std::ops::Range;
 
@@ -23,7 +23,23 @@ use mocap_skeleton::{
     Body, CONTACT_JOINTS, Motion, Positions, Ratios, SKELETON_INDEX, body_positions, joint,
 };
 
-use crate::augment::Augmented;
+/// A motion on a body of other proportions.
+#[derive(Clone, Debug)]
+pub struct Augmented {
+    /// The target body.
+    pub body: Body,
+    /// The ratios it was made with.
+    pub ratios: Ratios,
+    /// The motion of the body's skeleton ([`Body::skeleton`]), 60 fps.
+    pub motion: Motion,
+    /// Its canonical joint positions per frame (cm).
+    pub positions: Vec<Positions>,
+    /// The leg IK report of each frame that needed it (frame, report).
+    pub leg_reports: Vec<(usize, IkReport)>,
+    /// How far the hips were lowered on each frame (cm, 0 where they were not) so that a
+    /// straight stance leg could reach its planted foot.
+    pub hip_sinks: Vec<f64>,
+}
 
 /// How fast (cm a frame, horizontally) a planted foot may move where the leg cannot reach the
 /// place it is held at even with the hips lowered (the motion's foot crept away from it, 30 cm

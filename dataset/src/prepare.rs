@@ -8,6 +8,7 @@ use mocap_skeleton::{
 };
 use serde_json::json;
 
+use crate::hash::{name_hash, splitmix64_finish};
 use crate::npy::{Dtype, NpyWriter, write_f32};
 use mocap_ik::fitting_ik;
 
@@ -326,24 +327,9 @@ pub fn is_validation(name: &str, seed: u64, fraction: f64) -> bool {
     unit < fraction
 }
 
-/// FNV-1a of a name (64 bits): stable across runs, machines and versions, so that a clip's
-/// split, shard and `eval --jitter` noise depend on its name alone.
-pub fn name_hash(name: &str) -> u64 {
-    name.bytes().fold(0xcbf2_9ce4_8422_2325, |hash, byte| {
-        (hash ^ u64::from(byte)).wrapping_mul(0x0100_0000_01b3)
-    })
-}
-
 /// [`name_hash`] mixed with a seed by splitmix64's finalizer, for decisions drawn from it.
 fn mixed_hash(name: &str, seed: u64) -> u64 {
     splitmix64_finish(name_hash(name) ^ seed.wrapping_mul(0x9e37_79b9_7f4a_7c15))
-}
-
-/// splitmix64's finalizer (Steele, Lea and Flood 2014): 64 well-mixed bits from any 64.
-pub(crate) fn splitmix64_finish(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
 }
 
 /// The dataset format [`DatasetWriter`] writes: 3 adds `real_frames.npy` (clips shorter than a

@@ -3,10 +3,14 @@
 use mocap_io::Channel;
 use nalgebra::Vector3;
 
-use crate::Skeleton;
+use crate::motion::Motion;
+use crate::skeleton::Skeleton;
 
 /// Number of canonical joints.
 pub const JOINT_COUNT: usize = 21;
+
+/// Canonical joint positions of one frame (cm).
+pub type Positions = [Vector3<f64>; JOINT_COUNT];
 
 /// Canonical joint names, in index order (Holden's 21-joint subset of the CMU skeleton).
 pub const JOINT_NAMES: [&str; JOINT_COUNT] = [
@@ -340,7 +344,7 @@ impl Body {
         for j in 1..JOINT_COUNT {
             relative[j] = relative[PARENTS[j].expect("only Hips is a root")] + offsets[j];
         }
-        -crate::contacts::CONTACT_JOINTS
+        -CONTACT_JOINTS
             .iter()
             .map(|&j| relative[j].y)
             .fold(f64::INFINITY, f64::min)
@@ -405,7 +409,7 @@ impl Body {
 }
 
 /// Canonical joint positions of every frame of a motion of a [`Body::skeleton`].
-pub fn body_positions(motion: &crate::Motion) -> Vec<crate::Positions> {
+pub fn body_positions(motion: &Motion) -> Vec<Positions> {
     motion
         .world_positions()
         .iter()
@@ -417,7 +421,7 @@ pub fn body_positions(motion: &crate::Motion) -> Vec<crate::Positions> {
 /// its right twin's place and the reverse) and x negated, the character's left-right axis
 /// in this project's world. A mirrored walk is a walk; mirroring twice gives the positions
 /// back exactly. Mirror augmentation doubles a dataset's motion.
-pub fn mirror_positions(positions: &[crate::Positions]) -> Vec<crate::Positions> {
+pub fn mirror_positions(positions: &[Positions]) -> Vec<Positions> {
     use joint::{ARMS, LEGS};
     let mut twin: [usize; JOINT_COUNT] = std::array::from_fn(|j| j);
     for (left, right) in LEGS[0]
@@ -438,3 +442,12 @@ pub fn mirror_positions(positions: &[crate::Positions]) -> Vec<crate::Positions>
         })
         .collect()
 }
+
+/// The four contact points, in the order of a frame's flags: left heel (LeftFoot), left toe,
+/// right heel (RightFoot), right toe.
+pub const CONTACT_JOINTS: [usize; 4] = [
+    joint::LEFT_FOOT,
+    joint::LEFT_TOE,
+    joint::RIGHT_FOOT,
+    joint::RIGHT_TOE,
+];

@@ -1,16 +1,6 @@
 //! Foot contacts: Holden's rule, in centimetres at 60 fps.
 
-use crate::canonical::joint;
-use crate::features::Positions;
-
-/// The four contact points, in the order of a frame's flags: left heel (LeftFoot), left toe,
-/// right heel (RightFoot), right toe.
-pub const CONTACT_JOINTS: [usize; 4] = [
-    joint::LEFT_FOOT,
-    joint::LEFT_TOE,
-    joint::RIGHT_FOOT,
-    joint::RIGHT_TOE,
-];
+use crate::canonical::{CONTACT_JOINTS, Positions};
 
 /// Names of the contact points, for display.
 pub const CONTACT_NAMES: [&str; 4] = ["left heel", "left toe", "right heel", "right toe"];

@@ -8,7 +8,7 @@
 
 use nalgebra::{Rotation3, Vector3};
 
-use crate::canonical::{JOINT_COUNT, joint};
+use crate::canonical::{Positions, joint};
 
 /// Values per frame.
 pub const FEATURE_COUNT: usize = 69;
@@ -26,9 +26,6 @@ pub const FACING_SIGMA: f64 = 20.0;
 
 /// One frame's features.
 pub type FeatureFrame = [f64; FEATURE_COUNT];
-
-/// Canonical joint positions of one frame (cm).
-pub type Positions = [Vector3<f64>; JOINT_COUNT];
 
 /// The reference point (on the floor) and facing angle of every frame.
 ///

@@ -65,20 +65,20 @@ mod synthetic;
 pub mod strategies;
 
 pub use canonical::{
-    Body, BoneGroup, JOINT_COUNT, JOINT_NAMES, PARENTS, Ratios, SKELETON_INDEX,
-    SKELETON_JOINT_COUNT, body_positions, canonical_index, joint, mirror_positions,
+    Body, BoneGroup, CONTACT_JOINTS, JOINT_COUNT, JOINT_NAMES, PARENTS, Positions, Ratios,
+    SKELETON_INDEX, SKELETON_JOINT_COUNT, body_positions, canonical_index, joint, mirror_positions,
     symmetric_ratios,
 };
 pub use clip::MappedClip;
 pub use contacts::{
-    CONTACT_HEIGHT_CM, CONTACT_JOINTS, CONTACT_NAMES, CONTACT_STEP_CM, FLOOR_SMOOTHING_FRAMES,
-    centred_means, floor_height, foot_contacts, lowest_average_height,
+    CONTACT_HEIGHT_CM, CONTACT_NAMES, CONTACT_STEP_CM, FLOOR_SMOOTHING_FRAMES, centred_means,
+    floor_height, foot_contacts, lowest_average_height,
 };
 pub use error::{MissingJoint, SkeletonError};
 pub use features::{
-    FACING_SIGMA, FEATURE_COUNT, FeatureFrame, Positions, REFERENCE_SIGMA, Trajectory, VELOCITY_X,
-    VELOCITY_Z, YAW_VELOCITY, features, features_with_trajectory, gaussian_smooth,
-    positions_from_features, trajectory,
+    FACING_SIGMA, FEATURE_COUNT, FeatureFrame, REFERENCE_SIGMA, Trajectory, VELOCITY_X, VELOCITY_Z,
+    YAW_VELOCITY, features, features_with_trajectory, gaussian_smooth, positions_from_features,
+    trajectory,
 };
 pub use guess::{MapDraft, Pose};
 pub use joint_map::{JointMap, MappedPoint, ResolvedMap, SourcePoint, Unit, estimate_unit};

@@ -164,7 +164,7 @@ impl BandSpectrum {
             .iter()
             .map(|(re, im)| re.iter().chain(im.iter()).map(|v| v * v).sum())
             .collect();
-        let limit = super::trim_limit(&powers);
+        let limit = super::noise::trim_limit(&powers);
         let kept: Vec<&(Array2<f64>, Array2<f64>)> = transforms
             .iter()
             .zip(&powers)
