@@ -6,6 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
+use mocap_dataset::collect_clips;
 use mocap_dataset::filter::EVAL_CUTOFF_HZ;
 use mocap_dataset::measures::Measures;
 use mocap_pipeline::{
@@ -16,7 +17,6 @@ use serde_json::json;
 use crate::clip::{Clip, choose_map};
 use crate::model::MethodArgs;
 use crate::output::print_result;
-use crate::prepare::collect_clips;
 use crate::retarget::BodyArgs;
 
 /// Arguments of `eval`.
@@ -117,7 +117,7 @@ pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
         seed: args.seed,
         filter_hz: args.filter_hz,
     };
-    let paths = collect_clips(&args.inputs)?;
+    let paths = collect_clips(&args.inputs).context("finding the clips")?;
     if paths.is_empty() {
         bail!("no .bvh files in {:?}", args.inputs);
     }

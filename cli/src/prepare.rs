@@ -7,10 +7,10 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use mocap_dataset::{
-    ClipWindows, DatasetConfig, DatasetWriter, FootSummary, IkSummary, prepare_clip,
-    prepare_positions, shard_of,
+    ClipWindows, DatasetConfig, DatasetWriter, FootSummary, IkSummary, PreparedFile, collect_clips,
+    name_below_inputs, prepare_file, shard_of,
 };
-use mocap_skeleton::{JointMap, MappedClip, Positions, mirror_positions, positions_from_features};
+use mocap_skeleton::{Positions, positions_from_features};
 use rayon::prelude::*;
 use serde_json::json;
 
@@ -93,75 +93,6 @@ fn parse_shard(text: &str) -> Result<(usize, usize), String> {
     Ok((i, n))
 }
 
-/// The name a clip's shard is drawn from: its path below the input folder it was found in
-/// (the file name for a file given itself), with `/` separators, so that the same data
-/// mounted elsewhere shards the same.
-fn shard_name(path: &Path, inputs: &[PathBuf]) -> String {
-    let below = inputs
-        .iter()
-        .filter(|input| input.is_dir())
-        .find_map(|input| path.strip_prefix(input).ok())
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| path.file_name().map(PathBuf::from).unwrap_or_default());
-    below
-        .components()
-        .map(|c| c.as_os_str().to_string_lossy())
-        .collect::<Vec<_>>()
-        .join("/")
-}
-
-/// Every `.bvh` below the inputs, sorted and without repeats, so a rerun sees the same list.
-pub(crate) fn collect_clips(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
-    let mut out = Vec::new();
-    for input in inputs {
-        if input.is_dir() {
-            let mut pending = vec![input.clone()];
-            while let Some(dir) = pending.pop() {
-                let entries = std::fs::read_dir(&dir)
-                    .with_context(|| format!("cannot list {}", dir.display()))?;
-                for entry in entries {
-                    let path = entry
-                        .with_context(|| format!("cannot list {}", dir.display()))?
-                        .path();
-                    if path.is_dir() {
-                        pending.push(path);
-                    } else if path
-                        .extension()
-                        .is_some_and(|e| e.eq_ignore_ascii_case("bvh"))
-                    {
-                        out.push(path);
-                    }
-                }
-            }
-        } else if input.exists() {
-            out.push(input.clone());
-        } else {
-            bail!("{}: no such file or folder", input.display());
-        }
-    }
-    out.sort();
-    out.dedup();
-    Ok(out)
-}
-
-/// A clip's map name, windows and, with `mirror`, its mirror image's windows.
-type Prepared = (String, ClipWindows, Option<ClipWindows>);
-
-fn load_and_prepare(
-    path: &Path,
-    map: Option<&JointMap>,
-    config: &DatasetConfig,
-    mirror: bool,
-) -> anyhow::Result<Prepared> {
-    let clip = MappedClip::read(path, map.cloned())?;
-    let windows = prepare_clip(&clip.motion, &clip.map, config)?;
-    let mirrored = mirror
-        .then(|| prepare_positions(&mirror_positions(&clip.positions_60fps()), config))
-        .transpose()
-        .context("its mirror image")?;
-    Ok((clip.map.name, windows, mirrored))
-}
-
 /// One line on how an IK stage did.
 fn ik_line(stage: &str, summary: &IkSummary) -> String {
     format!(
@@ -217,12 +148,12 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
     }
     // A map named on the command line is read once, before hours of work start.
     let (map, _) = choose_map(&args.map)?;
-    let mut clips = collect_clips(&args.inputs)?;
+    let mut clips = collect_clips(&args.inputs).context("finding the clips")?;
     if clips.is_empty() {
         bail!("no .bvh files in {:?}", args.inputs);
     }
     if let Some((i, n)) = args.shard {
-        clips.retain(|path| shard_of(&shard_name(path, &args.inputs), n) == i);
+        clips.retain(|path| shard_of(&name_below_inputs(path, &args.inputs), n) == i);
         if clips.is_empty() {
             bail!("shard {i}/{n} holds none of the clips (too few clips for {n} shards)");
         }
@@ -268,17 +199,21 @@ pub(crate) fn run(args: &PrepareArgs) -> anyhow::Result<ExitCode> {
     // bounded and the output does not depend on scheduling.
     let chunk = 4 * rayon::current_num_threads().max(1);
     for group in clips.chunks(chunk) {
-        let results: Vec<anyhow::Result<Prepared>> = group
+        let results: Vec<Result<PreparedFile, mocap_dataset::DatasetError>> = group
             .par_iter()
-            .map(|path| load_and_prepare(path, map.as_ref(), &config, args.mirror))
+            .map(|path| prepare_file(path, map.as_ref(), &config, args.mirror))
             .collect();
         for (path, result) in group.iter().zip(results) {
             let name = path.display().to_string();
             match result {
-                Ok((map, windows, mirrored)) => {
+                Ok(PreparedFile {
+                    map,
+                    windows,
+                    mirrored,
+                }) => {
                     // The split, like the shard, from the path below the input folder: the
                     // same clips split the same wherever they are mounted or run from.
-                    let split_name = shard_name(path, &args.inputs);
+                    let split_name = name_below_inputs(path, &args.inputs);
                     writer.add_as(&name, &split_name, &windows)?;
                     if windows.frames < config.window {
                         padded += 1;

@@ -39,6 +39,7 @@
 #![warn(missing_docs)]
 
 mod augment;
+mod clips;
 mod error;
 pub mod filter;
 mod floor;
@@ -55,6 +56,7 @@ pub use augment::{
     Baseline, augment, augment_onto, copy_onto, copy_to_body, retarget_baseline,
     retarget_baseline_onto, retarget_cleaned_onto, retarget_positions_onto,
 };
+pub use clips::{PreparedFile, collect_clips, name_below_inputs, prepare_file};
 pub use error::DatasetError;
 pub use floor::{
     FLOOR_BIAS_DRAWS, STAND_IN_HALF_WIDTHS, STAND_IN_INTERVAL, capture_floor, stand_in,
