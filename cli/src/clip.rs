@@ -1,32 +1,11 @@
 //! Loading a clip with its joint map: the first step of every command.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use anyhow::Context;
 use mocap_io::Bvh;
+use mocap_pipeline::{LoadedClip, MapOrigin};
 use mocap_skeleton::{JointMap, MappedClip};
-
-/// How the joint map was chosen, for messages.
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) enum MapOrigin {
-    /// Named on the command line (`--map cmu`).
-    BuiltIn,
-    /// Read from a TOML file.
-    File(PathBuf),
-    /// Guessed: a built-in map that fits, or read from the joint names.
-    Guessed,
-}
-
-/// A clip read and placed on the canonical body.
-#[derive(Debug)]
-pub(crate) struct Clip {
-    /// The file, as the user named it.
-    pub(crate) path: PathBuf,
-    pub(crate) bvh: Bvh,
-    pub(crate) origin: MapOrigin,
-    /// The motion (cm), its map and unit.
-    pub(crate) mapped: MappedClip,
-}
 
 /// `--map`: a built-in name, a TOML file, or `guess` (`None`: each clip's own guess).
 pub(crate) fn choose_map(map: &str) -> anyhow::Result<(Option<JointMap>, MapOrigin)> {
@@ -48,16 +27,15 @@ pub(crate) fn choose_map(map: &str) -> anyhow::Result<(Option<JointMap>, MapOrig
     Ok((Some(parsed), MapOrigin::File(path.to_path_buf())))
 }
 
-impl Clip {
-    pub(crate) fn load(path: &Path, map: &str) -> anyhow::Result<Clip> {
-        let (map, origin) = choose_map(map)?;
-        let bvh = Bvh::read_file(path)?;
-        let mapped = MappedClip::new(&bvh, map).with_context(|| path.display().to_string())?;
-        Ok(Clip {
-            path: path.to_path_buf(),
-            bvh,
-            origin,
-            mapped,
-        })
-    }
+/// Reads the clip at `path` and maps it onto the canonical body through `map` (`--map`).
+pub(crate) fn load_clip(path: &Path, map: &str) -> anyhow::Result<LoadedClip> {
+    let (map, origin) = choose_map(map)?;
+    let bvh = Bvh::read_file(path)?;
+    let mapped = MappedClip::new(&bvh, map).with_context(|| path.display().to_string())?;
+    Ok(LoadedClip {
+        path: path.to_path_buf(),
+        bvh,
+        origin,
+        mapped,
+    })
 }

@@ -14,7 +14,7 @@ use mocap_pipeline::{
 };
 use serde_json::json;
 
-use crate::clip::{Clip, choose_map};
+use crate::clip::{choose_map, load_clip};
 use crate::model::MethodArgs;
 use crate::output::print_result;
 use crate::retarget::BodyArgs;
@@ -137,7 +137,7 @@ pub(crate) fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
     let mut failures = Vec::new();
     for path in &paths {
         let name = path.display().to_string();
-        let evaluated = Clip::load(path, &args.map).and_then(|clip| {
+        let evaluated = load_clip(path, &args.map).and_then(|clip| {
             evaluate_clip(&clip.mapped, &name, &ratios, &evaluator, &noise)
                 .with_context(|| name.clone())
         });

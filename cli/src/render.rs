@@ -8,7 +8,7 @@ use anyhow::{Context, bail};
 use mocap_render::{Track, gif_bytes, html_page, trace_png};
 use mocap_skeleton::{Body, JOINT_NAMES, canonical_index};
 
-use crate::clip::{Clip, choose_map};
+use crate::clip::{choose_map, load_clip};
 use crate::output::{print_result, write_output};
 
 /// Arguments of `render`.
@@ -46,7 +46,7 @@ pub(crate) struct RenderArgs {
 /// A clip read from a file as a track: labelled `label`, or its file name; its detail gives
 /// its body's ratios to the reference body.
 fn read_track(path: &Path, map: &str, label: Option<&str>) -> anyhow::Result<Track> {
-    let clip = Clip::load(path, map)?;
+    let clip = load_clip(path, map)?;
     let positions = clip.mapped.positions_60fps();
     let ratios = Body::measure_median(&positions).ratios_to(&Body::reference());
     let name = path

@@ -12,7 +12,7 @@ use mocap_pipeline::{
 use mocap_skeleton::{Body, BoneGroup, MappedClip, Ratios, body_positions};
 use serde_json::json;
 
-use crate::clip::{Clip, choose_map};
+use crate::clip::{choose_map, load_clip};
 use crate::model::{MethodArgs, window_bar};
 use mocap_ik::{RestPose, UpAxis};
 
@@ -200,7 +200,7 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
         None => args.body.body()?,
     };
     let ratios = body.ratios_to(&Body::reference());
-    let clip = Clip::load(clip_path, &args.map)?;
+    let clip = load_clip(clip_path, &args.map)?;
     let source = source_baseline(
         &clip.mapped,
         &clip_path.display().to_string(),

@@ -44,6 +44,7 @@ mod config;
 mod error;
 mod evaluate;
 mod guide;
+mod inspect;
 mod jitter;
 mod model;
 mod noise;
@@ -63,6 +64,9 @@ pub use error::PipelineError;
 pub use evaluate::{
     ClipEval, EvalNoise, Evaluator, ROWS, Stages, evaluate_clip, measure_stages, network_share,
     overall,
+};
+pub use inspect::{
+    ClipReport, LoadedClip, MapOrigin, OwnedPose, UnmappedReport, pose_of, positions_csv,
 };
 pub use jitter::jittered;
 pub use model::{JOINT_CHANNELS, TrainedModel, load_denoiser};
