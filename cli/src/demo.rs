@@ -15,19 +15,14 @@ use mocap_dataset::{
     DatasetConfig, DatasetWriter, prepare_clip, retarget_baseline, retarget_positions_onto,
 };
 use mocap_ik::{fit_body, fitting_ik};
-use mocap_nn::{
-    AdamConfig, Checkpoint, Corruption, LossWeights, Model, Trainer, WindowSource, evaluate,
+use mocap_nn::{Checkpoint, LossWeights, WindowSource, evaluate};
+use mocap_pipeline::{
+    ROWS, Stages, TrainedModel, cleaned_baseline, jittered, measure_stages, open_datasets, predict,
+    split, table, train_small_model,
 };
-use mocap_skeleton::{Body, JOINT_COUNT, JointMap, Ratios, symmetric_ratios};
+use mocap_skeleton::{Body, JOINT_COUNT, JointMap, Ratios, symmetric_ratios, synthetic_walk};
 use serde_json::json;
 
-use mocap_pipeline::{
-    ROWS, Stages, TrainedModel, cleaned_baseline, feature_stats, input_noise, jittered,
-    measure_stages, model_config, open_datasets, predict, split,
-};
-use mocap_skeleton::synthetic_walk;
-
-use crate::eval::table;
 use crate::model::{MethodArgs, window_bar};
 use crate::output::{print_result, write_output};
 use crate::render::{Drawing, render_files};
@@ -77,26 +72,14 @@ fn step(what: &str, start: &Instant) {
 }
 
 /// Trains a small network on the dataset for a few seconds: a toy, enough to show the path.
+/// Its inputs are denoised at the demo's own jitter, so that the network has seen noise like
+/// the jittered walk's.
 fn train_small(
     dataset: &std::path::Path,
     epochs: usize,
     out: &std::path::Path,
 ) -> anyhow::Result<TrainedModel> {
     let datasets = open_datasets(&[dataset.to_path_buf()])?;
-    let stats = feature_stats(&datasets)?;
-    let config = model_config(&datasets[0], [16, 32, 64], 7);
-    let training = split(&datasets, &stats, None, &[]).training;
-    let adam = AdamConfig {
-        learning_rate: 1e-3,
-        ..AdamConfig::default()
-    };
-    let mut trainer = Trainer::new(Model::new(config, 0), adam, 0, 8, LossWeights::default());
-    // Denoising at the demo's own jitter, so that the network has seen noise like the
-    // jittered walk's (`train --noise-cm`).
-    trainer.state.corruption = Some(Corruption {
-        noise: input_noise(&stats, DEMO_JITTER_CM),
-        hold: 0.0,
-    });
     let bar = ProgressBar::new(epochs as u64);
     bar.set_style(
         ProgressStyle::with_template(
@@ -105,12 +88,12 @@ fn train_small(
         .expect("valid template")
         .progress_chars("=> "),
     );
-    for _ in 0..epochs {
-        let (loss, _) = trainer.train_epoch(&training, |_| std::ops::ControlFlow::Continue(()))?;
+    let (trainer, stats) = train_small_model(&datasets, epochs, DEMO_JITTER_CM, &mut |loss| {
         bar.set_message(format!("loss {:.4}", loss.total));
         bar.inc(1);
-    }
+    })?;
     bar.finish_and_clear();
+    let training = split(&datasets, &stats, None, &[]).training;
     let loss = evaluate(&trainer.model, &training, 16, LossWeights::default())?;
     eprintln!(
         "  small network ({} parameters) trained {epochs} epochs on {} windows: loss {:.4}",

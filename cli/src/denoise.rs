@@ -10,11 +10,11 @@ use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use mocap_dataset::filter::EVAL_CUTOFF_HZ;
 use mocap_dataset::pooled_statistics;
-use mocap_nn::{AdamConfig, CosineSchedule, Denoiser, DenoiserConfig, DenoiserTraining, Rng};
+use mocap_nn::{AdamConfig, CosineSchedule, Denoiser, DenoiserConfig, DenoiserTraining};
 use mocap_pipeline::{
-    DenoiserValidation, JOINT_CHANNELS, joint_windows, open_datasets, validate_denoiser,
+    DenoiserValidation, JOINT_CHANNELS, denoiser_epoch, fit_denoiser_filters, joint_windows,
+    open_datasets, validate_denoiser,
 };
-use ndarray::Axis;
 use serde_json::json;
 
 use crate::output::print_result;
@@ -22,12 +22,6 @@ use crate::output::print_result;
 /// Gaussian smoothing of this many frames halves a signal's amplitude at 6 Hz (60 fps):
 /// exp(-2 pi² sigma² f²) = 1/2 at f = 0.1 cycles a frame, as `eval`'s filter does there.
 const START_SIGMA_FRAMES: f64 = 1.874;
-
-/// About how many frames the linear branch's least squares sample: each costs the taps
-/// squared (1,071² for the default kernel: 2.3 M multiply-adds), and neighbouring frames say
-/// nearly the same. The prepared Bandai set's 6,404 training windows then give every 6th
-/// frame (a minute on this machine); a small set gives every frame.
-const LINEAR_FIT_SAMPLES: usize = 240_000;
 
 /// The default `--levels`.
 const BANK_LEVELS_CM: [f64; 12] = [
@@ -181,21 +175,7 @@ pub(crate) fn run(args: &TrainDenoiserArgs) -> anyhow::Result<ExitCode> {
     match args.start {
         Start::Zero => {}
         Start::Gaussian => model = model.starting_as_gaussian(START_SIGMA_FRAMES),
-        Start::Fit => {
-            let windows: Vec<_> = training
-                .values
-                .axis_iter(Axis(0))
-                .zip(training.real.iter().copied())
-                .collect();
-            // A level drawn evenly from 0 to L cm, a third of its square on each axis.
-            let variance = args.noise_max_cm * args.noise_max_cm / 9.0;
-            let frames: usize = training.real.iter().sum();
-            let step = frames.div_ceil(LINEAR_FIT_SAMPLES).max(1);
-            model
-                .fit_linear_branch(&windows, variance, step)
-                .map_err(anyhow::Error::msg)
-                .context("fitting the linear branch")?;
-        }
+        Start::Fit => fit_denoiser_filters(&mut model, &training, args.noise_max_cm)?,
     }
     let adam = AdamConfig {
         learning_rate: args.lr,
@@ -256,17 +236,15 @@ pub(crate) fn run(args: &TrainDenoiserArgs) -> anyhow::Result<ExitCode> {
         steps: (batches_per_epoch * epochs) as u64,
     };
     for epoch in 0..epochs {
-        let mut order: Vec<usize> = (0..training.real.len()).collect();
-        Rng::new(args.seed ^ (epoch as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15))
-            .shuffle(&mut order);
-        let mut loss_sum = 0.0;
-        for chunk in order.chunks(args.batch) {
-            run.adam.config.learning_rate = schedule.rate(run.adam.step);
-            let (values, real) = training.batch(chunk);
-            loss_sum += run.step(values, &real) * chunk.len() as f64;
-            bar.inc(1);
-        }
-        let loss = loss_sum / training.real.len() as f64;
+        let loss = denoiser_epoch(
+            &mut run,
+            &training,
+            args.batch,
+            &schedule,
+            args.seed,
+            epoch,
+            &mut || bar.inc(1),
+        );
         let validated = validate_denoiser(&run.model, &validation, 1.0, validation_seed);
         bar.set_message(format!(
             "epoch {}: {}",

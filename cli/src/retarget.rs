@@ -5,17 +5,15 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use mocap_dataset::{FootSummary, copy_onto};
+use mocap_ik::{RestPose, UpAxis};
 use mocap_pipeline::{
-    Method, Prediction, Retargeter, SourceOptions, check_cutoff, source_baseline,
+    FeetReport, Method, Prediction, Retargeter, SourceOptions, check_cutoff, source_baseline,
 };
-use mocap_skeleton::{Body, BoneGroup, MappedClip, Ratios, body_positions};
+use mocap_skeleton::{Body, BoneGroup, MappedClip, Ratios};
 use serde_json::json;
 
 use crate::clip::{choose_map, load_clip};
 use crate::model::{MethodArgs, window_bar};
-use mocap_ik::{RestPose, UpAxis};
-
 use crate::onto::{fit_json, fit_line, load_rig, rest_parser, up_parser};
 use crate::output::{print_result, write_output};
 
@@ -222,34 +220,11 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
     // method.
     let baseline = result.baseline.as_ref().unwrap_or(&source);
     let method_name = config.method;
-    let mut method = match (&result.prediction, &loaded.model_path) {
-        (Some(_), Some(path)) => format!(
-            "{method_name}: {}; network {} ({} iterations per window, {:?})",
-            method_name.describe(),
-            path.display(),
-            config.optimizer.iterations,
-            config.optimizer.solver
-        ),
-        (_, _) if method_name == Method::RefinedBaseline => format!(
-            "{method_name}: {} (at {} Hz)",
-            method_name.describe(),
-            config.refine_hz
-        ),
-        _ => format!("{method_name}: {}", method_name.describe()),
-    };
+    let method = config.describe_run(loaded.model_path.as_deref(), &options);
     let optimizer = result
         .prediction
         .as_ref()
-        .map_or(serde_json::Value::Null, optimizer_summary);
-    if options.jitter_cm > 0.0 {
-        method += &format!(
-            ", on the source jittered by {} cm RMS (seed {}; capture noise added)",
-            options.jitter_cm, options.seed
-        );
-    }
-    if options.low_pass_hz > 0.0 {
-        method += &format!(", the source low-passed at {} Hz", options.low_pass_hz);
-    }
+        .map(Prediction::optimizer_summary);
     let fps = clip.mapped.motion.fps();
     let (motion, positions) = (&result.motion, &result.positions);
     // The source's own rate and frame count.
@@ -270,15 +245,11 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
     let seconds = start.elapsed().as_secs_f64();
 
     // Measured on what was written: on the rig, its mapped points.
-    let mut feet = FootSummary::measure(&written_points, &baseline.contacts);
-    // The baseline's output is the planted motion itself; a network's, or the refined
-    // baseline, is fitted anew.
-    let planted_baseline = matches!(method_name, Method::Baseline | Method::DenoisedBaseline);
-    if planted_baseline {
-        feet.add_sinks(&baseline.retargeted.hip_sinks);
-    }
-    let copy = copy_onto(&baseline.normalized.motion, &Body::reference(), &body);
-    let copied = FootSummary::measure(&body_positions(&copy), &baseline.contacts);
+    let FeetReport {
+        feet,
+        copied,
+        planted_baseline,
+    } = result.feet(method_name, &written_points, &source, &body);
     let body = &baseline.retargeted.body;
     let report = json!({
         "source": clip_path.display().to_string(),
@@ -343,31 +314,4 @@ pub(crate) fn run(args: &RetargetArgs) -> anyhow::Result<ExitCode> {
     };
     print_result(&text)?;
     Ok(ExitCode::SUCCESS)
-}
-
-/// The optimizer's report over the windows, for `--json`: each objective term a window's
-/// mean.
-fn optimizer_summary(prediction: &Prediction) -> serde_json::Value {
-    let reports = &prediction.windows.reports;
-    let mean = |f: fn(&mocap_latent_opt::Report) -> f64| {
-        reports.iter().map(f).sum::<f64>() / reports.len() as f64
-    };
-    json!({
-        "windows": reports.len(),
-        "iterations": reports.iter().map(|r| r.iterations).sum::<u64>(),
-        "decoder_passes": reports.iter().map(|r| r.decoder_passes).sum::<u64>(),
-        "objective_before": mean(|r| r.before.total),
-        "objective_after": mean(|r| r.after.total),
-        "bone_term_before_cm2": mean(|r| r.before.bones),
-        "bone_term_after_cm2": mean(|r| r.after.bones),
-        "contact_term_before_cm2": mean(|r| r.before.contacts),
-        "contact_term_after_cm2": mean(|r| r.after.contacts),
-        "trajectory_term_before": mean(|r| r.before.trajectory),
-        "trajectory_term_after": mean(|r| r.after.trajectory),
-        "pose_term_before_cm2": mean(|r| r.before.pose),
-        "pose_term_after_cm2": mean(|r| r.after.pose),
-        "stopped": reports.iter().map(|r| r.stopped.clone()).collect::<Vec<_>>(),
-        "ik_fit_worst_cm": prediction.fit.iter().map(|r| r.max_error).fold(0.0, f64::max),
-        "seconds_per_window": mean(|r| r.seconds),
-    })
 }

@@ -491,7 +491,8 @@ impl RetargetConfig {
         ] {
             check_cutoff(field, hz)?;
         }
-        if !(p.hips_path_hz > 0.0) {
+        // Checked as a cutoff above: 0 or more, under 30, not NaN.
+        if p.hips_path_hz <= 0.0 {
             return bad(
                 "output.hips_path_hz",
                 format!("must be above 0; got {}", p.hips_path_hz),
@@ -598,6 +599,11 @@ pub fn check_cutoff(field: &str, hz: f64) -> Result<(), PipelineError> {
 mod tests {
     use super::*;
 
+    /// The same number, to the bit.
+    fn same(a: f64, b: f64) {
+        assert_eq!(a.to_bits(), b.to_bits(), "{a} against {b}");
+    }
+
     #[test]
     fn the_defaults_and_the_paper_survive_toml_and_a_partial_file_keeps_the_rest() {
         for config in [RetargetConfig::default(), RetargetConfig::paper()] {
@@ -609,8 +615,8 @@ mod tests {
         let partial: RetargetConfig =
             toml::from_str("method = \"refined-baseline\"\n[output]\nposture_hz = 2.0\n").unwrap();
         assert_eq!(partial.method, Method::RefinedBaseline);
-        assert_eq!(partial.output.posture_hz, 2.0);
-        assert_eq!(partial.output.smooth_hz, OutputConfig::default().smooth_hz);
+        same(partial.output.posture_hz, 2.0);
+        same(partial.output.smooth_hz, OutputConfig::default().smooth_hz);
         // A misspelt field is an error, not a silent default.
         let misspelt = toml::from_str::<RetargetConfig>("[output]\nposture = 2.0\n");
         assert!(misspelt.unwrap_err().to_string().contains("posture"));
@@ -620,10 +626,10 @@ mod tests {
     fn the_paper_preset_is_the_papers_objective_with_no_steps_after_it() {
         let paper = RetargetConfig::paper();
         let options = paper.optimize_options(1.0);
-        assert_eq!(options.weights.bones, 5.0);
-        assert_eq!(options.weights.trajectory, 0.5);
-        assert_eq!(options.weights.contacts, 5.0);
-        assert_eq!(options.weights.pose, 0.0);
+        same(options.weights.bones, 5.0);
+        same(options.weights.trajectory, 0.5);
+        same(options.weights.contacts, 5.0);
+        same(options.weights.pose, 0.0);
         assert_eq!(options.trajectory, TrajectoryReference::Prediction);
         assert_eq!(options.solver, Solver::Lbfgs { memory: 10 });
         assert_eq!(options.init, LatentInit::Forward);
@@ -631,7 +637,7 @@ mod tests {
         assert!(!steps.plant_feet);
         assert_eq!(steps.root, RootPath::Network);
         for hz in [steps.smooth_hz, steps.posture_hz, steps.contact_hz] {
-            assert_eq!(hz, 0.0);
+            same(hz, 0.0);
         }
     }
 
@@ -645,8 +651,7 @@ mod tests {
         assert_eq!(config, expected);
         // The command line's method wins, with its own preset under the file's fields.
         let guided = RetargetConfig::from_toml(text, "run.toml", Some(Method::NetworkGuided));
-        let mut expected = RetargetConfig::default();
-        expected.method = Method::NetworkGuided;
+        let mut expected = RetargetConfig::with_method(Method::NetworkGuided);
         expected.optimizer.iterations = 7;
         assert_eq!(guided.unwrap(), expected);
         // What a run prints reads back as the same run.

@@ -319,3 +319,44 @@ pub fn overall(clips: &[ClipEval]) -> Vec<(&'static str, Measures)> {
         })
         .collect()
 }
+
+/// The rows of one clip (or of the overall means) as a text table under `title`.
+pub fn table(title: &str, rows: &[(&'static str, Measures)]) -> String {
+    let clean = rows
+        .iter()
+        .any(|(_, m)| m.clean_position_error_cm.is_some());
+    let mut out = format!(
+        "{title}\n  {:<12} {:>7} {:>16} {:>13} {:>9} {:>11} {:>13} {:>9} {:>12} {:>16}{}\n",
+        "method",
+        "frames",
+        "bones mean/max %",
+        "skating cm/s",
+        "floor cm",
+        "traj cm/fr",
+        "vs baseline cm",
+        "MSE/h²",
+        "jerk cm/s³",
+        "lift-off cm/s²",
+        if clean { "   vs clean cm" } else { "" }
+    );
+    for (method, m) in rows {
+        let clean = m
+            .clean_position_error_cm
+            .map_or(String::new(), |d| format!(" {d:>13.2}"));
+        out.push_str(&format!(
+            "  {:<12} {:>7} {:>7.3} / {:>6.2} {:>13.2} {:>9.4} {:>11.3} {:>13.2} {:>9.5} {:>12.0} {:>16.0}{clean}\n",
+            method,
+            m.frames,
+            m.bone_error_mean_percent,
+            m.bone_error_max_percent,
+            m.foot_skating_cm_per_s,
+            m.floor_penetration_cm,
+            m.trajectory_error_cm_per_frame,
+            m.position_error_cm.unwrap_or(0.0),
+            m.position_mse_over_height2.unwrap_or(0.0),
+            m.jerk_cm_per_s3,
+            m.lift_off_acceleration_cm_per_s2
+        ));
+    }
+    out
+}

@@ -63,7 +63,7 @@ pub use config::{
 pub use error::PipelineError;
 pub use evaluate::{
     ClipEval, EvalNoise, Evaluator, ROWS, Stages, evaluate_clip, measure_stages, network_share,
-    overall,
+    overall, table,
 };
 pub use inspect::{
     ClipReport, LoadedClip, MapOrigin, OwnedPose, UnmappedReport, pose_of, positions_csv,
@@ -71,12 +71,13 @@ pub use inspect::{
 pub use jitter::jittered;
 pub use model::{JOINT_CHANNELS, TrainedModel, load_denoiser};
 pub use noise::SourceNoise;
-pub use predict::{Prediction, Progress, predict, refined_baseline};
-pub use retarget::{Retargeted, Retargeter, SourceOptions, source_baseline};
+pub use predict::{OptimizerSummary, Prediction, Progress, predict, refined_baseline};
+pub use retarget::{FeetReport, Retargeted, Retargeter, SourceOptions, source_baseline};
 pub use training::{
     DenoiserValidation, JointWindows, LOSS_CSV_HEADER, Split, StreamedRows, ValidationLosses,
-    check_leave_out, curve_in_current_columns, feature_stats, input_noise, joint_windows,
-    loss_csv_line, model_config, open_datasets, split, validate, validate_denoiser,
+    check_leave_out, curve_in_current_columns, denoiser_epoch, feature_stats, fit_denoiser_filters,
+    input_noise, joint_windows, loss_csv_line, model_config, open_datasets, split,
+    train_small_model, validate, validate_denoiser,
 };
 
 pub use mocap_skeleton::Motion;

@@ -12,6 +12,8 @@ use mocap_skeleton::{
     Body, FeatureFrame, JOINT_COUNT, Motion, Positions, body_positions, features, joint,
 };
 
+use serde::Serialize;
+
 use crate::config::{RetargetConfig, RootPath};
 use crate::error::PipelineError;
 use crate::guide::Guide;
@@ -48,7 +50,71 @@ pub struct Prediction {
     guide: Guide,
 }
 
+/// The optimizer's work over a clip's windows: each objective term a window's mean, before
+/// and after.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OptimizerSummary {
+    /// Windows optimized.
+    pub windows: usize,
+    /// Iterations over all windows.
+    pub iterations: u64,
+    /// Decoder passes over all windows.
+    pub decoder_passes: u64,
+    /// The weighted objective at the network's answer.
+    pub objective_before: f64,
+    /// The weighted objective after the optimizer.
+    pub objective_after: f64,
+    /// The bone-length term before (cm²).
+    pub bone_term_before_cm2: f64,
+    /// The bone-length term after (cm²).
+    pub bone_term_after_cm2: f64,
+    /// The contact term before (cm²).
+    pub contact_term_before_cm2: f64,
+    /// The contact term after (cm²).
+    pub contact_term_after_cm2: f64,
+    /// The trajectory term before.
+    pub trajectory_term_before: f64,
+    /// The trajectory term after.
+    pub trajectory_term_after: f64,
+    /// The pose term before (cm²).
+    pub pose_term_before_cm2: f64,
+    /// The pose term after (cm²).
+    pub pose_term_after_cm2: f64,
+    /// Why each window's optimizer stopped.
+    pub stopped: Vec<String>,
+    /// The IK fit's worst point over the clip (cm).
+    pub ik_fit_worst_cm: f64,
+    /// Seconds a window took.
+    pub seconds_per_window: f64,
+}
+
 impl Prediction {
+    /// What the optimizer did over the clip.
+    pub fn optimizer_summary(&self) -> OptimizerSummary {
+        let reports = &self.windows.reports;
+        let mean = |f: fn(&mocap_latent_opt::Report) -> f64| {
+            reports.iter().map(f).sum::<f64>() / reports.len() as f64
+        };
+        OptimizerSummary {
+            windows: reports.len(),
+            iterations: reports.iter().map(|r| r.iterations).sum(),
+            decoder_passes: reports.iter().map(|r| r.decoder_passes).sum(),
+            objective_before: mean(|r| r.before.total),
+            objective_after: mean(|r| r.after.total),
+            bone_term_before_cm2: mean(|r| r.before.bones),
+            bone_term_after_cm2: mean(|r| r.after.bones),
+            contact_term_before_cm2: mean(|r| r.before.contacts),
+            contact_term_after_cm2: mean(|r| r.after.contacts),
+            trajectory_term_before: mean(|r| r.before.trajectory),
+            trajectory_term_after: mean(|r| r.after.trajectory),
+            pose_term_before_cm2: mean(|r| r.before.pose),
+            pose_term_after_cm2: mean(|r| r.after.pose),
+            stopped: reports.iter().map(|r| r.stopped.clone()).collect(),
+            ik_fit_worst_cm: self.fit.iter().map(|r| r.max_error).fold(0.0, f64::max),
+            seconds_per_window: mean(|r| r.seconds),
+        }
+    }
+
     /// The output's steps with the network left out, on this result's guide and contacts:
     /// the guide placed on its own path, fitted and planted as the output is. What the network
     /// adds to the output is the difference between the two (`eval`'s `guide-only` row).

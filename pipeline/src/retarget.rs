@@ -2,8 +2,8 @@
 
 use mocap_dataset::filter::low_pass;
 use mocap_dataset::{
-    Baseline, Grounding, NORMALIZE_WEIGHTS, floor_and_scale, name_hash, retarget_baseline_onto,
-    retarget_cleaned_onto, retarget_positions_onto,
+    Baseline, FootSummary, Grounding, NORMALIZE_WEIGHTS, copy_onto, floor_and_scale, name_hash,
+    retarget_baseline_onto, retarget_cleaned_onto, retarget_positions_onto,
 };
 use mocap_nn::Denoiser;
 use mocap_skeleton::{Body, MappedClip, Motion, Positions, body_positions};
@@ -90,6 +90,45 @@ pub struct Retargeted {
     pub denoised: Option<DenoiseReport>,
 }
 
+/// How the written output's feet held, against a plain scaled copy's.
+#[derive(Debug, Clone)]
+pub struct FeetReport {
+    /// The output's contact steps (and, for the baseline methods, how far its hips were
+    /// lowered for a leg to reach).
+    pub feet: FootSummary,
+    /// A plain scaled copy's (the normalized rotations on the body, no IK).
+    pub copied: FootSummary,
+    /// Whether the output is the baseline's planted motion itself (whose hips were lowered to
+    /// reach), not a motion fitted anew.
+    pub planted_baseline: bool,
+}
+
+impl Retargeted {
+    /// How the feet of `written` (the output's canonical points as written, on a rig its
+    /// mapped points; 60 fps) held where the source has them in contact, against a plain
+    /// scaled copy on `body`; `source` is the baseline the run was given.
+    pub fn feet(
+        &self,
+        method: Method,
+        written: &[Positions],
+        source: &Baseline,
+        body: &Body,
+    ) -> FeetReport {
+        let baseline = self.baseline.as_ref().unwrap_or(source);
+        let mut feet = FootSummary::measure(written, &baseline.contacts);
+        let planted_baseline = matches!(method, Method::Baseline | Method::DenoisedBaseline);
+        if planted_baseline {
+            feet.add_sinks(&baseline.retargeted.hip_sinks);
+        }
+        let copy = copy_onto(&baseline.normalized.motion, &Body::reference(), body);
+        FeetReport {
+            feet,
+            copied: FootSummary::measure(&body_positions(&copy), &baseline.contacts),
+            planted_baseline,
+        }
+    }
+}
+
 impl Retargeter<'_> {
     /// Checks that the configuration is usable and that the method has what it needs.
     pub fn check(&self) -> Result<(), PipelineError> {
@@ -151,5 +190,37 @@ impl Retargeter<'_> {
                 }
             }
         })
+    }
+}
+
+impl RetargetConfig {
+    /// One line on what a run with this configuration does to its clip: the method, the
+    /// network file and the optimizer where it runs one (`model`), what was done to the
+    /// source first.
+    pub fn describe_run(&self, model: Option<&std::path::Path>, source: &SourceOptions) -> String {
+        let method = self.method;
+        let mut line = match model.filter(|_| method.needs_model()) {
+            Some(path) => format!(
+                "{method}: {}; network {} ({} iterations per window, {:?})",
+                method.describe(),
+                path.display(),
+                self.optimizer.iterations,
+                self.optimizer.solver
+            ),
+            None if method == Method::RefinedBaseline => {
+                format!("{method}: {} (at {} Hz)", method.describe(), self.refine_hz)
+            }
+            None => format!("{method}: {}", method.describe()),
+        };
+        if source.jitter_cm > 0.0 {
+            line += &format!(
+                ", on the source jittered by {} cm RMS (seed {}; capture noise added)",
+                source.jitter_cm, source.seed
+            );
+        }
+        if source.low_pass_hz > 0.0 {
+            line += &format!(", the source low-passed at {} Hz", source.low_pass_hz);
+        }
+        line
     }
 }

@@ -8,7 +8,8 @@ use std::path::PathBuf;
 use mocap_dataset::filter::{EVAL_CUTOFF_HZ, low_pass_signal};
 use mocap_dataset::{Dataset, pooled_statistics};
 use mocap_nn::{
-    Batch, Denoiser, FeatureStats, Losses, ModelConfig, Rng, WindowSource, evaluate,
+    AdamConfig, Batch, Corruption, CosineSchedule, Denoiser, DenoiserTraining, FeatureStats,
+    LossWeights, Losses, Model, ModelConfig, Rng, Trainer, WindowSource, evaluate,
     mean_joint_distance,
 };
 use ndarray::{Array2, Array3, ArrayD, Axis, Slice};
@@ -460,4 +461,89 @@ pub fn validate_denoiser(
         low_pass_cm,
         denoised_cm,
     })
+}
+
+/// A small network (widths 16, 32, 64, kernel 7) trained `epochs` epochs on the training rows
+/// of `datasets` by Adam at 1e-3, its inputs denoised by Gaussian noise of RMS length up to
+/// `noise_cm` on every joint (`train --noise-cm`): a toy for demos and tests, enough to run the
+/// deep methods end to end in seconds. `on_epoch` hears each epoch's training loss.
+pub fn train_small_model(
+    datasets: &[Dataset],
+    epochs: usize,
+    noise_cm: f64,
+    on_epoch: &mut dyn FnMut(&Losses),
+) -> Result<(Trainer, FeatureStats), PipelineError> {
+    let Some(first) = datasets.first() else {
+        return Err(PipelineError::Training("no dataset".into()));
+    };
+    let stats = feature_stats(datasets)?;
+    let config = model_config(first, [16, 32, 64], 7);
+    let training = split(datasets, &stats, None, &[]).training;
+    let adam = AdamConfig {
+        learning_rate: 1e-3,
+        ..AdamConfig::default()
+    };
+    let mut trainer = Trainer::new(Model::new(config, 0), adam, 0, 8, LossWeights::default());
+    trainer.state.corruption = Some(Corruption {
+        noise: input_noise(&stats, noise_cm),
+        hold: 0.0,
+    });
+    for _ in 0..epochs {
+        let (loss, _) = trainer
+            .train_epoch(&training, |_| std::ops::ControlFlow::Continue(()))
+            .map_err(|e| PipelineError::Training(format!("reading a batch: {e}")))?;
+        on_epoch(&loss);
+    }
+    Ok((trainer, stats))
+}
+
+/// About how many frames the denoiser's least squares sample: each costs the taps squared
+/// (1,071² for the default kernel: 2.3 M multiply-adds), and neighbouring frames say nearly the
+/// same. The prepared Bandai set's 6,404 training windows then give every 6th frame (a minute
+/// on a 2-core machine); a small set gives every frame.
+const LINEAR_FIT_SAMPLES: usize = 240_000;
+
+/// Solves `model`'s linear branch (its bank, or its one filter) by least squares on the
+/// training `windows`, under white noise of levels drawn evenly from 0 to `noise_max_cm` per
+/// joint (a third of its square on each axis).
+pub fn fit_denoiser_filters(
+    model: &mut Denoiser<f32>,
+    windows: &JointWindows,
+    noise_max_cm: f64,
+) -> Result<(), PipelineError> {
+    let views: Vec<_> = windows
+        .values
+        .axis_iter(Axis(0))
+        .zip(windows.real.iter().copied())
+        .collect();
+    let variance = noise_max_cm * noise_max_cm / 9.0;
+    let frames: usize = windows.real.iter().sum();
+    let step = frames.div_ceil(LINEAR_FIT_SAMPLES).max(1);
+    model
+        .fit_linear_branch(&views, variance, step)
+        .map_err(|why| PipelineError::Training(format!("fitting the linear branch: {why}")))
+}
+
+/// One epoch of the denoiser's gradient training over `windows`, shuffled by `seed` and the
+/// epoch, `batch` windows a step, the learning rate following `schedule`; `on_batch` hears
+/// each step. Returns the epoch's mean training loss (cm²).
+pub fn denoiser_epoch(
+    run: &mut DenoiserTraining,
+    windows: &JointWindows,
+    batch: usize,
+    schedule: &CosineSchedule,
+    seed: u64,
+    epoch: usize,
+    on_batch: &mut dyn FnMut(),
+) -> f64 {
+    let mut order: Vec<usize> = (0..windows.real.len()).collect();
+    Rng::new(seed ^ (epoch as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15)).shuffle(&mut order);
+    let mut loss_sum = 0.0;
+    for chunk in order.chunks(batch.max(1)) {
+        run.adam.config.learning_rate = schedule.rate(run.adam.step);
+        let (values, real) = windows.batch(chunk);
+        loss_sum += run.step(values, &real) * chunk.len() as f64;
+        on_batch();
+    }
+    loss_sum / windows.real.len().max(1) as f64
 }
