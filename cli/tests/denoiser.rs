@@ -108,7 +108,7 @@ fn a_trained_denoiser_cleans_a_jittered_clip_it_never_saw() {
     };
     let (out, baseline_out) = (path("denoised.bvh"), path("baseline.bvh"));
     retarget(&out, &["--denoiser", &denoiser]);
-    retarget(&baseline_out, &[]);
+    retarget(&baseline_out, &["--method", "baseline"]);
     let positions = |file: &str| MappedClip::read(file, None).unwrap().positions_60fps();
     let (a, b) = (positions(&out), positions(&baseline_out));
     assert_eq!(a.len(), b.len());

@@ -216,7 +216,7 @@ fn inspect_says_how_noisy_a_capture_is() {
     let noisy = dir.join("noisy.bvh");
     let (clip, noisy) = (clip.to_str().unwrap(), noisy.to_str().unwrap());
     let out = cli(&[
-        "retarget", clip, "--onto", clip, "--jitter", "1", "--out", noisy,
+        "retarget", clip, "--onto", clip, "--jitter", "1", "--method", "baseline", "--out", noisy,
     ]);
     assert!(
         out.status.success(),

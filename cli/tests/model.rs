@@ -353,6 +353,8 @@ fn prepare_train_retarget_and_eval_with_a_small_network() {
         "1.3",
         "--arms",
         "0.8",
+        "--method",
+        "baseline",
     ]);
     let positions = |name: &str| {
         MappedClip::read(dir.join(name), None)

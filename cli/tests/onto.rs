@@ -300,7 +300,8 @@ fn folder() -> PathBuf {
     dir
 }
 
-/// Runs `retarget --onto`; returns the output's path and the JSON report.
+/// Runs `retarget --onto` with the baseline method (the answer the tests compare with is the
+/// baseline's); returns the output's path and the JSON report.
 fn onto(source: &Path, rig: &Path, name: &str, extra: &[&str]) -> (PathBuf, serde_json::Value) {
     let out = folder().join(format!("{name}-out.bvh"));
     let mut args = vec![
@@ -312,6 +313,8 @@ fn onto(source: &Path, rig: &Path, name: &str, extra: &[&str]) -> (PathBuf, serd
         out.to_str().unwrap(),
         "--force",
         "--json",
+        "--method",
+        "baseline",
     ];
     args.extend_from_slice(extra);
     let report = serde_json::from_slice(&cli_ok(&args)).unwrap();

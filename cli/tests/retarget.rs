@@ -293,7 +293,11 @@ fn the_refined_baseline_keeps_the_body_and_the_feet_and_moves_smoother() {
     ] {
         let source = data.join(clip);
         let (base, refined) = (dir.join("base.bvh"), dir.join("refined.bvh"));
-        retarget_report(&source, &base, &flags);
+        retarget_report(
+            &source,
+            &base,
+            &[&flags[..], &["--method", "baseline"]].concat(),
+        );
         let report = retarget_report(
             &source,
             &refined,

@@ -15,6 +15,11 @@ use serde::{Deserialize, Serialize};
 use crate::error::PipelineError;
 
 /// How a clip is retargeted, each method named for what it does.
+///
+/// The default is the baseline. The refined baseline's feet skate less and its motion jerks
+/// less on every set of clips measured, but its low-passes run across a capture reset (the
+/// whole pose jumping in one frame) and smear it into sliding feet and a foot under the floor,
+/// which the baseline does not (docs/results.md).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
@@ -24,7 +29,8 @@ pub enum Method {
     Baseline,
     /// The baseline refined by the network-guided pipeline's steps with no network: each
     /// joint's place about the root's path low-passed at [`RetargetConfig::refine_hz`], the
-    /// body fitted, the feet planted again (not in the paper).
+    /// body fitted, the feet planted again (not in the paper). On a noisy source, the cleaned
+    /// baseline refined.
     RefinedBaseline,
     /// The baseline on the normalized source cleaned by a learned denoiser first (not in the
     /// paper): needs a denoiser.
