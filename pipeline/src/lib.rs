@@ -37,6 +37,25 @@
 //! }
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
+//!
+//! From files, with a trained model, as `mocap retarget --model` does (the crate's
+//! `retarget_with_model` example runs this):
+//!
+//! ```no_run
+//! use mocap_pipeline::{Method, RetargetConfig, Retargeter, SourceOptions, TrainedModel, source_baseline};
+//! use mocap_skeleton::{Body, MappedClip, symmetric_ratios};
+//!
+//! let clip = MappedClip::read("walk.bvh", None)?; // any humanoid rig; its joint map is guessed
+//! let body = Body::reference().scaled(&symmetric_ratios(0.8, 1.3, 1.0)); // arms, legs, spine
+//! let baseline = source_baseline(&clip, "walk.bvh", &body, &SourceOptions::default())?;
+//! let model = TrainedModel::load("model.safetensors".as_ref())?;
+//! let config = RetargetConfig::with_method(Method::NetworkGuided); // or RetargetConfig::paper()
+//! let retargeter = Retargeter { config, model: Some(&model), denoiser: None };
+//! let out = retargeter.retarget(&baseline, &body, &|progress| eprintln!("{progress:?}"))?;
+//! let motion = out.motion.resample_frames(clip.motion.fps(), clip.motion.frame_count());
+//! mocap_io::write_atomically("out.bvh".as_ref(), motion.to_bvh(1.0).to_text().as_bytes())?;
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 #![warn(missing_docs)]
 
 mod cleaned;

@@ -154,15 +154,18 @@ impl Retargeter<'_> {
         self.check()?;
         let config = &self.config;
         let denoiser = self.denoiser;
-        let made = |motion: &Motion, positions: &[Positions]| Retargeted {
-            motion: motion.clone(),
-            positions: positions.to_vec(),
+        let made = |motion: Motion, positions: Vec<Positions>| Retargeted {
+            motion,
+            positions,
             baseline: None,
             prediction: None,
             denoised: None,
         };
         Ok(match config.method {
-            Method::Baseline => made(&baseline.retargeted.motion, &baseline.retargeted.positions),
+            Method::Baseline => made(
+                baseline.retargeted.motion.clone(),
+                baseline.retargeted.positions.clone(),
+            ),
             Method::DenoisedBaseline => {
                 let denoiser = denoiser.ok_or(PipelineError::NoDenoiser("denoised-baseline"))?;
                 let (cleaned, report) = denoised_baseline(baseline, body, denoiser)?;
@@ -176,7 +179,8 @@ impl Retargeter<'_> {
             }
             Method::RefinedBaseline => {
                 let motion = refined_baseline(baseline, body, config, denoiser, None)?;
-                made(&motion, &body_positions(&motion))
+                let positions = body_positions(&motion);
+                made(motion, positions)
             }
             method @ (Method::Paper | Method::NetworkGuided) => {
                 let model = self.model.ok_or(PipelineError::NoModel(method.name()))?;
