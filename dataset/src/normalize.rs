@@ -237,43 +237,54 @@ fn normalize_grounded(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use proptest::prelude::*;
 
-    proptest! {
-        #![proptest_config(ProptestConfig::with_cases(12))]
-        /// A body of random proportions standing in its T-pose for 10 s under 1 cm of
-        /// jitter, over 8 draws: its bones measured as they are read it larger (alpha lower,
-        /// 0.1 to 0.3 %); with the noise's lengthening taken out, within a fifth of that.
-        /// (One draw is not enough: each bone's median over 600 frames moves by 0.04 cm from
-        /// draw to draw, as much as the noise lengthens it.)
-        #[test]
-        fn capture_noise_does_not_move_alpha(
-            arms in 0.7..1.4f64,
-            legs in 0.7..1.4f64,
-            spine in 0.7..1.4f64,
-            seed in 0..1000u64,
-        ) {
-            let reference = Body::reference();
+    /// Bodies of other proportions (arms, legs and spine each 0.7, 1.05 or 1.4 times the
+    /// reference's: 27, the corners of the range included) standing in their T-pose for 10 s
+    /// under 1 cm of jitter, 16 seeded draws each: their bones measured as they are read them
+    /// longer (alpha lower, 0.1 to 0.3 %); with the noise's lengthening taken out, alpha moves
+    /// under a fifth of that. One draw is not enough: each bone's median over 600 frames moves
+    /// by 0.04 cm from draw to draw, as much as the noise lengthens it; over 16 draws the
+    /// mean's standard error is a quarter of one draw's. Measured: alpha moves at most 0.081
+    /// of the plain bones' move over the 27 bodies, against the bound's 0.2. (Drawn at random
+    /// each run, as a property test, it once failed by chance: proptest kept the case.)
+    #[test]
+    fn capture_noise_does_not_move_alpha() {
+        const DRAWS: u64 = 16;
+        let reference = Body::reference();
+        let alpha = |positions: &[Positions]| {
+            floor_and_scale(positions, &reference, &NORMALIZE_WEIGHTS)
+                .unwrap()
+                .1
+        };
+        let plain = |positions: &[Positions]| {
+            let measured = Body::measure_median(positions);
+            mocap_procrustes::paper_scale(&measured.tpose(), &reference.tpose(), &NORMALIZE_WEIGHTS)
+                .unwrap()
+                .alpha
+        };
+        let grid = [0.7, 1.05, 1.4];
+        let bodies: Vec<[f64; 3]> = (0..27)
+            .map(|k| [grid[k / 9], grid[k / 3 % 3], grid[k % 3]])
+            .collect();
+        for (b, &ratios) in bodies.iter().enumerate() {
+            let [arms, legs, spine] = ratios;
             let body = reference.scaled(&mocap_skeleton::symmetric_ratios(arms, legs, spine));
             let clean = vec![body.tpose(); 600];
-            let alpha = |positions: &[Positions]| {
-                floor_and_scale(positions, &reference, &NORMALIZE_WEIGHTS).unwrap().1
-            };
-            let plain = |positions: &[Positions]| {
-                let measured = Body::measure_median(positions);
-                mocap_procrustes::paper_scale(&measured.tpose(), &reference.tpose(), &NORMALIZE_WEIGHTS)
-                    .unwrap()
-                    .alpha
-            };
             let (mut read, mut as_measured) = (0.0, 0.0);
-            for draw in 0..8 {
-                let mut rng = mocap_nn::Rng::new(8 * seed + draw);
+            for draw in 0..DRAWS {
+                let mut rng = mocap_nn::Rng::new(DRAWS * b as u64 + draw);
                 let noisy = crate::filter::jittered(&clean, 1.0, || rng.normal());
-                read += (alpha(&noisy) / alpha(&clean) - 1.0) / 8.0;
-                as_measured += (plain(&noisy) / plain(&clean) - 1.0) / 8.0;
+                read += (alpha(&noisy) / alpha(&clean) - 1.0) / DRAWS as f64;
+                as_measured += (plain(&noisy) / plain(&clean) - 1.0) / DRAWS as f64;
             }
-            prop_assert!(as_measured < -1e-3, "the plain bones moved alpha {as_measured}");
-            prop_assert!(read.abs() < 0.2 * as_measured.abs(), "alpha {read} off, plain {as_measured}");
+            assert!(
+                as_measured < -1e-3,
+                "{ratios:?}: the plain bones moved alpha {as_measured}"
+            );
+            assert!(
+                read.abs() < 0.2 * as_measured.abs(),
+                "{ratios:?}: alpha {read} off, plain {as_measured}"
+            );
         }
     }
 }
