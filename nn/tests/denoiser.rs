@@ -431,6 +431,17 @@ fn mean_distances<const N: usize>(
     })
 }
 
+/// The mean over `draws` noise draws of `ratio(draw)` (one denoiser's distance to the clean
+/// motion over another's), and its standard error: a bound on a ratio is checked on the mean
+/// and three standard errors, not on one draw's luck.
+fn mean_ratio(draws: u64, ratio: impl Fn(u64) -> f64) -> (f64, f64) {
+    let ratios: Vec<f64> = (0..draws).map(ratio).collect();
+    let n = draws as f64;
+    let mean = ratios.iter().sum::<f64>() / n;
+    let spread = (ratios.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    (mean, spread / n.sqrt())
+}
+
 #[test]
 fn a_bank_of_filters_leaves_clean_motion_and_cleans_every_noise_level_as_one_filter_at_best() {
     let config = linear_only(vec![]);
@@ -455,14 +466,22 @@ fn a_bank_of_filters_leaves_clean_motion_and_cleans_every_noise_level_as_one_fil
     // from the window, which 2 s of 6 channels give too loosely. Measured: clean 0.00001
     // against 0.068 cm, 0.1 cm of noise 0.063 against 0.085, 0.3 cm 0.163 against 0.166,
     // 0.6 cm (the one filter's own level is 0.67) 0.3083 against 0.3082.
+    // Over 8 noise draws, the bank's distance over the one filter's, its mean and three
+    // standard errors under the bound. Measured: 0.741 (standard error 0.003) at 0.1 cm,
+    // 0.987 (0.001) at 0.3 cm, 1.003 (0.0006) at 0.6 cm.
     for (sigma, most) in [(0.0, 0.3), (0.1, 0.85), (0.3, 1.0), (0.6, 1.01)] {
-        let mut rng = Rng::new(6);
-        let noisy = test.mapv(|v| v + (sigma * rng.normal()) as f32);
-        let [with_one, with_bank] = mean_distances([&one, &bank], &noisy, &test, frames);
-        eprintln!("noise {sigma}: one filter {with_one}, the bank {with_bank}");
+        let (ratio, standard_error) = mean_ratio(if sigma > 0.0 { 8 } else { 2 }, |draw| {
+            let mut rng = Rng::new(6 + draw);
+            let noisy = test.mapv(|v| v + (sigma * rng.normal()) as f32);
+            let [with_one, with_bank] = mean_distances([&one, &bank], &noisy, &test, frames);
+            with_bank / with_one
+        });
+        eprintln!(
+            "noise {sigma}: the bank {ratio} of one filter (standard error {standard_error})"
+        );
         assert!(
-            with_bank < most * with_one,
-            "noise {sigma}: the bank {with_bank} against one filter {with_one}"
+            ratio + 3.0 * standard_error < most,
+            "noise {sigma}: the bank {ratio} (standard error {standard_error}) of one filter"
         );
     }
 }
