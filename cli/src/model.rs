@@ -88,11 +88,8 @@ impl MethodArgs {
             Some(path) => {
                 let text = std::fs::read_to_string(path)
                     .with_context(|| format!("cannot read {}", path.display()))?;
-                // The file's own method, else the one the flags imply.
-                let method = self
-                    .method
-                    .or_else(|| (!text_names_method(&text)).then_some(implied));
-                RetargetConfig::from_toml(&text, &path.display().to_string(), method)?
+                // The flag's method, else the file's, else the one the other flags imply.
+                RetargetConfig::from_toml(&text, &path.display().to_string(), self.method, implied)?
             }
             None => RetargetConfig::with_method(self.method.unwrap_or(implied)),
         };
@@ -102,12 +99,6 @@ impl MethodArgs {
         config.check()?;
         Ok(config)
     }
-}
-
-/// Whether a config file's text sets `method` itself.
-fn text_names_method(text: &str) -> bool {
-    text.parse::<toml::Table>()
-        .is_ok_and(|table| table.contains_key("method"))
 }
 
 /// A progress bar over the optimizer's windows on stderr (hidden when `show` is false or

@@ -397,7 +397,7 @@ fn print_config_shows_the_presets_and_a_file_laid_over_them() {
     std::fs::write(&file, "method = \"refined-baseline\"\nrefine_hz = 6.0\n").unwrap();
     let file = file.to_str().unwrap();
     let text = printed(&["--config", file, "--iterations", "5"]);
-    let config = RetargetConfig::from_toml(&text, "printed", None).unwrap();
+    let config = RetargetConfig::from_toml(&text, "printed", None, Method::default()).unwrap();
     let mut expected = RetargetConfig::with_method(Method::RefinedBaseline);
     expected.refine_hz = 6.0;
     expected.optimizer.iterations = 5;

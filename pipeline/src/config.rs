@@ -416,12 +416,14 @@ impl RetargetConfig {
 
     /// A configuration from a TOML file's text: the fields it sets over the preset of its
     /// `method` ([`RetargetConfig::with_method`]), or of `method` where one is given (a
-    /// command line's choice), which also wins over the file's. `file` names the file in
-    /// errors. The result is [`checked`](RetargetConfig::check).
+    /// command line's choice), which also wins over the file's; `unnamed` where neither names
+    /// one. `file` names the file in errors. The result is
+    /// [`checked`](RetargetConfig::check).
     pub fn from_toml(
         text: &str,
         file: &str,
         method: Option<Method>,
+        unnamed: Method,
     ) -> Result<RetargetConfig, PipelineError> {
         let unreadable = |why: String| PipelineError::Config {
             field: file.to_string(),
@@ -440,7 +442,7 @@ impl RetargetConfig {
                     ));
                 }
             },
-            (None, None) => Method::default(),
+            (None, None) => unnamed,
         };
         table.insert("method".into(), toml::Value::String(method.name().into()));
         let preset = toml::Table::try_from(RetargetConfig::with_method(method))
@@ -651,27 +653,40 @@ mod tests {
     fn a_file_sets_fields_over_its_methods_preset_and_the_command_line_wins() {
         // Over the paper's preset: its contact weight kept, one field changed.
         let text = "method = \"paper\"\n[optimizer]\niterations = 7\n";
-        let config = RetargetConfig::from_toml(text, "run.toml", None).unwrap();
+        let config = RetargetConfig::from_toml(text, "run.toml", None, Method::default()).unwrap();
         let mut expected = RetargetConfig::paper();
         expected.optimizer.iterations = 7;
         assert_eq!(config, expected);
         // The command line's method wins, with its own preset under the file's fields.
-        let guided = RetargetConfig::from_toml(text, "run.toml", Some(Method::NetworkGuided));
+        let guided = RetargetConfig::from_toml(
+            text,
+            "run.toml",
+            Some(Method::NetworkGuided),
+            Method::Baseline,
+        );
         let mut expected = RetargetConfig::with_method(Method::NetworkGuided);
         expected.optimizer.iterations = 7;
         assert_eq!(guided.unwrap(), expected);
+        // A file that names no method takes the caller's fallback, and its preset.
+        let plain = "[optimizer]\niterations = 7\n";
+        let unnamed = RetargetConfig::from_toml(plain, "run.toml", None, Method::Paper).unwrap();
+        let mut paper = RetargetConfig::paper();
+        paper.optimizer.iterations = 7;
+        assert_eq!(unnamed, paper);
         // What a run prints reads back as the same run.
         let printed = expected.to_toml();
         assert_eq!(
-            RetargetConfig::from_toml(&printed, "printed", None).unwrap(),
+            RetargetConfig::from_toml(&printed, "printed", None, Method::default()).unwrap(),
             expected
         );
         // Errors name the file or the field.
-        let error = RetargetConfig::from_toml("[output\n", "run.toml", None).unwrap_err();
+        let error = RetargetConfig::from_toml("[output\n", "run.toml", None, Method::default())
+            .unwrap_err();
         assert!(error.to_string().starts_with("run.toml"), "{error}");
-        let error = RetargetConfig::from_toml("[output]\nsmooth_hz = 40.0\n", "f", None);
+        let error =
+            RetargetConfig::from_toml("[output]\nsmooth_hz = 40.0\n", "f", None, Method::default());
         assert!(error.unwrap_err().to_string().contains("output.smooth_hz"));
-        let error = RetargetConfig::from_toml("method = \"fast\"\n", "f", None);
+        let error = RetargetConfig::from_toml("method = \"fast\"\n", "f", None, Method::default());
         assert!(error.unwrap_err().to_string().contains("no method `fast`"));
     }
 
