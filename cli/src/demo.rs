@@ -15,10 +15,10 @@ use mocap_dataset::{
     DatasetConfig, DatasetWriter, prepare_clip, retarget_baseline, retarget_positions_onto,
 };
 use mocap_ik::{fit_body, fitting_ik};
-use mocap_nn::{Checkpoint, LossWeights, WindowSource, evaluate};
+use mocap_nn::Checkpoint;
 use mocap_pipeline::{
-    ROWS, Stages, TrainedModel, cleaned_baseline, jittered, measure_stages, open_datasets, predict,
-    split, table, train_small_model,
+    ROWS, SmallModel, Stages, TrainedModel, cleaned_baseline, jittered, measure_stages,
+    open_datasets, predict, table, train_small_model,
 };
 use mocap_skeleton::{Body, JOINT_COUNT, JointMap, Ratios, symmetric_ratios, synthetic_walk};
 use serde_json::json;
@@ -88,17 +88,19 @@ fn train_small(
         .expect("valid template")
         .progress_chars("=> "),
     );
-    let (trainer, stats) = train_small_model(&datasets, epochs, DEMO_JITTER_CM, &mut |loss| {
+    let SmallModel {
+        trainer,
+        stats,
+        loss,
+        windows,
+    } = train_small_model(&datasets, epochs, DEMO_JITTER_CM, &mut |loss| {
         bar.set_message(format!("loss {:.4}", loss.total));
         bar.inc(1);
     })?;
     bar.finish_and_clear();
-    let training = split(&datasets, &stats, None, &[]).training;
-    let loss = evaluate(&trainer.model, &training, 16, LossWeights::default())?;
     eprintln!(
-        "  small network ({} parameters) trained {epochs} epochs on {} windows: loss {:.4}",
+        "  small network ({} parameters) trained {epochs} epochs on {windows} windows: loss {:.4}",
         trainer.model.params.count(),
-        training.len(),
         loss.total
     );
     Checkpoint::save_trainer(&trainer, Some(&stats), out)?;

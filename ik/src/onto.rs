@@ -287,13 +287,7 @@ impl FromStr for RestPose {
     type Err = OntoError;
 
     fn from_str(name: &str) -> Result<RestPose, OntoError> {
-        RestPose::ALL
-            .into_iter()
-            .find(|r| r.name() == name)
-            .ok_or_else(|| OntoError::UnknownName {
-                what: "rest pose",
-                name: name.to_string(),
-            })
+        named(&RestPose::ALL, RestPose::name, "rest pose", name)
     }
 }
 
@@ -315,14 +309,24 @@ impl FromStr for UpAxis {
     type Err = OntoError;
 
     fn from_str(name: &str) -> Result<UpAxis, OntoError> {
-        UpAxis::ALL
-            .into_iter()
-            .find(|u| u.name() == name)
-            .ok_or_else(|| OntoError::UnknownName {
-                what: "up axis",
-                name: name.to_string(),
-            })
+        named(&UpAxis::ALL, UpAxis::name, "up axis", name)
     }
+}
+
+/// The one of `all` whose `name_of` is `name`, or an error saying no `what` is so named.
+fn named<T: Copy>(
+    all: &[T],
+    name_of: fn(T) -> &'static str,
+    what: &'static str,
+    name: &str,
+) -> Result<T, OntoError> {
+    all.iter()
+        .copied()
+        .find(|&choice| name_of(choice) == name)
+        .ok_or_else(|| OntoError::UnknownName {
+            what,
+            name: name.to_string(),
+        })
 }
 
 /// Y up to Z up: a quarter turn about X (our +Y becomes +Z, our forward +Z becomes -Y).

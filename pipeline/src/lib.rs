@@ -93,10 +93,10 @@ pub use noise::SourceNoise;
 pub use predict::{OptimizerSummary, Prediction, Progress, predict, refined_baseline};
 pub use retarget::{FeetReport, Retargeted, Retargeter, SourceOptions, source_baseline};
 pub use training::{
-    DenoiserValidation, JointWindows, LOSS_CSV_HEADER, Split, StreamedRows, ValidationLosses,
-    check_leave_out, curve_in_current_columns, denoiser_epoch, feature_stats, fit_denoiser_filters,
-    input_noise, joint_windows, loss_csv_line, model_config, open_datasets, split,
-    train_small_model, validate, validate_denoiser,
+    DenoiserValidation, JointWindows, LOSS_CSV_HEADER, SmallModel, Split, StreamedRows,
+    ValidationLosses, check_leave_out, curve_in_current_columns, denoiser_epoch, feature_stats,
+    fit_denoiser_filters, input_noise, joint_windows, loss_csv_line, model_config, open_datasets,
+    split, train_small_model, validate, validate_denoiser,
 };
 
 pub use mocap_skeleton::Motion;

@@ -472,7 +472,7 @@ pub fn train_small_model(
     epochs: usize,
     noise_cm: f64,
     on_epoch: &mut dyn FnMut(&Losses),
-) -> Result<(Trainer, FeatureStats), PipelineError> {
+) -> Result<SmallModel, PipelineError> {
     let Some(first) = datasets.first() else {
         return Err(PipelineError::Training("no dataset".into()));
     };
@@ -494,7 +494,27 @@ pub fn train_small_model(
             .map_err(|e| PipelineError::Training(format!("reading a batch: {e}")))?;
         on_epoch(&loss);
     }
-    Ok((trainer, stats))
+    let read = |e: std::io::Error| PipelineError::Training(format!("reading a batch: {e}"));
+    let loss = evaluate(&trainer.model, &training, 16, LossWeights::default()).map_err(read)?;
+    Ok(SmallModel {
+        windows: training.len(),
+        trainer,
+        stats,
+        loss,
+    })
+}
+
+/// What [`train_small_model`] trained.
+#[derive(Debug)]
+pub struct SmallModel {
+    /// The network with its Adam state, as a checkpoint saves it.
+    pub trainer: Trainer,
+    /// The statistics of its data.
+    pub stats: FeatureStats,
+    /// Its loss on its training windows, uncorrupted, after the last epoch.
+    pub loss: Losses,
+    /// How many training windows it saw each epoch.
+    pub windows: usize,
 }
 
 /// About how many frames the denoiser's least squares sample: each costs the taps squared
